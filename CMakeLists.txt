@@ -40,11 +40,12 @@ find_package(SQLite3 REQUIRED)
 find_package(dnnl QUIET)
 
 enable_testing()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 include(cmake/LamemIdl.cmake)
 
+add_subdirectory(tests)   # first: defines lamem_add_test() used by every module's test/ folder
 add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(services)
 add_subdirectory(tools)
 add_subdirectory(bench)
-add_subdirectory(tests)

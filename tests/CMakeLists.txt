@@ -1,1 +1,19 @@
-# populated by later work
+# Integration tests: real processes over a real DDS domain (loopback only,
+# one domain per test process; see support/test_domain.h). Unit tests live
+# next to the code they test, in each module's test/ folder.
+add_library(lamem_test_support STATIC support/test_domain.cc)
+target_include_directories(lamem_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lamem_test_support PUBLIC GTest::gtest GTest::gtest_main Threads::Threads)
+
+# lamem_add_test(<name> SOURCES ... LIBS ... [ENV ...])
+function(lamem_add_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;ENV" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE lamem_test_support ${T_LIBS})
+  add_test(NAME ${name} COMMAND ${name})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT}
+    ENVIRONMENT "LAMEM_BIN_DIR=${CMAKE_BINARY_DIR}/bin;LAMEM_SOURCE_DIR=${PROJECT_SOURCE_DIR};${T_ENV}")
+endfunction()

@@ -9,3 +9,10 @@ add_library(lamem_transport STATIC
 target_link_libraries(lamem_transport
   PUBLIC lamem_common
   PRIVATE lamem_idl_fastdds lamem_idl_cyclone)
+
+# Unit tests, one file per backend plus the shared conformance suite.
+foreach(t fastdds cyclone)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test/${t}_test.cc)
+    lamem_add_test(transport_${t}_test SOURCES test/${t}_test.cc LIBS lamem_transport)
+  endif()
+endforeach()

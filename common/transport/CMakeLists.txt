@@ -1,11 +1,8 @@
 # lamem_transport: the vendor-neutral interface plus both DDS backends.
-add_library(lamem_transport STATIC
-  transport.cc
-  fastdds/fastdds_participant.cc
-  fastdds/fastdds_convert.cc
-  cyclone/cyclone_participant.cc
-  cyclone/cyclone_convert.cc
-)
+# Each backend is every .cc in its folder.
+file(GLOB LAMEM_FASTDDS_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fastdds/*.cc)
+file(GLOB LAMEM_CYCLONE_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cyclone/*.cc)
+add_library(lamem_transport STATIC transport.cc ${LAMEM_FASTDDS_SRCS} ${LAMEM_CYCLONE_SRCS})
 target_link_libraries(lamem_transport
   PUBLIC lamem_common
   PRIVATE lamem_idl_fastdds lamem_idl_cyclone)

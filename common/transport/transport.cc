@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "common/log.h"
+#include "common/transport/message_types.h"
 
 namespace lamem::transport {
 
@@ -46,6 +47,11 @@ const char* WireTypeName(MsgKind kind) {
     case MsgKind::kHeartbeat: return "lamem::wire::Heartbeat";
   }
   return "?";
+}
+
+const char* ShortTypeName(MsgKind kind) {
+  const char* full = WireTypeName(kind);
+  return full + sizeof("lamem::wire::") - 1;
 }
 
 bool PollUntil(const std::function<bool()>& done, std::chrono::milliseconds timeout) {

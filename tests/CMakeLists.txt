@@ -1,7 +1,7 @@
 # Integration tests: real processes over a real DDS domain (loopback only,
 # one domain per test process; see support/test_domain.h). Unit tests live
 # next to the code they test, in each module's test/ folder.
-add_library(lamem_test_support STATIC support/test_domain.cc support/samples.cc)
+add_library(lamem_test_support STATIC support/test_domain.cc support/samples.cc support/process.cc)
 target_include_directories(lamem_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_test_support PUBLIC lamem_common GTest::gtest GTest::gtest_main Threads::Threads)
 
@@ -16,4 +16,10 @@ function(lamem_add_test name)
   endif()
   set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT}
     ENVIRONMENT "LAMEM_BIN_DIR=${CMAKE_BINARY_DIR}/bin;LAMEM_SOURCE_DIR=${PROJECT_SOURCE_DIR};${T_ENV}")
+endfunction()
+
+# Registered after the tools exist (see the root CMakeLists.txt).
+function(lamem_add_integration_tests)
+  lamem_add_test(transport_interop_test SOURCES interop_test.cc LIBS lamem_transport TIMEOUT 600)
+  add_dependencies(transport_interop_test lamem-echo)
 endfunction()

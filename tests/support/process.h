@@ -1,0 +1,47 @@
+// ChildProcess: starts a real lamem executable for an integration test.
+//
+// The child gets its own process group, a pipe on stdin (closed when the
+// parent dies, so --stdin-exit children never outlive a crashed test) and its
+// stdout/stderr appended to a log file. WaitForLine() scans that log for a
+// readiness marker. The destructor sends SIGTERM, then SIGKILL after a grace
+// period. Not thread-safe; one owner.
+#pragma once
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+namespace lamem::testing {
+
+class ChildProcess {
+ public:
+  // argv[0] is resolved against $LAMEM_BIN_DIR when it has no '/'.
+  ChildProcess(std::vector<std::string> argv, std::string log_path, std::vector<std::string> env = {});
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+
+  pid_t pid() const { return pid_; }
+  const std::string& log_path() const { return log_path_; }
+  bool WaitForLine(const std::string& needle, std::chrono::milliseconds timeout) const;
+  std::string ReadLog() const;
+  bool Running();
+  void Signal(int sig);
+  // Waits for exit; returns the exit status (or 128+signal), -1 on timeout.
+  int Wait(std::chrono::milliseconds timeout);
+  void Kill9() { Signal(9); Wait(std::chrono::seconds(5)); }
+
+ private:
+  pid_t pid_ = -1;
+  int stdin_fd_ = -1;
+  int status_ = -1;
+  std::string log_path_;
+};
+
+// A fresh directory under $TMPDIR for one test's logs and data.
+std::string MakeTempDir(const std::string& prefix);
+std::string BinDir();
+
+}  // namespace lamem::testing

@@ -1,1 +1,2 @@
 # populated by later work
+add_subdirectory(memory)

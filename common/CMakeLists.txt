@@ -5,6 +5,7 @@ add_library(lamem_common STATIC
   log.cc
   status.cc
   validate.cc
+  subprocess.cc
 )
 target_include_directories(lamem_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_common PUBLIC spdlog::spdlog Threads::Threads)

@@ -1,7 +1,7 @@
 # Integration tests: real processes over a real DDS domain (loopback only,
 # one domain per test process; see support/test_domain.h). Unit tests live
 # next to the code they test, in each module's test/ folder.
-add_library(lamem_test_support STATIC support/test_domain.cc support/samples.cc support/process.cc)
+add_library(lamem_test_support STATIC support/test_domain.cc support/samples.cc)
 target_include_directories(lamem_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_test_support PUBLIC lamem_common GTest::gtest GTest::gtest_main Threads::Threads)
 

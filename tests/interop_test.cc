@@ -14,7 +14,7 @@
 #include "common/transport/message_types.h"
 #include "common/transport/transport.h"
 #include "tests/support/collector.h"
-#include "tests/support/process.h"
+#include "common/subprocess.h"
 #include "tests/support/samples.h"
 #include "tests/support/test_domain.h"
 
@@ -133,8 +133,8 @@ class CrossProcess : public ::testing::TestWithParam<Pairing> {};
 
 TEST_P(CrossProcess, EchoEveryType) {
   const uint32_t domain = testing::ClaimTestDomain();
-  const std::string dir = testing::MakeTempDir("lamem-interop");
-  testing::ChildProcess echo({"lamem-echo", "--vendor", transport::VendorName(GetParam().reader), "--domain",
+  const std::string dir = MakeTempDir("lamem-interop");
+  ChildProcess echo({"lamem-echo", "--vendor", transport::VendorName(GetParam().reader), "--domain",
                               std::to_string(domain), "--in", "lamem/test/cp/in", "--out", "lamem/test/cp/out",
                               "--stdin-exit"},
                              dir + "/echo.log");

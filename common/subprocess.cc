@@ -1,4 +1,4 @@
-#include "tests/support/process.h"
+#include "common/subprocess.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
-namespace lamem::testing {
+namespace lamem {
 
 std::string BinDir() {
   const char* d = std::getenv("LAMEM_BIN_DIR");
@@ -105,4 +105,4 @@ int ChildProcess::Wait(std::chrono::milliseconds timeout) {
   return status_;
 }
 
-}  // namespace lamem::testing
+}  // namespace lamem

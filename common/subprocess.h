@@ -1,4 +1,4 @@
-// ChildProcess: starts a real lamem executable for an integration test.
+// ChildProcess: starts and supervises a real lamem executable (tests, bench, launcher).
 //
 // The child gets its own process group, a pipe on stdin (closed when the
 // parent dies, so --stdin-exit children never outlive a crashed test) and its
@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-namespace lamem::testing {
+namespace lamem {
 
 class ChildProcess {
  public:
@@ -44,4 +44,4 @@ class ChildProcess {
 std::string MakeTempDir(const std::string& prefix);
 std::string BinDir();
 
-}  // namespace lamem::testing
+}  // namespace lamem

@@ -1,0 +1,127 @@
+#include "common/nn/gemm.h"
+
+#include <map>
+#include <vector>
+
+#include <Eigen/Core>
+
+#ifdef LAMEM_HAVE_DNNL
+#include <oneapi/dnnl/dnnl.hpp>
+#endif
+
+namespace lamem::nn {
+
+using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+#ifdef LAMEM_HAVE_DNNL
+namespace {
+dnnl::engine& Engine() {
+  static dnnl::engine eng(dnnl::engine::kind::cpu, 0);
+  return eng;
+}
+dnnl::stream& Stream() {
+  thread_local dnnl::stream s(Engine());
+  return s;
+}
+}  // namespace
+
+struct DenseWeight::Impl {
+  struct Packed {
+    dnnl::memory::desc md;
+    dnnl::memory mem;
+  };
+  struct Prim {
+    dnnl::matmul mm;
+    dnnl::memory src, dst, bias, zero_bias;
+    int packed = -1;  // index into packed
+  };
+  std::vector<Packed> packed;  // one per distinct weight layout
+  std::map<int, Prim> by_m;
+  std::vector<float> zeros;  // bias when none is given (one primitive per M)
+};
+
+const char* GemmBackend() { return "onednn"; }
+#else
+struct DenseWeight::Impl {};
+const char* GemmBackend() { return "eigen"; }
+#endif
+
+DenseWeight::DenseWeight() = default;
+DenseWeight::~DenseWeight() = default;
+DenseWeight::DenseWeight(DenseWeight&&) noexcept = default;
+DenseWeight& DenseWeight::operator=(DenseWeight&&) noexcept = default;
+
+void DenseWeight::Set(Mat w, GemmPrecision precision) {
+  w_ = std::move(w);
+  precision_ = precision;
+  impl_.reset();
+}
+
+void DenseWeight::Apply(const float* x, int M, const float* bias, float* y) {
+  const int N = out(), K = in();
+  if (M <= 0) return;
+#ifdef LAMEM_HAVE_DNNL
+  using dt = dnnl::memory::data_type;
+  using tag = dnnl::memory::format_tag;
+  if (!impl_) {
+    impl_ = std::make_unique<Impl>();
+    impl_->zeros.assign(N, 0.f);
+  }
+  auto it = impl_->by_m.find(M);
+  if (it == impl_->by_m.end()) {
+    const dt wdt = precision_ == GemmPrecision::kBF16 ? dt::bf16 : dt::f32;
+    const dt sdt = wdt;  // bf16 matmul wants bf16 activations too
+    dnnl::memory::desc src_md({M, K}, sdt, tag::ab);
+    dnnl::memory::desc w_any({K, N}, wdt, tag::any);
+    dnnl::memory::desc b_md({1, N}, dt::f32, tag::ab);
+    dnnl::memory::desc dst_md({M, N}, dt::f32, tag::ab);
+    dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(src_md, w_any, b_md, dst_md), Engine());
+    Impl::Prim p;
+    p.mm = dnnl::matmul(pd);
+    // W [N,K] row-major is the [K,N] matrix with format "ba".
+    for (size_t i = 0; i < impl_->packed.size(); ++i)
+      if (impl_->packed[i].md == pd.weights_desc()) p.packed = static_cast<int>(i);
+    if (p.packed < 0) {
+      dnnl::memory user({{K, N}, dt::f32, tag::ba}, Engine(), const_cast<float*>(w_.data()));
+      dnnl::memory dst(pd.weights_desc(), Engine());
+      dnnl::reorder(user, dst).execute(Stream(), user, dst);
+      Stream().wait();
+      impl_->packed.push_back({pd.weights_desc(), dst});
+      p.packed = static_cast<int>(impl_->packed.size()) - 1;
+    }
+    if (sdt == dt::f32) {
+      p.src = dnnl::memory(src_md, Engine(), DNNL_MEMORY_NONE);
+    } else {
+      p.src = dnnl::memory(src_md, Engine());  // bf16 staging buffer
+    }
+    p.dst = dnnl::memory(dst_md, Engine(), DNNL_MEMORY_NONE);
+    p.bias = dnnl::memory(b_md, Engine(), DNNL_MEMORY_NONE);
+    it = impl_->by_m.emplace(M, std::move(p)).first;
+  }
+  Impl::Prim& p = it->second;
+  if (precision_ == GemmPrecision::kBF16) {
+    dnnl::memory user(p.src.get_desc().data_type() == dt::bf16
+                          ? dnnl::memory::desc({M, K}, dt::f32, tag::ab)
+                          : p.src.get_desc(),
+                      Engine(), const_cast<float*>(x));
+    dnnl::reorder(user, p.src).execute(Stream(), user, p.src);
+  } else {
+    p.src.set_data_handle(const_cast<float*>(x));
+  }
+  p.dst.set_data_handle(y);
+  p.bias.set_data_handle(const_cast<float*>(bias ? bias : impl_->zeros.data()));
+  p.mm.execute(Stream(), {{DNNL_ARG_SRC, p.src},
+                          {DNNL_ARG_WEIGHTS, impl_->packed[p.packed].mem},
+                          {DNNL_ARG_BIAS, p.bias},
+                          {DNNL_ARG_DST, p.dst}});
+  Stream().wait();
+#else
+  Eigen::Map<const RowMat> X(x, M, K);
+  Eigen::Map<const RowMat> W(w_.data(), N, K);
+  Eigen::Map<RowMat> Y(y, M, N);
+  Y.noalias() = X * W.transpose();
+  if (bias) Y.rowwise() += Eigen::Map<const Eigen::RowVectorXf>(bias, N);
+#endif
+}
+
+}  // namespace lamem::nn

@@ -1,0 +1,285 @@
+"""PyTorch reference of LaMem-VLA's memory modules (paper §3.3-3.4).
+
+Curator (C_s, eq. 3), Vault (eq. 4-5), Seeker (eq. 6-7), Condenser (eq. 8) and
+a per-episode MemoryModule. The C++ library services/memory/ (lamem_memory)
+implements the same math; training/make_memory_fixtures.py writes golden
+outputs of this file that the C++ parity tests compare against (fp32, max abs
+error <= 1e-4).
+
+Conventions shared with the C++ code (both sides must agree exactly):
+  * Every Linear has a bias. LayerNorm has weight and bias.
+  * Cosine similarity is computed in float64 as dot / max(|a| |b|, 1e-8).
+  * Vault keys (short: mean of v_s; long: mean of H_action) and the retrieval
+    vector q_t = mean(Q_t) are row means accumulated in float64, cast to fp32.
+  * Merge (eq. 5): (a + b) * 0.5 in fp32 for keys and values; the merged unit
+    gets a fresh unit id; ties in eq. 4 go to the earliest pair.
+  * Top-K (eq. 7): rank by cosine descending, ties -> lower index; the chosen
+    units are passed on in temporal (vault) order.
+  * Attention masks are boolean "allowed" matrices: allow[i, j] means row i
+    may attend to column j.
+"""
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+
+
+class Block(nn.Module):
+    """Pre-LN transformer block: x += Attn(LN1(x)); x += MLP(LN2(x)), with a
+    boolean allow-mask, exact (erf) GELU. Provisional: to be replaced by the
+    shared block of training/lamem_ref/model.py (same math and names) once it
+    exists."""
+
+    def __init__(self, dim, heads, mlp_ratio, eps):
+        super().__init__()
+        self.heads = heads
+        self.norm1 = nn.LayerNorm(dim, eps=eps)
+        self.q = nn.Linear(dim, dim)
+        self.k = nn.Linear(dim, dim)
+        self.v = nn.Linear(dim, dim)
+        self.o = nn.Linear(dim, dim)
+        self.norm2 = nn.LayerNorm(dim, eps=eps)
+        hid = int(dim * mlp_ratio)
+        self.fc1 = nn.Linear(dim, hid)
+        self.fc2 = nn.Linear(hid, dim)
+
+    def forward(self, x, allow):
+        n, c = x.shape
+        d = c // self.heads
+        h = self.norm1(x)
+        q = self.q(h).reshape(n, self.heads, d).transpose(0, 1)
+        k = self.k(h).reshape(n, self.heads, d).transpose(0, 1)
+        v = self.v(h).reshape(n, self.heads, d).transpose(0, 1)
+        s = (q @ k.transpose(1, 2)) / math.sqrt(d)
+        s = s.masked_fill(~allow, float("-inf"))
+        a = torch.softmax(s, -1) @ v
+        x = x + self.o(a.transpose(0, 1).reshape(n, c))
+        return x + self.fc2(F.gelu(self.fc1(self.norm2(x))))
+
+
+@dataclass
+class MemoryConfig:
+    hidden: int = 4096           # C (llm.hidden)
+    n_short_tokens: int = 16     # N_s, a perfect square
+    capacity: int = 16           # L, for both vaults
+    top_k: int = 8               # K
+    n_query_slots: int = 8       # K_q
+    n_short_latents: int = 8     # L_s
+    n_long_latents: int = 4      # L_l
+    heads: int = 8
+    mlp_ratio: float = 4.0
+    blocks: int = 2
+    use_short: bool = True
+    use_long: bool = True
+    ln_eps: float = 1e-5
+
+    @property
+    def se_hidden(self):
+        """Width of the SE bottleneck's squeeze layer: (C/4)/4, at least 1."""
+        return max(1, self.hidden // 16)
+
+
+def slot_mask(n_ctx, n_slots):
+    """Boolean allow-mask for [context; slots] (eq. 6 and eq. 8): slot rows
+    attend to every row; context rows attend only to context rows, so the
+    slots never perturb the context."""
+    n = n_ctx + n_slots
+    allow = torch.zeros(n, n, dtype=torch.bool)
+    allow[:, :n_ctx] = True
+    allow[n_ctx:, :] = True
+    return allow
+
+
+def row_mean(x):
+    """Mean over rows, accumulated in float64 (see the module docstring)."""
+    return x.double().mean(0).float()
+
+
+def cosine(a, b):
+    a = a.double()
+    b = b.double()
+    return float((a * b).sum() / max(float(a.norm() * b.norm()), 1e-8))
+
+
+class Curator(nn.Module):
+    """C_s of eq. 3: adaptive average pooling of the sqrt(N_i) x sqrt(N_i)
+    patch grid to a sqrt(N_s) x sqrt(N_s) grid, then an SE bottleneck:
+      h = ReLU(P W_r)                      (width C/4)
+      e = sigmoid(W_2 ReLU(W_1 mean(h)))   (squeeze width C/16)
+      v_s = (h * e) W_x                    (back to width C)
+    The long-term unit needs no parameters (H_action is stored as is)."""
+
+    def __init__(self, cfg: MemoryConfig):
+        super().__init__()
+        c = cfg.hidden
+        self.cfg = cfg
+        self.reduce = nn.Linear(c, c // 4)
+        self.se_fc1 = nn.Linear(c // 4, cfg.se_hidden)
+        self.se_fc2 = nn.Linear(cfg.se_hidden, c // 4)
+        self.expand = nn.Linear(c // 4, c)
+
+    def forward(self, x):
+        n_i, c = x.shape
+        g = math.isqrt(n_i)
+        s = math.isqrt(self.cfg.n_short_tokens)
+        assert g * g == n_i and s * s == self.cfg.n_short_tokens
+        grid = x.t().reshape(1, c, g, g)                # tokens in raster order
+        p = F.adaptive_avg_pool2d(grid, s).reshape(c, s * s).t()
+        h = F.relu(self.reduce(p))
+        e = torch.sigmoid(self.se_fc2(F.relu(self.se_fc1(h.mean(0)))))
+        return self.expand(h * e)                       # v_s [N_s, C]
+
+
+class Vault:
+    """A bounded, temporally ordered vault (eq. 4-5). Units are dicts with
+    id, first, last, count, key [C], value [rows, C]."""
+
+    def __init__(self, capacity):
+        self.capacity = capacity
+        self.units = []
+        self.next_id = 0
+        self.merges = 0
+
+    def last_step(self):
+        return self.units[-1]["last"] if self.units else -1
+
+    def append_mean_key(self, step, value):
+        assert step > self.last_step(), "steps must increase"
+        self.units.append(dict(id=self.next_id, first=step, last=step, count=1,
+                               key=row_mean(value), value=value.detach().clone()))
+        self.next_id += 1
+        while len(self.units) > self.capacity:
+            cos = [cosine(self.units[i]["key"], self.units[i + 1]["key"])
+                   for i in range(len(self.units) - 1)]
+            best = max(range(len(cos)), key=lambda i: (cos[i], -i))  # earliest on ties
+            a, b = self.units[best], self.units[best + 1]
+            merged = dict(id=self.next_id, first=a["first"], last=b["last"],
+                          count=a["count"] + b["count"],
+                          key=(a["key"] + b["key"]) * 0.5,
+                          value=(a["value"] + b["value"]) * 0.5)
+            self.next_id += 1
+            self.merges += 1
+            self.units[best:best + 2] = [merged]
+
+    def adjacent_cosines(self):
+        return [cosine(self.units[i]["key"], self.units[i + 1]["key"])
+                for i in range(len(self.units) - 1)]
+
+
+def top_k(q, vault, k):
+    """eq. 7: indices of the top-k units by cosine(q, key), returned in
+    temporal order, with their scores. Ties -> lower index."""
+    scores = [cosine(q, u["key"]) for u in vault.units]
+    ranked = sorted(range(len(scores)), key=lambda i: (-scores[i], i))[:k]
+    chosen = sorted(ranked)
+    return chosen, [scores[i] for i in chosen]
+
+
+class Seeker(nn.Module):
+    """Query builder B of eq. 6 over [Q_con; Q_init], Q_con = [X_t; I]."""
+
+    def __init__(self, cfg: MemoryConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.query_init = nn.Parameter(torch.randn(cfg.n_query_slots, cfg.hidden) * 0.02)
+        self.blocks = nn.ModuleList(Block(cfg.hidden, cfg.heads, cfg.mlp_ratio, cfg.ln_eps)
+                                    for _ in range(cfg.blocks))
+        self.norm = nn.LayerNorm(cfg.hidden, eps=cfg.ln_eps)
+
+    def forward(self, x, instr):
+        q_con = torch.cat([x, instr], 0)
+        seq = torch.cat([q_con, self.query_init], 0)
+        allow = slot_mask(q_con.shape[0], self.cfg.n_query_slots)
+        for blk in self.blocks:
+            seq = blk(seq, allow)
+        return self.norm(seq[-self.cfg.n_query_slots:])    # Q_t [K_q, C]
+
+
+class Former(nn.Module):
+    """A memory former of eq. 8 (F_v or F_c): blocks over [Q_t; Z; T] with
+    the slot mask, the last n_slots rows, LayerNorm, Linear(C, C)."""
+
+    def __init__(self, cfg: MemoryConfig, n_slots):
+        super().__init__()
+        self.n_slots = n_slots
+        self.slots = nn.Parameter(torch.randn(n_slots, cfg.hidden) * 0.02)
+        self.blocks = nn.ModuleList(Block(cfg.hidden, cfg.heads, cfg.mlp_ratio, cfg.ln_eps)
+                                    for _ in range(cfg.blocks))
+        self.norm = nn.LayerNorm(cfg.hidden, eps=cfg.ln_eps)
+        self.proj = nn.Linear(cfg.hidden, cfg.hidden)
+
+    def forward(self, q, z):
+        ctx = torch.cat([q, z], 0)                        # z may have 0 rows
+        seq = torch.cat([ctx, self.slots], 0)
+        allow = slot_mask(ctx.shape[0], self.n_slots)
+        for blk in self.blocks:
+            seq = blk(seq, allow)
+        return self.proj(self.norm(seq[-self.n_slots:]))
+
+
+class Condenser(nn.Module):
+    def __init__(self, cfg: MemoryConfig):
+        super().__init__()
+        if cfg.use_short:
+            self.short = Former(cfg, cfg.n_short_latents)
+        if cfg.use_long:
+            self.long = Former(cfg, cfg.n_long_latents)
+
+
+class MemoryWeights(nn.Module):
+    """Holds every parameter under the names the C++ loader reads:
+    curator.*, seeker.*, condenser.short.*, condenser.long.*."""
+
+    def __init__(self, cfg: MemoryConfig):
+        super().__init__()
+        self.cfg = cfg
+        if cfg.use_short:
+            self.curator = Curator(cfg)
+        if cfg.use_short or cfg.use_long:
+            self.seeker = Seeker(cfg)
+        self.condenser = Condenser(cfg)
+
+
+class MemoryModule:
+    """Per-episode memory: read(t) uses the vaults holding steps < t;
+    write(t) appends step t's units after its action tokens exist."""
+
+    def __init__(self, weights: MemoryWeights):
+        self.w = weights
+        self.cfg = weights.cfg
+        self.short = Vault(self.cfg.capacity)
+        self.long = Vault(self.cfg.capacity)
+
+    @torch.no_grad()
+    def read(self, step, x, instr):
+        cfg = self.cfg
+        assert self.short.last_step() < step and self.long.last_step() < step
+        empty = torch.zeros(0, cfg.hidden)
+        trace = {}
+        if not (cfg.use_short or cfg.use_long):
+            return empty, empty, trace
+        q_t = self.w.seeker(x, instr)
+        q = row_mean(q_t)
+        outs = []
+        for name, use, vault, former in (("short", cfg.use_short, self.short, "short"),
+                                         ("long", cfg.use_long, self.long, "long")):
+            if not use:
+                outs.append(empty)
+                continue
+            idx, scores = top_k(q, vault, cfg.top_k)
+            z = (torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty)
+            outs.append(getattr(self.w.condenser, former)(q_t, z))
+            trace[name] = dict(ids=[vault.units[i]["id"] for i in idx], scores=scores,
+                               size=len(vault.units))
+        return outs[0], outs[1], trace
+
+    @torch.no_grad()
+    def write(self, step, x, h_action):
+        if self.cfg.use_short:
+            self.short.append_mean_key(step, self.w.curator(x))
+        if self.cfg.use_long:
+            self.long.append_mean_key(step, h_action)

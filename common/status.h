@@ -42,10 +42,12 @@ class Status {
   std::string message_;
 };
 
-#define LAMEM_RETURN_IF_ERROR(expr)        \
-  do {                                     \
-    ::lamem::Status _st = (expr);          \
-    if (!_st.ok()) return _st;             \
+#ifndef LAMEM_RETURN_IF_ERROR
+#define LAMEM_RETURN_IF_ERROR(expr)   \
+  do {                                \
+    auto _lamem_st = (expr);          \
+    if (!_lamem_st.ok()) return _lamem_st; \
   } while (0)
+#endif
 
 }  // namespace lamem

@@ -13,3 +13,31 @@ target_link_libraries(lamem_common PUBLIC spdlog::spdlog Threads::Threads)
 add_subdirectory(transport)
 
 lamem_add_test(common_validate_test SOURCES test/validate_test.cc LIBS lamem_common)
+
+# lamem_nn: the model engine's numeric core (Mat, GEMM, Linear, norms,
+# attention, transformer block), the safetensors loader and the model config.
+add_library(lamem_nn STATIC
+  nn/mat.cc
+  nn/gemm.cc
+  nn/linear.cc
+  nn/norm.cc
+  nn/activations.cc
+  nn/attention.cc
+  nn/transformer_block.cc
+  weights/safetensors.cc
+  config.cc
+)
+target_include_directories(lamem_nn PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lamem_nn PUBLIC lamem_common Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+if(dnnl_FOUND)
+  target_link_libraries(lamem_nn PUBLIC DNNL::dnnl)
+  target_compile_definitions(lamem_nn PRIVATE LAMEM_HAVE_DNNL=1)
+endif()
+
+lamem_add_test(nn_core_test SOURCES nn/test/nn_core_test.cc LIBS lamem_nn)
+lamem_add_test(safetensors_test SOURCES weights/test/safetensors_test.cc LIBS lamem_nn)
+lamem_add_test(config_test SOURCES test/config_test.cc LIBS lamem_nn)
+
+# lamem_service: what every service process shares (runtime, queue, step cache).
+add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc)
+target_link_libraries(lamem_service PUBLIC lamem_transport)

@@ -1,0 +1,40 @@
+// WorkQueue: hands work from DDS callbacks to a service's own worker thread.
+//
+// Reader callbacks must return quickly (common/transport/transport.h), so a
+// service posts each received message here and its single worker runs the
+// model. Bounded: when full, Post() drops the oldest task and returns false,
+// so a stalled stage reports overload instead of growing without limit.
+// Thread-safe: any thread may Post(); one internal worker runs tasks in order.
+#pragma once
+
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+namespace lamem::service {
+
+class WorkQueue {
+ public:
+  explicit WorkQueue(size_t capacity = 256);
+  ~WorkQueue();  // drains nothing: pending tasks are dropped, the running one finishes
+  WorkQueue(const WorkQueue&) = delete;
+  WorkQueue& operator=(const WorkQueue&) = delete;
+
+  bool Post(std::function<void()> task);
+  size_t Pending() const;
+  void Stop();
+
+ private:
+  void Run();
+  const size_t capacity_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> tasks_;
+  bool stop_ = false;
+  std::thread worker_;
+};
+
+}  // namespace lamem::service

@@ -20,6 +20,6 @@ endfunction()
 
 # Registered after the tools exist (see the root CMakeLists.txt).
 function(lamem_add_integration_tests)
-  lamem_add_test(transport_interop_test SOURCES interop_test.cc LIBS lamem_transport TIMEOUT 600)
+  lamem_add_test(transport_interop_test SOURCES ${PROJECT_SOURCE_DIR}/tests/interop_test.cc LIBS lamem_transport TIMEOUT 600)
   add_dependencies(transport_interop_test lamem-echo)
 endfunction()

@@ -18,6 +18,10 @@ namespace lamem::weights {
 namespace {
 
 using nn::Status;
+using nn::CorruptDataError;
+using nn::InvalidArgumentError;
+using nn::InternalError;
+using nn::NotFoundError;
 
 // Headers beyond this are not plausible (a 7B checkpoint's header is ~100 KB).
 constexpr uint64_t kMaxHeaderBytes = 100ull << 20;
@@ -62,32 +66,32 @@ Status SafeTensors::Open(const std::string& path, std::unique_ptr<SafeTensors>* 
   std::unique_ptr<SafeTensors> st(new SafeTensors());
   st->path_ = path;
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return Status::Io("cannot open " + path + ": " + std::strerror(errno));
+  if (fd < 0) return NotFoundError("cannot open " + path + ": " + std::strerror(errno));
   struct stat sb;
   if (fstat(fd, &sb) != 0) {
     ::close(fd);
-    return Status::Io("cannot stat " + path);
+    return NotFoundError("cannot stat " + path);
   }
   size_t fsize = static_cast<size_t>(sb.st_size);
   if (fsize < 8) {
     ::close(fd);
-    return Status::DataLoss(path + ": truncated (" + std::to_string(fsize) + " bytes, no header length)");
+    return CorruptDataError(path + ": truncated (" + std::to_string(fsize) + " bytes, no header length)");
   }
   void* m = mmap(nullptr, fsize, PROT_READ, MAP_PRIVATE, fd, 0);
   ::close(fd);
-  if (m == MAP_FAILED) return Status::Io("mmap failed for " + path);
+  if (m == MAP_FAILED) return InternalError("mmap failed for " + path);
   st->map_ = m;
   st->map_size_ = fsize;
   const uint8_t* base = static_cast<const uint8_t*>(m);
   uint64_t hlen = 0;
   for (int i = 0; i < 8; ++i) hlen |= static_cast<uint64_t>(base[i]) << (8 * i);
   if (hlen > kMaxHeaderBytes || hlen > fsize - 8)
-    return Status::DataLoss(path + ": bad header length " + std::to_string(hlen) + " for a file of " +
+    return CorruptDataError(path + ": bad header length " + std::to_string(hlen) + " for a file of " +
                             std::to_string(fsize) + " bytes (truncated or not safetensors)");
   const char* hbeg = reinterpret_cast<const char*>(base + 8);
   nlohmann::json header = nlohmann::json::parse(hbeg, hbeg + hlen, nullptr, /*allow_exceptions=*/false);
   if (header.is_discarded() || !header.is_object())
-    return Status::DataLoss(path + ": header is not a JSON object");
+    return CorruptDataError(path + ": header is not a JSON object");
   st->data_ = base + 8 + hlen;
   const size_t data_size = fsize - 8 - hlen;
   for (auto it = header.begin(); it != header.end(); ++it) {
@@ -101,30 +105,30 @@ Status SafeTensors::Open(const std::string& path, std::unique_ptr<SafeTensors>* 
     }
     const std::string where = path + ": tensor '" + name + "'";
     if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") || !v.contains("data_offsets"))
-      return Status::DataLoss(where + ": header entry lacks dtype/shape/data_offsets");
+      return CorruptDataError(where + ": header entry lacks dtype/shape/data_offsets");
     TensorEntry e;
     if (!v["dtype"].is_string() || !ParseDType(v["dtype"].get<std::string>(), &e.dtype))
-      return Status::DataLoss(where + ": unsupported dtype " + v["dtype"].dump() + " (want F32, F16 or BF16)");
-    if (!v["shape"].is_array()) return Status::DataLoss(where + ": shape is not an array");
+      return CorruptDataError(where + ": unsupported dtype " + v["dtype"].dump() + " (want F32, F16 or BF16)");
+    if (!v["shape"].is_array()) return CorruptDataError(where + ": shape is not an array");
     size_t numel = 1;
     for (const auto& d : v["shape"]) {
       if (!d.is_number_integer() || d.get<int64_t>() < 0 || d.get<int64_t>() > (int64_t{1} << 40))
-        return Status::DataLoss(where + ": bad dimension " + d.dump());
+        return CorruptDataError(where + ": bad dimension " + d.dump());
       int64_t di = d.get<int64_t>();
       e.shape.push_back(di);
       if (di != 0 && numel > std::numeric_limits<size_t>::max() / static_cast<size_t>(di))
-        return Status::DataLoss(where + ": shape overflows");
+        return CorruptDataError(where + ": shape overflows");
       numel *= static_cast<size_t>(di);
     }
     const auto& off = v["data_offsets"];
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
-      return Status::DataLoss(where + ": bad data_offsets " + off.dump());
+      return CorruptDataError(where + ": bad data_offsets " + off.dump());
     uint64_t b = off[0].get<uint64_t>(), en = off[1].get<uint64_t>();
     if (b > en || en > data_size)
-      return Status::DataLoss(where + ": data_offsets [" + std::to_string(b) + "," + std::to_string(en) +
+      return CorruptDataError(where + ": data_offsets [" + std::to_string(b) + "," + std::to_string(en) +
                               "] outside the " + std::to_string(data_size) + "-byte data section (truncated file?)");
     if (numel > std::numeric_limits<size_t>::max() / 4 || en - b != numel * ItemBytes(e.dtype))
-      return Status::DataLoss(where + ": " + std::to_string(en - b) + " bytes do not match shape " +
+      return CorruptDataError(where + ": " + std::to_string(en - b) + " bytes do not match shape " +
                               ShapeToString(e.shape) + " of " + DTypeString(e.dtype));
     e.offset = b;
     e.nbytes = en - b;
@@ -147,9 +151,9 @@ std::vector<std::string> SafeTensors::Names() const {
 
 Status SafeTensors::ReadF32(const std::string& name, const std::vector<int64_t>& shape, float* out) const {
   const TensorEntry* e = Find(name);
-  if (!e) return Status::NotFound(path_ + ": missing tensor '" + name + "' (expected shape " + ShapeToString(shape) + ")");
+  if (!e) return NotFoundError(path_ + ": missing tensor '" + name + "' (expected shape " + ShapeToString(shape) + ")");
   if (e->shape != shape)
-    return Status::InvalidArgument(path_ + ": tensor '" + name + "' has shape " + ShapeToString(e->shape) +
+    return InvalidArgumentError(path_ + ": tensor '" + name + "' has shape " + ShapeToString(e->shape) +
                                    ", expected " + ShapeToString(shape));
   const uint8_t* p = data_ + e->offset;
   const size_t n = e->NumElements();
@@ -163,19 +167,19 @@ Status SafeTensors::ReadF32(const std::string& name, const std::vector<int64_t>&
       f = e->dtype == StDType::kF16 ? HalfToFloat(h) : BFloat16ToFloat(h);
     }
     if (!std::isfinite(f))
-      return Status::DataLoss(path_ + ": tensor '" + name + "' holds a non-finite value at element " + std::to_string(i));
+      return CorruptDataError(path_ + ": tensor '" + name + "' holds a non-finite value at element " + std::to_string(i));
     out[i] = f;
   }
   return Status::Ok();
 }
 
 Status SafeTensors::ReadMat(const std::string& name, const std::vector<int64_t>& shape, nn::Mat* out) const {
-  if (shape.empty()) return Status::InvalidArgument("ReadMat: empty shape for " + name);
+  if (shape.empty()) return InvalidArgumentError("ReadMat: empty shape for " + name);
   int64_t rows = shape.size() == 1 ? 1 : shape[0];
   int64_t cols = 1;
   for (size_t i = shape.size() == 1 ? 0 : 1; i < shape.size(); ++i) cols *= shape[i];
   if (rows > std::numeric_limits<int>::max() || cols > std::numeric_limits<int>::max())
-    return Status::InvalidArgument("ReadMat: tensor too large: " + name);
+    return InvalidArgumentError("ReadMat: tensor too large: " + name);
   out->Resize(static_cast<int>(rows), static_cast<int>(cols));
   return ReadF32(name, shape, out->data());
 }
@@ -189,7 +193,7 @@ Status WriteSafeTensors(const std::string& path, const std::vector<NamedTensor>&
     size_t numel = 1;
     for (int64_t d : t.shape) numel *= static_cast<size_t>(d);
     if (numel != t.values.size())
-      return Status::InvalidArgument("WriteSafeTensors: '" + t.name + "' has " + std::to_string(t.values.size()) +
+      return InvalidArgumentError("WriteSafeTensors: '" + t.name + "' has " + std::to_string(t.values.size()) +
                                      " values for shape " + ShapeToString(t.shape));
     size_t nb = numel * ItemBytes(dtype);
     header[t.name] = {{"dtype", DTypeString(dtype)}, {"shape", t.shape}, {"data_offsets", {off, off + nb}}};
@@ -198,7 +202,7 @@ Status WriteSafeTensors(const std::string& path, const std::vector<NamedTensor>&
   std::string hs = header.dump();
   while ((hs.size() + 8) % 8) hs.push_back(' ');  // align the data section
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  if (!f) return Status::Io("cannot write " + path);
+  if (!f) return NotFoundError("cannot write " + path);
   uint64_t hl = hs.size();
   for (int i = 0; i < 8; ++i) f.put(static_cast<char>((hl >> (8 * i)) & 0xff));
   f.write(hs.data(), static_cast<std::streamsize>(hs.size()));
@@ -212,7 +216,7 @@ Status WriteSafeTensors(const std::string& path, const std::vector<NamedTensor>&
       }
     }
   }
-  if (!f) return Status::Io("write failed for " + path);
+  if (!f) return NotFoundError("write failed for " + path);
   return Status::Ok();
 }
 

@@ -1,0 +1,259 @@
+#include "common/config.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "common/nn/transformer_block.h"
+
+namespace lamem {
+namespace {
+
+using nlohmann::json;
+using nn::Status;
+using nn::InvalidArgumentError;
+using nn::NotFoundError;
+
+// Reads j[key] into *v; a missing key keeps the default only when optional.
+template <class T>
+Status Get(const json& j, const char* section, const char* key, T* v, bool optional = false) {
+  if (!j.contains(key)) {
+    if (optional) return Status::Ok();
+    return InvalidArgumentError(std::string("config: missing ") + section + "." + key);
+  }
+  try {
+    *v = j.at(key).get<T>();
+  } catch (const std::exception& e) {
+    return InvalidArgumentError(std::string("config: bad ") + section + "." + key + ": " + e.what());
+  }
+  return Status::Ok();
+}
+
+Status Positive(const char* field, long long v) {
+  if (v <= 0) return InvalidArgumentError(std::string("config: ") + field + " must be > 0, got " + std::to_string(v));
+  return Status::Ok();
+}
+
+}  // namespace
+
+int ModelConfig::VisionFeatureDim() const {
+  int f = 0;
+  for (const auto& v : vision) f += v.width;
+  return f;
+}
+
+int ModelConfig::NumMemoryTokens() const {
+  return (memory.use_short ? memory.n_short_latents : 0) + (memory.use_long ? memory.n_long_latents : 0);
+}
+
+int ModelConfig::SequenceLength(int n_prompt) const {
+  return n_prompt + NumMemoryTokens() + NumPatches() + llm.n_action_queries;
+}
+
+Status ParseConfig(const std::string& text, ModelConfig* out) {
+  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) return InvalidArgumentError("config: not a JSON object");
+  ModelConfig c;
+  LAMEM_RETURN_IF_ERROR(Get(j, "", "name", &c.name));
+  LAMEM_RETURN_IF_ERROR(Get(j, "", "note", &c.note, true));
+  LAMEM_RETURN_IF_ERROR(Get(j, "", "image_size", &c.image_size));
+  if (!j.contains("vision") || !j["vision"].is_array())
+    return InvalidArgumentError("config: missing vision (an array of backbones)");
+  for (const auto& v : j["vision"]) {
+    VisionConfig vc;
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "patch", &vc.patch));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "width", &vc.width));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "depth", &vc.depth));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "heads", &vc.heads));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "mlp", &vc.mlp));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "class_token", &vc.class_token));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "registers", &vc.registers));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "layerscale", &vc.layerscale));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "mean", &vc.mean));
+    LAMEM_RETURN_IF_ERROR(Get(v, "vision", "std", &vc.std));
+    c.vision.push_back(vc);
+  }
+  if (!j.contains("llm") || !j.contains("memory") || !j.contains("action_expert"))
+    return InvalidArgumentError("config: needs llm, memory and action_expert sections");
+  const json& l = j["llm"];
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "vocab", &c.llm.vocab));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "hidden", &c.llm.hidden));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "layers", &c.llm.layers));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "heads", &c.llm.heads));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "ffn", &c.llm.ffn));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "rope_theta", &c.llm.rope_theta));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "rms_eps", &c.llm.rms_eps));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "n_action_queries", &c.llm.n_action_queries));
+  LAMEM_RETURN_IF_ERROR(Get(l, "llm", "max_instruction_tokens", &c.llm.max_instruction_tokens));
+  const json& m = j["memory"];
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "n_short_tokens", &c.memory.n_short_tokens));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "capacity", &c.memory.capacity));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "top_k", &c.memory.top_k));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "n_query_slots", &c.memory.n_query_slots));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "n_short_latents", &c.memory.n_short_latents));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "n_long_latents", &c.memory.n_long_latents));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "heads", &c.memory.heads));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "mlp_ratio", &c.memory.mlp_ratio));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "blocks", &c.memory.blocks));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "use_short", &c.memory.use_short));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "use_long", &c.memory.use_long));
+  const json& a = j["action_expert"];
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "hidden", &c.action_expert.hidden));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "depth", &c.action_expert.depth));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "heads", &c.action_expert.heads));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "horizon", &c.action_expert.horizon));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "action_dim", &c.action_expert.action_dim));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "train_steps", &c.action_expert.train_steps));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "inference_steps", &c.action_expert.inference_steps));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "cfg_scale", &c.action_expert.cfg_scale));
+  LAMEM_RETURN_IF_ERROR(ValidateConfig(c));
+  *out = std::move(c);
+  return Status::Ok();
+}
+
+Status LoadConfig(const std::string& path, ModelConfig* out) {
+  std::ifstream f(path);
+  if (!f) return NotFoundError("cannot read config " + path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return nn::WithContext(ParseConfig(ss.str(), out), path);
+}
+
+Status ValidateConfig(const ModelConfig& c) {
+  LAMEM_RETURN_IF_ERROR(Positive("image_size", c.image_size));
+  if (c.vision.empty()) return InvalidArgumentError("config: vision needs at least one backbone");
+  for (size_t i = 0; i < c.vision.size(); ++i) {
+    const auto& v = c.vision[i];
+    const std::string f = "vision[" + std::to_string(i) + "]";
+    LAMEM_RETURN_IF_ERROR(Positive((f + ".patch").c_str(), v.patch));
+    LAMEM_RETURN_IF_ERROR(Positive((f + ".width").c_str(), v.width));
+    LAMEM_RETURN_IF_ERROR(Positive((f + ".heads").c_str(), v.heads));
+    LAMEM_RETURN_IF_ERROR(Positive((f + ".mlp").c_str(), v.mlp));
+    if (v.depth < 2) return InvalidArgumentError("config: " + f + ".depth must be >= 2 (features come from the second-to-last block)");
+    if (v.width % v.heads) return InvalidArgumentError("config: " + f + ".width not divisible by heads");
+    if (v.registers < 0) return InvalidArgumentError("config: " + f + ".registers < 0");
+    if (c.image_size % v.patch) return InvalidArgumentError("config: image_size not a multiple of " + f + ".patch");
+    if (c.image_size / v.patch != c.image_size / c.vision[0].patch)
+      return InvalidArgumentError("config: backbones must share one patch grid (" + f + ")");
+    for (float s : v.std)
+      if (!(s > 0)) return InvalidArgumentError("config: " + f + ".std must be > 0");
+  }
+  const auto& l = c.llm;
+  LAMEM_RETURN_IF_ERROR(Positive("llm.vocab", l.vocab));
+  LAMEM_RETURN_IF_ERROR(Positive("llm.hidden", l.hidden));
+  LAMEM_RETURN_IF_ERROR(Positive("llm.layers", l.layers));
+  LAMEM_RETURN_IF_ERROR(Positive("llm.heads", l.heads));
+  LAMEM_RETURN_IF_ERROR(Positive("llm.ffn", l.ffn));
+  LAMEM_RETURN_IF_ERROR(Positive("llm.n_action_queries", l.n_action_queries));
+  LAMEM_RETURN_IF_ERROR(Positive("llm.max_instruction_tokens", l.max_instruction_tokens));
+  if (l.hidden % l.heads || (l.hidden / l.heads) % 2)
+    return InvalidArgumentError("config: llm.hidden/heads must be an even integer (RoPE)");
+  if (!(l.rope_theta > 0) || !(l.rms_eps > 0)) return InvalidArgumentError("config: llm.rope_theta and rms_eps must be > 0");
+  const auto& m = c.memory;
+  if (m.n_short_tokens < 0 || m.capacity < 0 || m.top_k < 0 || m.n_query_slots < 0 || m.n_short_latents < 0 ||
+      m.n_long_latents < 0 || m.heads < 0 || m.blocks < 0 || !(m.mlp_ratio >= 0))
+    return InvalidArgumentError("config: memory sizes must be >= 0");
+  if ((m.use_short || m.use_long) && (m.heads <= 0 || l.hidden % m.heads))
+    return InvalidArgumentError("config: memory.heads must divide llm.hidden");
+  const auto& a = c.action_expert;
+  LAMEM_RETURN_IF_ERROR(Positive("action_expert.hidden", a.hidden));
+  LAMEM_RETURN_IF_ERROR(Positive("action_expert.depth", a.depth));
+  LAMEM_RETURN_IF_ERROR(Positive("action_expert.heads", a.heads));
+  LAMEM_RETURN_IF_ERROR(Positive("action_expert.horizon", a.horizon));
+  LAMEM_RETURN_IF_ERROR(Positive("action_expert.action_dim", a.action_dim));
+  LAMEM_RETURN_IF_ERROR(Positive("action_expert.train_steps", a.train_steps));
+  LAMEM_RETURN_IF_ERROR(Positive("action_expert.inference_steps", a.inference_steps));
+  if (a.hidden % a.heads) return InvalidArgumentError("config: action_expert.hidden not divisible by heads");
+  if (a.train_steps % a.inference_steps)
+    return InvalidArgumentError("config: action_expert.train_steps must be a multiple of inference_steps");
+  if (!(a.cfg_scale >= 0)) return InvalidArgumentError("config: action_expert.cfg_scale must be >= 0");
+  return Status::Ok();
+}
+
+std::string ConfigToJson(const ModelConfig& c) {
+  json j;
+  j["name"] = c.name;
+  if (!c.note.empty()) j["note"] = c.note;
+  j["image_size"] = c.image_size;
+  j["vision"] = json::array();
+  for (const auto& v : c.vision)
+    j["vision"].push_back({{"patch", v.patch}, {"width", v.width}, {"depth", v.depth}, {"heads", v.heads},
+                           {"mlp", v.mlp}, {"class_token", v.class_token}, {"registers", v.registers},
+                           {"layerscale", v.layerscale}, {"mean", v.mean}, {"std", v.std}});
+  const auto& l = c.llm;
+  j["llm"] = {{"vocab", l.vocab}, {"hidden", l.hidden}, {"layers", l.layers}, {"heads", l.heads},
+              {"ffn", l.ffn}, {"rope_theta", l.rope_theta}, {"rms_eps", l.rms_eps},
+              {"n_action_queries", l.n_action_queries}, {"max_instruction_tokens", l.max_instruction_tokens}};
+  const auto& m = c.memory;
+  j["memory"] = {{"n_short_tokens", m.n_short_tokens}, {"capacity", m.capacity}, {"top_k", m.top_k},
+                 {"n_query_slots", m.n_query_slots}, {"n_short_latents", m.n_short_latents},
+                 {"n_long_latents", m.n_long_latents}, {"heads", m.heads}, {"mlp_ratio", m.mlp_ratio},
+                 {"blocks", m.blocks}, {"use_short", m.use_short}, {"use_long", m.use_long}};
+  const auto& a = c.action_expert;
+  j["action_expert"] = {{"hidden", a.hidden}, {"depth", a.depth}, {"heads", a.heads}, {"horizon", a.horizon},
+                        {"action_dim", a.action_dim}, {"train_steps", a.train_steps},
+                        {"inference_steps", a.inference_steps}, {"cfg_scale", a.cfg_scale}};
+  return j.dump(2);
+}
+
+ParameterBreakdown ParameterCount(const ModelConfig& c) {
+  ParameterBreakdown p;
+  const int grid = c.GridSize();
+  const long long np = static_cast<long long>(grid) * grid;
+  for (const auto& v : c.vision) {
+    nn::BlockOptions o;
+    o.dim = v.width;
+    o.heads = v.heads;
+    o.mlp_hidden = v.mlp;
+    o.layerscale = v.layerscale;
+    const long long w = v.width;
+    long long n = w * 3 * v.patch * v.patch + w;          // patch_embed (conv as Linear)
+    n += (np + (v.class_token ? 1 : 0)) * w;             // pos_embed
+    n += (v.class_token ? w : 0) + v.registers * w;      // cls_token, reg_token
+    n += v.depth * nn::BlockParameterCount(o);
+    p.vision += n;
+  }
+  const long long F = c.VisionFeatureDim(), C = c.llm.hidden;
+  p.projector = (F * 4 * F + 4 * F) + (4 * F * C + C) + (C * C + C);
+  const long long ffn = c.llm.ffn;
+  p.llm = c.llm.vocab * C + c.llm.layers * (4 * C * C + 3 * C * ffn + 2 * C) + C;
+  p.weaver = 2 * C + static_cast<long long>(c.llm.n_action_queries) * C;
+  // Memory modules, as laid out in training/lamem_ref/memory.py: query
+  // builder B and the two formers F_v, F_c, each `blocks` pre-LN blocks at
+  // width C, plus the learnable slots Q_init, T_s, T_l. The short-term
+  // compressor C_s is counted by the memory engineer's MemoryParameterCount
+  // once it exists; until then it is left out here.
+  {
+    const auto& m = c.memory;
+    nn::BlockOptions o;
+    o.dim = static_cast<int>(C);
+    o.heads = m.heads > 0 ? m.heads : 1;
+    o.mlp_hidden = static_cast<int>(m.mlp_ratio * C);
+    const long long per_former = m.blocks * nn::BlockParameterCount(o);
+    if (m.use_short || m.use_long) p.memory += per_former + m.n_query_slots * C;
+    if (m.use_short) p.memory += per_former + m.n_short_latents * C;
+    if (m.use_long) p.memory += per_former + m.n_long_latents * C;
+  }
+  {
+    const auto& a = c.action_expert;
+    const long long H = a.hidden;
+    nn::BlockOptions o;
+    o.dim = a.hidden;
+    o.heads = a.heads;
+    o.mlp_hidden = 4 * a.hidden;
+    o.norm_affine = false;
+    long long n = a.action_dim * H + H;                      // x_embedder
+    n += 256 * H + H + H * H + H;                            // t_embedder.mlp
+    n += C * H + H;                                          // z_embedder.linear
+    n += static_cast<long long>(c.llm.n_action_queries) * C;  // z_embedder.uncondition (null condition)
+    n += (c.llm.n_action_queries + 1 + a.horizon) * H;       // positional_embedding
+    n += a.depth * nn::BlockParameterCount(o);
+    n += H * a.action_dim + a.action_dim;                    // final_layer.linear
+    p.action_expert = n;
+  }
+  p.total = p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert;
+  return p;
+}
+
+}  // namespace lamem

@@ -1,0 +1,109 @@
+// lamem::ModelConfig: the model's sizes, read from a checkpoint's
+// config.json (or configs/<name>.json). One schema for every module; the
+// memory modules read `memory`. See docs/MODEL.md for each field's meaning.
+//
+// {"name", "note"?, "image_size",
+//  "vision": [{patch, width, depth, heads, mlp, class_token, registers, layerscale, mean[3], std[3]}],
+//  "llm": {vocab, hidden, layers, heads, ffn, rope_theta, rms_eps, n_action_queries, max_instruction_tokens},
+//  "memory": {n_short_tokens, capacity, top_k, n_query_slots, n_short_latents, n_long_latents,
+//             heads, mlp_ratio, blocks, use_short, use_long},
+//  "action_expert": {hidden, depth, heads, horizon, action_dim, train_steps, inference_steps, cfg_scale}}
+// Plain values: thread-compatible.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "common/nn/status.h"
+
+namespace lamem {
+
+struct VisionConfig {
+  int patch = 14;
+  int width = 0;
+  int depth = 0;
+  int heads = 0;
+  int mlp = 0;
+  bool class_token = true;
+  int registers = 0;
+  bool layerscale = false;
+  std::array<float, 3> mean{{0.5f, 0.5f, 0.5f}};
+  std::array<float, 3> std{{0.5f, 0.5f, 0.5f}};
+};
+
+struct LlmConfig {
+  int vocab = 0;
+  int hidden = 0;  // C
+  int layers = 0;
+  int heads = 0;
+  int ffn = 0;
+  float rope_theta = 10000.f;
+  float rms_eps = 1e-5f;
+  int n_action_queries = 0;  // N_a
+  int max_instruction_tokens = 0;
+};
+
+struct MemoryConfig {
+  int n_short_tokens = 0;   // N_s: tokens per short-term unit (eq. 2)
+  int capacity = 0;         // L
+  int top_k = 0;            // K
+  int n_query_slots = 0;    // K_q (eq. 5)
+  int n_short_latents = 0;  // L_s (eq. 7)
+  int n_long_latents = 0;   // L_l (eq. 7)
+  int heads = 0;
+  float mlp_ratio = 4.f;
+  int blocks = 2;
+  bool use_short = true;
+  bool use_long = true;
+};
+
+struct ActionExpertConfig {
+  int hidden = 0;
+  int depth = 0;
+  int heads = 0;
+  int horizon = 16;   // H
+  int action_dim = 7;
+  int train_steps = 100;
+  int inference_steps = 10;
+  float cfg_scale = 1.f;  // 1 = no classifier-free guidance
+};
+
+struct ModelConfig {
+  std::string name;
+  std::string note;
+  int image_size = 224;
+  std::vector<VisionConfig> vision;
+  LlmConfig llm;
+  MemoryConfig memory;
+  ActionExpertConfig action_expert;
+
+  int GridSize() const { return vision.empty() ? 0 : image_size / vision[0].patch; }
+  int NumPatches() const { return GridSize() * GridSize(); }  // N_i
+  int VisionFeatureDim() const;                               // F = sum of widths
+  // Memory tokens the weaver places after BOS (0 for a vault switched off).
+  int NumMemoryTokens() const;
+  // Length of S_t for a prompt of n_prompt tokens (BOS included), eq. 9.
+  int SequenceLength(int n_prompt) const;
+};
+
+// Parses and validates (positive sizes, divisible heads, a common patch
+// grid, ...). Errors name the offending field.
+nn::Status ParseConfig(const std::string& json_text, ModelConfig* out);
+nn::Status LoadConfig(const std::string& path, ModelConfig* out);
+nn::Status ValidateConfig(const ModelConfig& c);
+std::string ConfigToJson(const ModelConfig& c);
+
+// Parameter counts from the config alone (nothing allocated).
+struct ParameterBreakdown {
+  long long vision = 0;         // all backbones, every block (the last one is unused at inference)
+  long long projector = 0;
+  long long llm = 0;            // embed_tokens + layers + norm (no lm_head: unused)
+  long long weaver = 0;         // b_s, b_l, action queries
+  long long memory = 0;         // curator/seeker/condenser (see config.cc for the assumed layout)
+  long long action_expert = 0;
+  long long total = 0;
+};
+ParameterBreakdown ParameterCount(const ModelConfig& c);
+
+}  // namespace lamem

@@ -1,0 +1,107 @@
+#include "common/nn/attention.h"
+
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Core>
+
+#include "common/nn/activations.h"
+
+namespace lamem::nn {
+
+using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Stride = Eigen::OuterStride<>;
+using CMap = Eigen::Map<const RowMat, 0, Stride>;
+using MMap = Eigen::Map<RowMat, 0, Stride>;
+
+void Rope::Init(int head_dim, float theta, int max_pos) {
+  dh_ = head_dim;
+  max_pos_ = max_pos;
+  const int half = head_dim / 2;
+  cos_.assign(static_cast<size_t>(max_pos) * half, 0.f);
+  sin_.assign(cos_.size(), 0.f);
+  for (int i = 0; i < half; ++i) {
+    // Same float32 arithmetic as the reference: 1 / theta^(2i/dh), pos * inv_freq.
+    const float inv_freq = 1.0f / std::pow(theta, static_cast<float>(2 * i) / static_cast<float>(head_dim));
+    for (int p = 0; p < max_pos; ++p) {
+      const float a = static_cast<float>(p) * inv_freq;
+      cos_[static_cast<size_t>(p) * half + i] = std::cos(a);
+      sin_[static_cast<size_t>(p) * half + i] = std::sin(a);
+    }
+  }
+}
+
+void Rope::Apply(float* x, int T, int ld, int heads, int pos0) const {
+  const int half = dh_ / 2;
+  for (int t = 0; t < T; ++t) {
+    const float* c = &cos_[static_cast<size_t>(pos0 + t) * half];
+    const float* s = &sin_[static_cast<size_t>(pos0 + t) * half];
+    for (int h = 0; h < heads; ++h) {
+      float* v = x + static_cast<size_t>(t) * ld + static_cast<size_t>(h) * dh_;
+      for (int i = 0; i < half; ++i) {
+        const float x1 = v[i], x2 = v[i + half];
+        v[i] = x1 * c[i] - x2 * s[i];
+        v[i + half] = x2 * c[i] + x1 * s[i];
+      }
+    }
+  }
+}
+
+void Attend(const float* q, int ldq, const float* k, int ldk, const float* v, int ldv, int Tq, int Tk,
+            int heads, int head_dim, const AttnMask& mask, float* out, int ldo, AttnScratch* scratch) {
+  scratch->scores.Resize(heads * Tq, Tk);
+  const float scale = 1.0f / std::sqrt(static_cast<float>(head_dim));
+  const float ninf = -std::numeric_limits<float>::infinity();
+#pragma omp parallel for schedule(static)
+  for (int h = 0; h < heads; ++h) {
+    const size_t off = static_cast<size_t>(h) * head_dim;
+    CMap Q(q + off, Tq, head_dim, Stride(ldq));
+    CMap K(k + off, Tk, head_dim, Stride(ldk));
+    CMap V(v + off, Tk, head_dim, Stride(ldv));
+    MMap S(scratch->scores.row(h * Tq), Tq, Tk, Stride(Tk));
+    MMap O(out + off, Tq, head_dim, Stride(ldo));
+    // Inside the parallel region Eigen runs single-threaded (no nesting).
+    S.noalias() = (Q * K.transpose()) * scale;
+    for (int i = 0; i < Tq; ++i) {
+      float* srow = &S(i, 0);
+      if (mask.kind == AttnMask::Kind::kCausal) {
+        for (int j = mask.q_offset + i + 1; j < Tk; ++j) srow[j] = ninf;
+      } else if (mask.kind == AttnMask::Kind::kDense) {
+        const uint8_t* a = mask.allowed + static_cast<size_t>(i) * Tk;
+        for (int j = 0; j < Tk; ++j)
+          if (!a[j]) srow[j] = ninf;
+      }
+      SoftmaxRow(srow, Tk);
+    }
+    O.noalias() = S * V;
+  }
+}
+
+Status SelfAttention::Load(const weights::SafeTensors& st, const std::string& prefix, int dim, int heads,
+                           bool qkv_bias, GemmPrecision precision) {
+  if (heads <= 0 || dim % heads != 0)
+    return InvalidArgumentError(prefix + ": dim " + std::to_string(dim) + " not divisible by heads " +
+                                   std::to_string(heads));
+  dim_ = dim;
+  heads_ = heads;
+  LAMEM_RETURN_IF_ERROR(qkv_.Load(st, prefix + ".qkv", dim, 3 * dim, qkv_bias, precision));
+  LAMEM_RETURN_IF_ERROR(proj_.Load(st, prefix + ".proj", dim, dim, true, precision));
+  return Status::Ok();
+}
+
+void SelfAttention::Forward(const Mat& x, const AttnMask& mask, const Rope* rope, Mat* y) {
+  const int T = x.rows(), dh = dim_ / heads_;
+  qkv_.Forward(x, &qkv_out_);
+  float* q = qkv_out_.data();
+  float* k = q + dim_;
+  float* v = q + 2 * dim_;
+  if (rope) {
+    rope->Apply(q, T, 3 * dim_, heads_, 0);
+    rope->Apply(k, T, 3 * dim_, heads_, 0);
+  }
+  attn_out_.Resize(T, dim_);
+  Attend(q, 3 * dim_, k, 3 * dim_, v, 3 * dim_, T, T, heads_, dh, mask, attn_out_.data(), dim_, &scratch_);
+  proj_.Forward(attn_out_, y);
+}
+
+}  // namespace lamem::nn

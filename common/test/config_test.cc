@@ -1,0 +1,81 @@
+// Config schema: the committed configs parse, bad fields are named, and the
+// paper-size parameter count is computed without allocating the model.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "common/config.h"
+
+namespace lamem {
+namespace {
+
+std::string ConfigPath(const std::string& name) {
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  return std::string(src ? src : ".") + "/configs/" + name + ".json";
+}
+
+TEST(Config, CommittedConfigsParse) {
+  for (const char* n : {"tiny", "base", "paper"}) {
+    ModelConfig c;
+    Status s = LoadConfig(ConfigPath(n), &c);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    EXPECT_EQ(c.name, n);
+    // Round trip through JSON.
+    ModelConfig c2;
+    ASSERT_TRUE(ParseConfig(ConfigToJson(c), &c2).ok());
+    EXPECT_EQ(ConfigToJson(c2), ConfigToJson(c));
+  }
+  ModelConfig t;
+  ASSERT_TRUE(LoadConfig(ConfigPath("tiny"), &t).ok());
+  EXPECT_EQ(t.NumPatches(), 64);
+  EXPECT_EQ(t.VisionFeatureDim(), 256);
+  EXPECT_EQ(t.NumMemoryTokens(), 12);
+  EXPECT_EQ(t.SequenceLength(20), 20 + 12 + 64 + 4);
+}
+
+TEST(Config, BadFieldsAreNamed) {
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(ConfigPath("tiny"), &c).ok());
+  std::string good = ConfigToJson(c);
+  auto expect_bad = [&](const std::string& from, const std::string& to, const std::string& field) {
+    std::string s = good;
+    size_t p = s.find(from);
+    ASSERT_NE(p, std::string::npos) << from;
+    s.replace(p, from.size(), to);
+    ModelConfig out;
+    Status st = ParseConfig(s, &out);
+    EXPECT_FALSE(st.ok()) << to;
+    EXPECT_NE(st.message().find(field), std::string::npos) << st.message();
+  };
+  expect_bad("\"heads\": 4,\n    \"hidden\": 256", "\"heads\": 3,\n    \"hidden\": 256", "llm.hidden");
+  expect_bad("\"image_size\": 112", "\"image_size\": 113", "image_size");
+  expect_bad("\"vocab\": 1000", "\"vocab\": \"x\"", "llm.vocab");
+  expect_bad("\"inference_steps\": 10", "\"inference_steps\": 7", "inference_steps");
+  ModelConfig out;
+  EXPECT_FALSE(ParseConfig("not json", &out).ok());
+  EXPECT_FALSE(ParseConfig("{}", &out).ok());
+  EXPECT_EQ(LoadConfig("/nonexistent/config.json", &out).code(), ErrorCode::kNotFound);
+}
+
+TEST(Config, PaperParameterCount) {
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(ConfigPath("paper"), &c).ok());
+  ParameterBreakdown p = ParameterCount(c);
+  // Llama-2-7B without lm_head: 6,738,415,616 - 32000*4096.
+  EXPECT_EQ(p.llm, 6738415616LL - 32000LL * 4096);
+  // DINOv2-L/14 (~304M) + SigLIP-so400m trunk (~413M without its pooling head).
+  EXPECT_GT(p.vision, 700'000'000LL);
+  EXPECT_LT(p.vision, 730'000'000LL);
+  // "a diffusion action expert with approximately 300M parameters" (Sec. 4.1).
+  EXPECT_GT(p.action_expert, 290'000'000LL);
+  EXPECT_LT(p.action_expert, 320'000'000LL);
+  // "a 7B-parameter Prismatic VLM backbone" (vision + projector + LLM).
+  EXPECT_GT(p.vision + p.projector + p.llm, 7'300'000'000LL);
+  EXPECT_LT(p.vision + p.projector + p.llm, 7'500'000'000LL);
+  // Three 2-block memory transformers at C=4096 are ~1.2B on their own.
+  EXPECT_GT(p.memory, 1'000'000'000LL);
+  EXPECT_EQ(p.total, p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert);
+}
+
+}  // namespace
+}  // namespace lamem

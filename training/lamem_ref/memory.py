@@ -28,37 +28,51 @@ import torch.nn.functional as F
 
 
 
-class Block(nn.Module):
-    """Pre-LN transformer block: x += Attn(LN1(x)); x += MLP(LN2(x)), with a
-    boolean allow-mask, exact (erf) GELU. Provisional: to be replaced by the
-    shared block of training/lamem_ref/model.py (same math and names) once it
-    exists."""
+class Attention(nn.Module):
+    """timm-style self-attention: fused qkv Linear, output proj."""
 
-    def __init__(self, dim, heads, mlp_ratio, eps):
+    def __init__(self, dim, heads):
         super().__init__()
         self.heads = heads
-        self.norm1 = nn.LayerNorm(dim, eps=eps)
-        self.q = nn.Linear(dim, dim)
-        self.k = nn.Linear(dim, dim)
-        self.v = nn.Linear(dim, dim)
-        self.o = nn.Linear(dim, dim)
-        self.norm2 = nn.LayerNorm(dim, eps=eps)
-        hid = int(dim * mlp_ratio)
-        self.fc1 = nn.Linear(dim, hid)
-        self.fc2 = nn.Linear(hid, dim)
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.proj = nn.Linear(dim, dim)
 
     def forward(self, x, allow):
         n, c = x.shape
         d = c // self.heads
-        h = self.norm1(x)
-        q = self.q(h).reshape(n, self.heads, d).transpose(0, 1)
-        k = self.k(h).reshape(n, self.heads, d).transpose(0, 1)
-        v = self.v(h).reshape(n, self.heads, d).transpose(0, 1)
+        q, k, v = self.qkv(x).reshape(n, 3, self.heads, d).permute(1, 2, 0, 3)
         s = (q @ k.transpose(1, 2)) / math.sqrt(d)
         s = s.masked_fill(~allow, float("-inf"))
-        a = torch.softmax(s, -1) @ v
-        x = x + self.o(a.transpose(0, 1).reshape(n, c))
-        return x + self.fc2(F.gelu(self.fc1(self.norm2(x))))
+        a = torch.softmax(s, -1) @ v                       # [heads, n, d]
+        return self.proj(a.transpose(0, 1).reshape(n, c))
+
+
+class Mlp(nn.Module):
+    def __init__(self, dim, hidden):
+        super().__init__()
+        self.fc1 = nn.Linear(dim, hidden)
+        self.fc2 = nn.Linear(hidden, dim)
+
+    def forward(self, x):
+        return self.fc2(F.gelu(self.fc1(x)))
+
+
+class Block(nn.Module):
+    """Pre-LN transformer block with timm names (norm1, attn.qkv, attn.proj,
+    norm2, mlp.fc1, mlp.fc2), exact (erf) GELU and a boolean allow-mask:
+    x += Attn(LN1(x)); x += MLP(LN2(x)). The C++ side is
+    lamem::nn::TransformerBlock (common/nn/transformer_block.h)."""
+
+    def __init__(self, dim, heads, mlp_ratio, eps):
+        super().__init__()
+        self.norm1 = nn.LayerNorm(dim, eps=eps)
+        self.attn = Attention(dim, heads)
+        self.norm2 = nn.LayerNorm(dim, eps=eps)
+        self.mlp = Mlp(dim, int(dim * mlp_ratio))
+
+    def forward(self, x, allow):
+        x = x + self.attn(self.norm1(x), allow)
+        return x + self.mlp(self.norm2(x))
 
 
 @dataclass
@@ -75,7 +89,7 @@ class MemoryConfig:
     blocks: int = 2
     use_short: bool = True
     use_long: bool = True
-    ln_eps: float = 1e-5
+    ln_eps: float = 1e-6         # every LayerNorm in the memory modules
 
     @property
     def se_hidden(self):

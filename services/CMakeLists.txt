@@ -1,2 +1,3 @@
 # populated by later work
 add_subdirectory(memory)
+add_subdirectory(robot)

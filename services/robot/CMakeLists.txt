@@ -1,0 +1,7 @@
+# The robot side: a synthetic tabletop, CogACT's action ensemble and the DDS
+# robot client that drives the pipeline.
+add_library(lamem_robot STATIC scene.cc ensembler.cc robot_client.cc)
+target_link_libraries(lamem_robot PUBLIC lamem_transport ${OpenCV_LIBS})
+target_include_directories(lamem_robot PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+lamem_add_test(robot_test SOURCES test/robot_test.cc LIBS lamem_robot)

@@ -1,0 +1,93 @@
+// RobotClient: the robot side of the pipeline.
+//
+// Per episode it publishes EpisodeControl(start), then for every query t an
+// Observation(e, t) rendered from the scene, waits for ActionChunk(e, t),
+// executes it (the first k actions open-loop, or CogACT's adaptive ensemble)
+// and finally publishes EpisodeControl(end). A step with no chunk within the
+// deadline is re-sent unchanged: every stage answers a repeated (e, t) with
+// its first result, so a retry never corrupts a vault. A ServiceError for
+// (e, t) with a permanent code ends the episode and is reported.
+//
+// Thread-safe for one RunEpisode() per episode id at a time; several threads
+// may run different episodes through one client concurrently.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "common/messages.h"
+#include "common/transport/transport.h"
+#include "services/robot/ensembler.h"
+#include "services/robot/scene.h"
+
+namespace lamem::robot {
+
+struct RobotClientConfig {
+  int image_size = 112;
+  std::chrono::milliseconds step_deadline{3000};
+  int max_retries = 5;
+  bool ensemble = true;      // false: open loop, execute the first `execute_steps` actions
+  int execute_steps = 4;
+  int ensemble_chunks = 16;  // CogACT keeps one chunk per step of the horizon
+  float ensemble_alpha = 0.1f;
+};
+
+struct StepRecord {
+  int32_t step = 0;
+  double latency_ms = 0;  // Observation sent -> ActionChunk received (last try)
+  int retries = 0;
+  msg::ActionChunk chunk;
+};
+
+struct EpisodeResult {
+  int64_t episode_id = 0;
+  std::string instruction;
+  bool completed = false;  // every query answered
+  std::vector<StepRecord> steps;
+  std::vector<msg::ServiceError> errors;
+};
+
+// Per-query seed for the action expert's noise: a pure function of the
+// episode's policy seed and the step, so reruns are reproducible.
+int64_t StepSeed(int64_t policy_seed, int32_t step);
+
+class RobotClient {
+ public:
+  RobotClient(transport::Participant& participant, RobotClientConfig config);
+  ~RobotClient();
+
+  // Waits until every stage (encoder, memory, reasoner, action_expert) has a
+  // ready Heartbeat and the data endpoints matched. False on timeout.
+  bool WaitForPipeline(std::chrono::milliseconds timeout);
+  std::set<std::string> ReadyServices();
+
+  EpisodeResult RunEpisode(int64_t episode_id, uint64_t scene_seed, int64_t policy_seed, int num_queries);
+
+  // One query without a scene, for tests that drive crafted observations.
+  // Returns false when no chunk arrived after every retry.
+  bool Query(const msg::Observation& obs, StepRecord* out, std::vector<msg::ServiceError>* errors);
+  void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed, const std::string& instruction);
+
+ private:
+  using Key = std::pair<int64_t, int32_t>;
+  RobotClientConfig config_;
+  std::unique_ptr<transport::Writer<msg::Observation>> observations_;
+  std::unique_ptr<transport::Writer<msg::EpisodeControl>> control_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::map<Key, msg::ActionChunk> chunks_;
+  std::map<Key, std::vector<msg::ServiceError>> errors_;
+  std::map<int64_t, std::pair<std::string, bool>> heartbeats_;  // instance -> (service, ready)
+  std::unique_ptr<transport::Reader<msg::ActionChunk>> chunk_reader_;
+  std::unique_ptr<transport::Reader<msg::ServiceError>> error_reader_;
+  std::unique_ptr<transport::Reader<msg::Heartbeat>> heartbeat_reader_;
+};
+
+}  // namespace lamem::robot

@@ -14,3 +14,13 @@ target_include_directories(lamem_memory PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_memory PUBLIC lamem_common lamem_nn)
 
 lamem_add_test(memory_vault_test SOURCES test/vault_test.cc LIBS lamem_memory)
+lamem_add_test(memory_parity_test SOURCES test/parity_test.cc LIBS lamem_memory nlohmann_json::nlohmann_json)
+
+# Regenerates the fixtures with the PyTorch reference and compares them with
+# the committed ones (skipped, code 77, where /usr/bin/python3 lacks torch).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME memory_fixtures_check
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/training/make_memory_fixtures.py
+                   --check ${PROJECT_SOURCE_DIR}/tests/fixtures/memory)
+  set_tests_properties(memory_fixtures_check PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+endif()

@@ -157,6 +157,10 @@ class Vault:
         self.units = []
         self.next_id = 0
         self.merges = 0
+        # Smallest gap between the best and second-best adjacent cosine over
+        # all merges: fixture generation requires it to be clear of fp32 noise
+        # so that C++ and PyTorch pick the same pair.
+        self.min_merge_margin = float("inf")
 
     def last_step(self):
         return self.units[-1]["last"] if self.units else -1
@@ -170,6 +174,9 @@ class Vault:
             cos = [cosine(self.units[i]["key"], self.units[i + 1]["key"])
                    for i in range(len(self.units) - 1)]
             best = max(range(len(cos)), key=lambda i: (cos[i], -i))  # earliest on ties
+            if len(cos) > 1:
+                rest = max(c for i, c in enumerate(cos) if i != best)
+                self.min_merge_margin = min(self.min_merge_margin, cos[best] - rest)
             a, b = self.units[best], self.units[best + 1]
             merged = dict(id=self.next_id, first=a["first"], last=b["last"],
                           count=a["count"] + b["count"],
@@ -186,11 +193,13 @@ class Vault:
 
 def top_k(q, vault, k):
     """eq. 7: indices of the top-k units by cosine(q, key), returned in
-    temporal order, with their scores. Ties -> lower index."""
+    temporal order, with their scores, and the gap between the k-th and the
+    (k+1)-th score (inf when all units are kept). Ties -> lower index."""
     scores = [cosine(q, u["key"]) for u in vault.units]
-    ranked = sorted(range(len(scores)), key=lambda i: (-scores[i], i))[:k]
-    chosen = sorted(ranked)
-    return chosen, [scores[i] for i in chosen]
+    order = sorted(range(len(scores)), key=lambda i: (-scores[i], i))
+    margin = scores[order[k - 1]] - scores[order[k]] if len(order) > k else float("inf")
+    chosen = sorted(order[:k])
+    return chosen, [scores[i] for i in chosen], margin
 
 
 class Seeker(nn.Module):
@@ -284,11 +293,11 @@ class MemoryModule:
             if not use:
                 outs.append(empty)
                 continue
-            idx, scores = top_k(q, vault, cfg.top_k)
+            idx, scores, margin = top_k(q, vault, cfg.top_k)
             z = (torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty)
             outs.append(getattr(self.w.condenser, former)(q_t, z))
             trace[name] = dict(ids=[vault.units[i]["id"] for i in idx], scores=scores,
-                               size=len(vault.units))
+                               size=len(vault.units), margin=margin)
         return outs[0], outs[1], trace
 
     @torch.no_grad()

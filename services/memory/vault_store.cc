@@ -1,0 +1,331 @@
+#include "services/memory/vault_store.h"
+
+#include <cstring>
+
+#include "services/memory/vault_store.pb.h"
+
+namespace lamem::memory {
+namespace {
+
+constexpr const char* kFormat = "lamem-vault-store";
+constexpr const char* kVersion = "1";
+
+std::string FloatBytes(const std::vector<float>& v) {
+  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+}
+bool BytesToFloats(const std::string& b, size_t n, std::vector<float>* out) {
+  if (b.size() != n * sizeof(float)) return false;
+  out->resize(n);
+  std::memcpy(out->data(), b.data(), b.size());
+  return true;
+}
+
+// RAII prepared statement.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql) { rc_ = sqlite3_prepare_v2(db, sql, -1, &s_, nullptr); }
+  ~Stmt() { sqlite3_finalize(s_); }
+  int rc() const { return rc_; }
+  sqlite3_stmt* get() { return s_; }
+  void Int64(int i, int64_t v) { sqlite3_bind_int64(s_, i, v); }
+  void Blob(int i, const std::string& b) { sqlite3_bind_blob(s_, i, b.data(), static_cast<int>(b.size()), SQLITE_TRANSIENT); }
+  std::string ColumnBlob(int i) {
+    const void* p = sqlite3_column_blob(s_, i);
+    return std::string(static_cast<const char*>(p ? p : ""), static_cast<size_t>(sqlite3_column_bytes(s_, i)));
+  }
+
+ private:
+  sqlite3_stmt* s_ = nullptr;
+  int rc_;
+};
+
+void ToHeader(const VaultSnapshot& s, store::VaultHeader* h) {
+  h->set_capacity(s.capacity);
+  h->set_rows(s.rows);
+  h->set_dim(s.dim);
+  h->set_next_unit_id(s.next_unit_id);
+  h->set_appended(s.appended);
+  h->set_merges(s.merges);
+  for (const auto& u : s.units) h->add_unit_ids(u.unit_id);
+}
+
+void ToTensorRecord(const Tensor& t, store::TensorRecord* r) {
+  r->set_dtype(static_cast<uint32_t>(t.dtype));
+  for (uint32_t d : t.shape) r->add_shape(d);
+  r->set_data(std::string(reinterpret_cast<const char*>(t.data.data()), t.data.size()));
+}
+Tensor FromTensorRecord(const store::TensorRecord& r) {
+  Tensor t;
+  t.dtype = static_cast<DType>(r.dtype());
+  t.shape.assign(r.shape().begin(), r.shape().end());
+  t.data.assign(r.data().begin(), r.data().end());
+  return t;
+}
+
+}  // namespace
+
+Status VaultStore::Check(int rc, const char* what) {
+  if (rc == SQLITE_OK || rc == SQLITE_DONE || rc == SQLITE_ROW) return Status::Ok();
+  ErrorCode code = (rc == SQLITE_CORRUPT || rc == SQLITE_NOTADB) ? ErrorCode::kCorruptData : ErrorCode::kInternal;
+  return {code, std::string("vault store: ") + what + ": " + sqlite3_errmsg(db_)};
+}
+
+Status VaultStore::Exec(const char* sql) {
+  char* err = nullptr;
+  int rc = sqlite3_exec(db_, sql, nullptr, nullptr, &err);
+  std::string msg = err ? err : "";
+  sqlite3_free(err);
+  if (rc == SQLITE_OK) return Status::Ok();
+  ErrorCode code = (rc == SQLITE_CORRUPT || rc == SQLITE_NOTADB) ? ErrorCode::kCorruptData : ErrorCode::kInternal;
+  return {code, "vault store: " + msg + " (in: " + std::string(sql).substr(0, 60) + ")"};
+}
+
+Status VaultStore::Open(const std::string& path, bool full_sync, std::unique_ptr<VaultStore>* out) {
+  sqlite3* db = nullptr;
+  int rc = sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+  if (rc != SQLITE_OK) {
+    std::string m = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
+    return {ErrorCode::kUnavailable, "vault store: cannot open " + path + ": " + m};
+  }
+  std::unique_ptr<VaultStore> s(new VaultStore(db));
+  sqlite3_busy_timeout(db, 2000);
+  // Reading the schema is the first access: a foreign or corrupt file fails here.
+  LAMEM_RETURN_IF_ERROR(s->Exec("PRAGMA journal_mode=WAL"));
+  LAMEM_RETURN_IF_ERROR(s->Exec(full_sync ? "PRAGMA synchronous=FULL" : "PRAGMA synchronous=NORMAL"));
+  {
+    Stmt q(db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name NOT IN "
+               "('meta','episodes','units','replies')");
+    LAMEM_RETURN_IF_ERROR(s->Check(q.rc(), "schema"));
+    if (sqlite3_step(q.get()) == SQLITE_ROW && sqlite3_column_int(q.get(), 0) > 0) {
+      return {ErrorCode::kCorruptData, "vault store: " + path + " is not a lamem vault store (foreign tables)"};
+    }
+  }
+  LAMEM_RETURN_IF_ERROR(s->Exec(
+      "CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+      "CREATE TABLE IF NOT EXISTS episodes(episode_id INTEGER PRIMARY KEY, record BLOB NOT NULL);"
+      "CREATE TABLE IF NOT EXISTS units(episode_id INTEGER NOT NULL, vault INTEGER NOT NULL, unit_id INTEGER NOT NULL,"
+      " record BLOB NOT NULL, PRIMARY KEY(episode_id, vault, unit_id));"
+      "CREATE TABLE IF NOT EXISTS replies(episode_id INTEGER PRIMARY KEY, step INTEGER NOT NULL, record BLOB NOT NULL);"));
+  {
+    Stmt q(db, "SELECT key, value FROM meta");
+    LAMEM_RETURN_IF_ERROR(s->Check(q.rc(), "meta"));
+    std::map<std::string, std::string> meta;
+    while (sqlite3_step(q.get()) == SQLITE_ROW) {
+      meta[reinterpret_cast<const char*>(sqlite3_column_text(q.get(), 0))] =
+          reinterpret_cast<const char*>(sqlite3_column_text(q.get(), 1));
+    }
+    if (meta.empty()) {
+      LAMEM_RETURN_IF_ERROR(s->Exec("INSERT INTO meta VALUES('format','lamem-vault-store'),('version','1')"));
+    } else if (meta["format"] != kFormat || meta["version"] != kVersion) {
+      return {ErrorCode::kCorruptData, "vault store: " + path + " has format '" + meta["format"] + "' version '" +
+                                           meta["version"] + "', expected " + kFormat + " " + kVersion};
+    }
+  }
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+VaultStore::~VaultStore() { sqlite3_close(db_); }
+
+Status VaultStore::SaveEpisode(const StoredEpisode& e) {
+  store::EpisodeRecord rec;
+  rec.set_episode_id(e.episode_id);
+  rec.set_open(e.open);
+  rec.set_last_written_step(e.last_written_step);
+  rec.set_seed(e.seed);
+  rec.set_instruction(e.instruction);
+  ToHeader(e.short_vault, rec.mutable_short_vault());
+  ToHeader(e.long_vault, rec.mutable_long_vault());
+
+  LAMEM_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  auto fail = [&](Status s) {
+    Exec("ROLLBACK");
+    stored_ids_.clear();  // unknown on-disk state: next save re-derives it
+    return s;
+  };
+  for (int v = 0; v < 2; ++v) {
+    const VaultSnapshot& snap = v == 0 ? e.short_vault : e.long_vault;
+    auto key = std::make_pair(e.episode_id, v);
+    auto it = stored_ids_.find(key);
+    if (it == stored_ids_.end()) {
+      // First save since open: read what is on disk.
+      std::set<int32_t> ids;
+      Stmt q(db_, "SELECT unit_id FROM units WHERE episode_id=? AND vault=?");
+      q.Int64(1, e.episode_id);
+      q.Int64(2, v);
+      while (sqlite3_step(q.get()) == SQLITE_ROW) ids.insert(sqlite3_column_int(q.get(), 0));
+      it = stored_ids_.emplace(key, std::move(ids)).first;
+    }
+    std::set<int32_t> now;
+    for (const auto& u : snap.units) now.insert(u.unit_id);
+    for (int32_t id : it->second) {
+      if (now.count(id)) continue;
+      Stmt d(db_, "DELETE FROM units WHERE episode_id=? AND vault=? AND unit_id=?");
+      d.Int64(1, e.episode_id);
+      d.Int64(2, v);
+      d.Int64(3, id);
+      if (Status s = Check(sqlite3_step(d.get()), "delete unit"); !s.ok()) return fail(s);
+    }
+    for (const auto& u : snap.units) {
+      if (it->second.count(u.unit_id)) continue;  // ids name exact content: never rewritten
+      store::UnitRecord ur;
+      ur.set_unit_id(u.unit_id);
+      ur.set_first_step(u.first_step);
+      ur.set_last_step(u.last_step);
+      ur.set_merged_count(u.merged_count);
+      ur.set_key(FloatBytes(u.key));
+      ur.set_value(FloatBytes(u.value));
+      Stmt ins(db_, "INSERT OR REPLACE INTO units VALUES(?,?,?,?)");
+      ins.Int64(1, e.episode_id);
+      ins.Int64(2, v);
+      ins.Int64(3, u.unit_id);
+      ins.Blob(4, ur.SerializeAsString());
+      if (Status s = Check(sqlite3_step(ins.get()), "insert unit"); !s.ok()) return fail(s);
+    }
+    it->second = std::move(now);
+  }
+  Stmt up(db_, "INSERT OR REPLACE INTO episodes VALUES(?,?)");
+  up.Int64(1, e.episode_id);
+  up.Blob(2, rec.SerializeAsString());
+  if (Status s = Check(sqlite3_step(up.get()), "save episode"); !s.ok()) return fail(s);
+  if (Status s = Exec("COMMIT"); !s.ok()) return fail(s);
+  return Status::Ok();
+}
+
+Status VaultStore::LoadEpisode(int64_t episode_id, StoredEpisode* out) {
+  Stmt q(db_, "SELECT record FROM episodes WHERE episode_id=?");
+  LAMEM_RETURN_IF_ERROR(Check(q.rc(), "load episode"));
+  q.Int64(1, episode_id);
+  if (sqlite3_step(q.get()) != SQLITE_ROW) {
+    return {ErrorCode::kUnknownEpisode, "vault store: no episode " + std::to_string(episode_id)};
+  }
+  store::EpisodeRecord rec;
+  if (!rec.ParseFromString(q.ColumnBlob(0)) || rec.episode_id() != episode_id) {
+    return {ErrorCode::kCorruptData, "vault store: episode " + std::to_string(episode_id) + ": record does not decode"};
+  }
+  out->episode_id = episode_id;
+  out->open = rec.open();
+  out->last_written_step = rec.last_written_step();
+  out->seed = rec.seed();
+  out->instruction = rec.instruction();
+  for (int v = 0; v < 2; ++v) {
+    const store::VaultHeader& h = v == 0 ? rec.short_vault() : rec.long_vault();
+    VaultSnapshot& snap = v == 0 ? out->short_vault : out->long_vault;
+    snap = VaultSnapshot{};
+    snap.capacity = h.capacity();
+    snap.rows = h.rows();
+    snap.dim = h.dim();
+    snap.next_unit_id = h.next_unit_id();
+    snap.appended = h.appended();
+    snap.merges = h.merges();
+    for (int32_t id : h.unit_ids()) {
+      Stmt u(db_, "SELECT record FROM units WHERE episode_id=? AND vault=? AND unit_id=?");
+      u.Int64(1, episode_id);
+      u.Int64(2, v);
+      u.Int64(3, id);
+      const std::string where =
+          "vault store: episode " + std::to_string(episode_id) + (v ? " long" : " short") + " unit " + std::to_string(id);
+      if (sqlite3_step(u.get()) != SQLITE_ROW) return {ErrorCode::kCorruptData, where + ": missing"};
+      store::UnitRecord ur;
+      VaultUnit unit;
+      if (!ur.ParseFromString(u.ColumnBlob(0)) || ur.unit_id() != id ||
+          !BytesToFloats(ur.key(), snap.dim, &unit.key) ||
+          !BytesToFloats(ur.value(), size_t{snap.rows} * snap.dim, &unit.value)) {
+        return {ErrorCode::kCorruptData, where + ": record does not decode or has the wrong size"};
+      }
+      unit.unit_id = id;
+      unit.first_step = ur.first_step();
+      unit.last_step = ur.last_step();
+      unit.merged_count = ur.merged_count();
+      snap.units.push_back(std::move(unit));
+    }
+    stored_ids_[{episode_id, v}] = std::set<int32_t>(h.unit_ids().begin(), h.unit_ids().end());
+  }
+  return Status::Ok();
+}
+
+Status VaultStore::ListEpisodes(std::vector<int64_t>* ids) {
+  ids->clear();
+  Stmt q(db_, "SELECT episode_id FROM episodes ORDER BY episode_id");
+  LAMEM_RETURN_IF_ERROR(Check(q.rc(), "list episodes"));
+  while (sqlite3_step(q.get()) == SQLITE_ROW) ids->push_back(sqlite3_column_int64(q.get(), 0));
+  return Status::Ok();
+}
+
+Status VaultStore::LoadAll(std::vector<StoredEpisode>* out) {
+  std::vector<int64_t> ids;
+  LAMEM_RETURN_IF_ERROR(ListEpisodes(&ids));
+  out->clear();
+  for (int64_t id : ids) {
+    StoredEpisode e;
+    LAMEM_RETURN_IF_ERROR(LoadEpisode(id, &e));
+    out->push_back(std::move(e));
+  }
+  return Status::Ok();
+}
+
+Status VaultStore::EraseEpisode(int64_t episode_id) {
+  LAMEM_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  for (const char* sql : {"DELETE FROM units WHERE episode_id=?", "DELETE FROM episodes WHERE episode_id=?",
+                          "DELETE FROM replies WHERE episode_id=?"}) {
+    Stmt d(db_, sql);
+    d.Int64(1, episode_id);
+    if (Status s = Check(sqlite3_step(d.get()), "erase episode"); !s.ok()) {
+      Exec("ROLLBACK");
+      return s;
+    }
+  }
+  stored_ids_.erase({episode_id, 0});
+  stored_ids_.erase({episode_id, 1});
+  return Exec("COMMIT");
+}
+
+Status VaultStore::SaveReply(const msg::MemoryTokens& m) {
+  store::ReplyRecord r;
+  r.set_episode_id(m.episode_id);
+  r.set_step(m.step);
+  r.set_stamp_ns(m.stamp_ns);
+  ToTensorRecord(m.memory_short, r.mutable_memory_short());
+  ToTensorRecord(m.memory_long, r.mutable_memory_long());
+  for (int32_t id : m.trace.short_unit_ids) r.add_short_unit_ids(id);
+  for (float s : m.trace.short_scores) r.add_short_scores(s);
+  for (int32_t id : m.trace.long_unit_ids) r.add_long_unit_ids(id);
+  for (float s : m.trace.long_scores) r.add_long_scores(s);
+  r.set_short_vault_size(m.trace.short_vault_size);
+  r.set_long_vault_size(m.trace.long_vault_size);
+  Stmt ins(db_, "INSERT OR REPLACE INTO replies VALUES(?,?,?)");
+  LAMEM_RETURN_IF_ERROR(Check(ins.rc(), "save reply"));
+  ins.Int64(1, m.episode_id);
+  ins.Int64(2, m.step);
+  ins.Blob(3, r.SerializeAsString());
+  return Check(sqlite3_step(ins.get()), "save reply");
+}
+
+Status VaultStore::LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens* out, bool* found) {
+  *found = false;
+  Stmt q(db_, "SELECT record FROM replies WHERE episode_id=? AND step=?");
+  LAMEM_RETURN_IF_ERROR(Check(q.rc(), "load reply"));
+  q.Int64(1, episode_id);
+  q.Int64(2, step);
+  if (sqlite3_step(q.get()) != SQLITE_ROW) return Status::Ok();
+  store::ReplyRecord r;
+  if (!r.ParseFromString(q.ColumnBlob(0))) {
+    return {ErrorCode::kCorruptData, "vault store: reply of episode " + std::to_string(episode_id) + " does not decode"};
+  }
+  out->episode_id = r.episode_id();
+  out->step = r.step();
+  out->stamp_ns = r.stamp_ns();
+  out->memory_short = FromTensorRecord(r.memory_short());
+  out->memory_long = FromTensorRecord(r.memory_long());
+  out->trace.short_unit_ids.assign(r.short_unit_ids().begin(), r.short_unit_ids().end());
+  out->trace.short_scores.assign(r.short_scores().begin(), r.short_scores().end());
+  out->trace.long_unit_ids.assign(r.long_unit_ids().begin(), r.long_unit_ids().end());
+  out->trace.long_scores.assign(r.long_scores().begin(), r.long_scores().end());
+  out->trace.short_vault_size = r.short_vault_size();
+  out->trace.long_vault_size = r.long_vault_size();
+  *found = true;
+  return Status::Ok();
+}
+
+}  // namespace lamem::memory

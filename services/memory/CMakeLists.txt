@@ -14,6 +14,7 @@ target_include_directories(lamem_memory PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_memory PUBLIC lamem_common lamem_nn)
 
 lamem_add_test(memory_vault_test SOURCES test/vault_test.cc LIBS lamem_memory)
+lamem_add_test(memory_seeker_test SOURCES test/seeker_test.cc LIBS lamem_memory nlohmann_json::nlohmann_json)
 lamem_add_test(memory_parity_test SOURCES test/parity_test.cc LIBS lamem_memory nlohmann_json::nlohmann_json)
 
 # Regenerates the fixtures with the PyTorch reference and compares them with
@@ -24,3 +25,10 @@ if(EXISTS /usr/bin/python3)
                    --check ${PROJECT_SOURCE_DIR}/tests/fixtures/memory)
   set_tests_properties(memory_fixtures_check PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
+
+# lamem_vault_store: the memory service's durable vaults (SQLite WAL + protobuf).
+protobuf_generate_cpp(VAULT_STORE_PB_SRCS VAULT_STORE_PB_HDRS vault_store.proto)
+add_library(lamem_vault_store STATIC vault_store.cc ${VAULT_STORE_PB_SRCS})
+target_include_directories(lamem_vault_store PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(lamem_vault_store PUBLIC lamem_memory protobuf::libprotobuf SQLite::SQLite3)
+lamem_add_test(memory_vault_store_test SOURCES test/vault_store_test.cc LIBS lamem_vault_store)

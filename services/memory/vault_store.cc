@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-#include "services/memory/vault_store.pb.h"
+#include "vault_store.pb.h"  // generated into the build tree
 
 namespace lamem::memory {
 namespace {

@@ -39,5 +39,6 @@ lamem_add_test(safetensors_test SOURCES weights/test/safetensors_test.cc LIBS la
 lamem_add_test(config_test SOURCES test/config_test.cc LIBS lamem_nn)
 
 # lamem_service: what every service process shares (runtime, queue, step cache).
-add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc)
-target_link_libraries(lamem_service PUBLIC lamem_transport)
+add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc service/tensor_mat.cc
+  service/checkpoint.cc)
+target_link_libraries(lamem_service PUBLIC lamem_transport lamem_nn)

@@ -15,6 +15,7 @@ target_link_libraries(lamem_memory PUBLIC lamem_common lamem_nn)
 
 lamem_add_test(memory_vault_test SOURCES test/vault_test.cc LIBS lamem_memory)
 lamem_add_test(memory_seeker_test SOURCES test/seeker_test.cc LIBS lamem_memory nlohmann_json::nlohmann_json)
+lamem_add_test(memory_module_test SOURCES test/memory_module_test.cc LIBS lamem_memory nlohmann_json::nlohmann_json)
 lamem_add_test(memory_parity_test SOURCES test/parity_test.cc LIBS lamem_memory nlohmann_json::nlohmann_json)
 
 # Regenerates the fixtures with the PyTorch reference and compares them with
@@ -32,3 +33,7 @@ add_library(lamem_vault_store STATIC vault_store.cc ${VAULT_STORE_PB_SRCS})
 target_include_directories(lamem_vault_store PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(lamem_vault_store PUBLIC lamem_memory protobuf::libprotobuf SQLite::SQLite3)
 lamem_add_test(memory_vault_store_test SOURCES test/vault_store_test.cc LIBS lamem_vault_store)
+
+# lamem_memory_service: the memory stage's logic (ordering, persistence, shards).
+add_library(lamem_memory_service STATIC memory_service.cc)
+target_link_libraries(lamem_memory_service PUBLIC lamem_vault_store lamem_service)

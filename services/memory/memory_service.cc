@@ -1,0 +1,363 @@
+#include "services/memory/memory_service.h"
+
+#include <set>
+
+#include "common/log.h"
+#include "common/service/tensor_mat.h"
+#include "common/validate.h"
+
+namespace lamem::memory {
+namespace {
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+TensorSpec Rows(int64_t rows, int64_t cols) {
+  TensorSpec s;
+  s.dims = {rows, cols};
+  return s;
+}
+
+}  // namespace
+
+int ShardOf(int64_t episode_id, int num_shards) {
+  if (num_shards <= 1) return 0;
+  uint64_t x = static_cast<uint64_t>(episode_id);  // splitmix64 finaliser: well mixed, fixed forever
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  x ^= x >> 31;
+  return static_cast<int>(x % static_cast<uint64_t>(num_shards));
+}
+
+MemoryService::MemoryService(const ModelConfig& c, std::unique_ptr<MemoryModel> model,
+                             std::unique_ptr<VaultStore> store, MemoryServiceOptions o, MemoryOutbox* outbox)
+    : config_(c), model_(std::move(model)), store_(std::move(store)), options_(o), outbox_(outbox) {
+  dims_ = model_->dims();
+}
+
+Status MemoryService::Create(const ModelConfig& config, std::unique_ptr<MemoryModel> model,
+                             std::unique_ptr<VaultStore> store, MemoryServiceOptions options, MemoryOutbox* outbox,
+                             std::unique_ptr<MemoryService>* out) {
+  if (options.num_shards < 1 || options.shard < 0 || options.shard >= options.num_shards) {
+    return {ErrorCode::kInvalidArgument, "shard " + std::to_string(options.shard) + "/" +
+                                             std::to_string(options.num_shards) + " is not a valid shard"};
+  }
+  std::unique_ptr<MemoryService> s(
+      new MemoryService(config, std::move(model), std::move(store), options, outbox));
+  std::vector<StoredEpisode> stored;
+  LAMEM_RETURN_IF_ERROR(s->store_->LoadAll(&stored));
+  for (auto& e : stored) {
+    if (!s->Owns(e.episode_id)) continue;
+    if (!e.open) {
+      s->closed_.insert(e.episode_id);
+      continue;
+    }
+    Episode ep;
+    ep.module = std::make_unique<MemoryModule>(s->model_.get());
+    ep.seed = e.seed;
+    ep.instruction = e.instruction;
+    Status st = ep.module->Import(e.short_vault, e.long_vault, e.last_written_step);
+    if (!st.ok()) return nn::WithContext(st, "reloading episode " + std::to_string(e.episode_id));
+    log::Event(spdlog::level::info, e.episode_id, e.last_written_step, "episode_reloaded", "short={} long={}",
+               ep.module->short_vault().size(), ep.module->long_vault().size());
+    s->episodes_.emplace(e.episode_id, std::move(ep));
+  }
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+MemoryService::Episode* MemoryService::Find(int64_t id) {
+  auto it = episodes_.find(id);
+  return it == episodes_.end() ? nullptr : &it->second;
+}
+
+Status MemoryService::Persist(int64_t id, const Episode& ep, bool open) {
+  StoredEpisode s;
+  s.episode_id = id;
+  s.open = open;
+  s.last_written_step = ep.module->last_written_step();
+  s.seed = ep.seed;
+  s.instruction = ep.instruction;
+  s.short_vault = ep.module->short_vault().Export();
+  s.long_vault = ep.module->long_vault().Export();
+  return store_->SaveEpisode(s);
+}
+
+void MemoryService::PublishState(int64_t id, const Episode& ep, bool open) {
+  msg::VaultState v;
+  v.episode_id = id;
+  v.last_step = ep.module->last_written_step();
+  v.stamp_ns = NowNs();
+  ep.module->FillVaultState(&v);
+  v.open = open;
+  outbox_->PublishVaultState(v);
+}
+
+Status MemoryService::OpenEpisode(int64_t id, int64_t seed, const std::string& instruction) {
+  Episode ep;
+  ep.module = std::make_unique<MemoryModule>(model_.get());
+  ep.seed = seed;
+  ep.instruction = instruction;
+  LAMEM_RETURN_IF_ERROR(Persist(id, ep, true));
+  auto& ref = episodes_.emplace(id, std::move(ep)).first->second;
+  PublishState(id, ref, true);
+  return Status::Ok();
+}
+
+void MemoryService::OnControl(const msg::EpisodeControl& c) {
+  if (!Owns(c.episode_id)) return;
+  if (Status s = ValidateEpisodeStep(c.episode_id, 0); !s.ok()) {
+    outbox_->ReportError(c.episode_id, -1, s);
+    return;
+  }
+  const auto cmd = static_cast<msg::EpisodeCommand>(c.command);
+  Episode* ep = Find(c.episode_id);
+  switch (cmd) {
+    case msg::EpisodeCommand::kStart: {
+      // A start for a known episode is a replay (transient-local control, or
+      // a restart of this service): never reset it. Use kReset for that.
+      if (ep || closed_.count(c.episode_id)) return;
+      if (Status s = OpenEpisode(c.episode_id, c.seed, c.instruction); !s.ok()) {
+        outbox_->ReportError(c.episode_id, -1, s);
+        return;
+      }
+      log::Event(spdlog::level::info, c.episode_id, 0, "episode_start", "instruction=\"{}\"", c.instruction);
+      // Observations that arrived before their start are served now.
+      auto pending = unstarted_.find(c.episode_id);
+      if (pending != unstarted_.end()) {
+        auto parked = std::move(pending->second);
+        unstarted_.erase(pending);
+        for (auto& [step, item] : parked) OnEncoded(std::move(item.first), item.second);
+      }
+      return;
+    }
+    case msg::EpisodeCommand::kReset: {
+      if (!ep) {
+        outbox_->ReportError(c.episode_id, -1, {ErrorCode::kUnknownEpisode, "reset of an episode never started"});
+        return;
+      }
+      ep->module->Reset();
+      ep->last_reply.reset();
+      ep->x_by_step.clear();
+      ep->parked_reads.clear();
+      ep->parked_writes.clear();
+      if (Status s = Persist(c.episode_id, *ep, true); !s.ok()) outbox_->ReportError(c.episode_id, -1, s);
+      PublishState(c.episode_id, *ep, true);
+      log::Event(spdlog::level::info, c.episode_id, 0, "episode_reset", "");
+      return;
+    }
+    case msg::EpisodeCommand::kEnd: {
+      if (!ep) return;  // already ended (a replay) or never ours
+      if (Status s = Persist(c.episode_id, *ep, false); !s.ok()) outbox_->ReportError(c.episode_id, -1, s);
+      PublishState(c.episode_id, *ep, false);
+      log::Event(spdlog::level::info, c.episode_id, ep->module->last_written_step(), "episode_end", "short={} long={}",
+                 ep->module->short_vault().size(), ep->module->long_vault().size());
+      episodes_.erase(c.episode_id);
+      closed_.insert(c.episode_id);
+      return;
+    }
+  }
+  outbox_->ReportError(c.episode_id, -1,
+                       {ErrorCode::kInvalidArgument, "command: unknown code " + std::to_string(c.command)});
+}
+
+Status MemoryService::Validate(const msg::EncodedObservation& e) const {
+  LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(e.episode_id, e.step));
+  LAMEM_RETURN_IF_ERROR(ValidateTensor(e.visual_tokens, Rows(dims_.n_image_tokens, dims_.hidden), "visual_tokens"));
+  TensorSpec instr = Rows(TensorSpec::kAnyDim, dims_.hidden);
+  if (dims_.max_instruction_tokens > 0) instr.max_dim = static_cast<uint32_t>(dims_.max_instruction_tokens + 1);
+  LAMEM_RETURN_IF_ERROR(ValidateTensor(e.instruction_tokens, instr, "instruction_tokens"));
+  if (e.instruction_tokens.shape[0] == 0) return {ErrorCode::kInvalidArgument, "instruction_tokens: no tokens"};
+  return Status::Ok();
+}
+
+Status MemoryService::ValidateTokens(const msg::ActionTokens& a) const {
+  LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(a.episode_id, a.step));
+  return ValidateTensor(a.action_tokens, Rows(dims_.n_action_tokens, dims_.hidden), "action_tokens");
+}
+
+void MemoryService::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now) {
+  if (!Owns(e.episode_id)) return;
+  if (Status s = Validate(e); !s.ok()) {
+    outbox_->ReportError(e.episode_id, e.step, s);
+    return;
+  }
+  Episode* ep = Find(e.episode_id);
+  if (!ep) {
+    if (closed_.count(e.episode_id)) {
+      outbox_->ReportError(e.episode_id, e.step, {ErrorCode::kUnknownEpisode, "episode has ended"});
+      return;
+    }
+    auto& slot = unstarted_[e.episode_id];
+    if (slot.size() < 4) slot.emplace(e.step, std::make_pair(std::move(e), now + options_.order_timeout));
+    return;
+  }
+  Serve(*ep, std::move(e), now);
+}
+
+void MemoryService::Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_point now) {
+  const int32_t last = ep.module->last_written_step();
+  const int64_t id = e.episode_id;
+  const int32_t t = e.step;
+  if (t <= last || ep.x_by_step.count(t)) {
+    // A retry of a served step: answer exactly as the first time.
+    if (ep.last_reply && ep.last_reply->step == t) {
+      outbox_->PublishTokens(*ep.last_reply);
+      return;
+    }
+    msg::MemoryTokens replay;
+    bool found = false;
+    Status s = store_->LoadReply(id, t, &replay, &found);
+    if (s.ok() && found) {
+      ep.last_reply = replay;
+      outbox_->PublishTokens(replay);
+      return;
+    }
+    outbox_->ReportError(id, t, s.ok() ? Status(ErrorCode::kDuplicate, "step " + std::to_string(t) +
+                                                                            " was already written to the vaults and "
+                                                                            "its reply is no longer kept")
+                                       : s);
+    return;
+  }
+  if (t > last + 1) {
+    // Step t-1's writes are not applied yet: wait for them (bounded).
+    if (ep.parked_reads.size() >= 8) {
+      outbox_->ReportError(id, t, {ErrorCode::kOutOfOrder, "too many steps waiting for earlier vault writes"});
+      return;
+    }
+    ep.parked_reads.emplace(t, std::make_pair(std::move(e), now + options_.order_timeout));
+    return;
+  }
+  // t == last + 1: read the vaults holding steps < t (eq. 6-8).
+  service::TensorToMat(e.visual_tokens, &x_);
+  service::TensorToMat(e.instruction_tokens, &instr_);
+  if (Status s = ep.module->Read(t, x_, instr_, &readout_); !s.ok()) {
+    outbox_->ReportError(id, t, s);
+    return;
+  }
+  msg::MemoryTokens m;
+  m.episode_id = id;
+  m.step = t;
+  m.stamp_ns = NowNs();
+  m.memory_short = service::MatToTensor(readout_.m_short);
+  m.memory_long = service::MatToTensor(readout_.m_long);
+  m.trace = readout_.trace;
+  if (Status s = store_->SaveReply(m); !s.ok()) {
+    outbox_->ReportError(id, t, s);
+    return;
+  }
+  ep.x_by_step[t] = x_;
+  ep.last_reply = m;
+  ++handled_;
+  outbox_->PublishTokens(m);
+  log::Event(spdlog::level::debug, id, t, "memory_read", "short={} long={}", m.trace.short_vault_size,
+             m.trace.long_vault_size);
+  Drain(ep, now);  // the write for t may already be waiting
+}
+
+void MemoryService::OnActionTokens(msg::ActionTokens&& a, Clock::time_point now) {
+  if (!Owns(a.episode_id)) return;
+  if (Status s = ValidateTokens(a); !s.ok()) {
+    outbox_->ReportError(a.episode_id, a.step, s);
+    return;
+  }
+  Episode* ep = Find(a.episode_id);
+  if (!ep) {
+    outbox_->ReportError(a.episode_id, a.step,
+                         {ErrorCode::kUnknownEpisode, closed_.count(a.episode_id) ? "episode has ended"
+                                                                                  : "episode never started"});
+    return;
+  }
+  if (a.step <= ep->module->last_written_step()) return;  // a repeat: the write is already applied
+  if (ep->parked_writes.size() >= 8) {
+    outbox_->ReportError(a.episode_id, a.step, {ErrorCode::kOutOfOrder, "too many vault writes waiting"});
+    return;
+  }
+  const int32_t t = a.step;
+  ep->parked_writes.emplace(t, std::make_pair(std::move(a), now + options_.order_timeout));
+  Drain(*ep, now);
+}
+
+void MemoryService::ApplyWrite(Episode& ep, msg::ActionTokens&& a, Clock::time_point now) {
+  const int64_t id = a.episode_id;
+  const int32_t t = a.step;
+  service::TensorToMat(a.action_tokens, &z_);
+  if (Status s = ep.module->Write(t, ep.x_by_step.at(t), z_); !s.ok()) {
+    outbox_->ReportError(id, t, s);
+    return;
+  }
+  ep.x_by_step.erase(ep.x_by_step.begin(), ep.x_by_step.upper_bound(t));
+  // Durable before anything that depends on it goes out.
+  if (Status s = Persist(id, ep, true); !s.ok()) {
+    outbox_->ReportError(id, t, s);
+    return;
+  }
+  PublishState(id, ep, true);
+  log::Event(spdlog::level::debug, id, t, "vault_write", "short={} long={}", ep.module->short_vault().size(),
+             ep.module->long_vault().size());
+}
+
+void MemoryService::Drain(Episode& ep, Clock::time_point now) {
+  for (bool progress = true; progress;) {
+    progress = false;
+    const int32_t next = ep.module->last_written_step() + 1;
+    auto w = ep.parked_writes.find(next);
+    if (w != ep.parked_writes.end() && ep.x_by_step.count(next)) {
+      msg::ActionTokens a = std::move(w->second.first);
+      ep.parked_writes.erase(w);
+      ApplyWrite(ep, std::move(a), now);
+      progress = true;
+      continue;
+    }
+    auto r = ep.parked_reads.find(next);
+    if (r != ep.parked_reads.end() && !ep.x_by_step.count(next)) {
+      msg::EncodedObservation e = std::move(r->second.first);
+      ep.parked_reads.erase(r);
+      Serve(ep, std::move(e), now);  // Serve drains again itself
+      return;
+    }
+  }
+}
+
+void MemoryService::Tick(Clock::time_point now) {
+  for (auto it = unstarted_.begin(); it != unstarted_.end();) {
+    auto& steps = it->second;
+    for (auto s = steps.begin(); s != steps.end();) {
+      if (s->second.second <= now) {
+        outbox_->ReportError(it->first, s->first, {ErrorCode::kUnknownEpisode, "episode never started"});
+        s = steps.erase(s);
+      } else {
+        ++s;
+      }
+    }
+    it = steps.empty() ? unstarted_.erase(it) : std::next(it);
+  }
+  for (auto& [id, ep] : episodes_) {
+    for (auto r = ep.parked_reads.begin(); r != ep.parked_reads.end();) {
+      if (r->second.second <= now) {
+        outbox_->ReportError(id, r->first,
+                             {ErrorCode::kOutOfOrder, "step " + std::to_string(r->first) + " waited " +
+                                                          std::to_string(options_.order_timeout.count()) +
+                                                          " ms for step " + std::to_string(r->first - 1) +
+                                                          "'s vault writes"});
+        r = ep.parked_reads.erase(r);
+      } else {
+        ++r;
+      }
+    }
+    for (auto w = ep.parked_writes.begin(); w != ep.parked_writes.end();) {
+      if (w->second.second <= now) {
+        outbox_->ReportError(id, w->first,
+                             {ErrorCode::kDeadlineExceeded, "action tokens of step " + std::to_string(w->first) +
+                                                                " waited for that step's visual tokens"});
+        w = ep.parked_writes.erase(w);
+      } else {
+        ++w;
+      }
+    }
+  }
+}
+
+}  // namespace lamem::memory

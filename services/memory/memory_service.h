@@ -1,0 +1,115 @@
+// MemoryService: the memory stage's logic, independent of the transport.
+//
+// It owns one MemoryModule per open episode, the VaultStore that makes them
+// durable, and the ordering rules DDS does not give across topics:
+//  * a read for step t (EncodedObservation) is served only once step t-1's
+//    writes (ActionTokens(t-1)) are applied; it waits up to `order_timeout`,
+//    then fails with OUT_OF_ORDER;
+//  * a write for step t needs X_t from step t's EncodedObservation; it waits
+//    for it up to `order_timeout`;
+//  * every write is committed to the store, then VaultState goes out, and
+//    only then may a read for step t+1 be served;
+//  * a repeated read of a served step is answered with the same MemoryTokens
+//    (kept in the store, so also after a restart); a repeated write is ignored.
+// Episodes are created by EpisodeControl(start); an observation of an episode
+// that never started waits `order_timeout` for its start (DDS may deliver the
+// control after the data), then fails with UNKNOWN_EPISODE. On construction
+// every open episode in the store is reloaded, so a killed and restarted
+// service carries on exactly where the store says it was.
+// Shard filter: with shard i of N, episodes whose ShardOf(id, N) != i are
+// ignored entirely (another process serves them).
+//
+// Outputs go through MemoryOutbox. Thread-safety: none; the memory service
+// executable calls every method from its one worker thread.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+
+#include "common/config.h"
+#include "common/messages.h"
+#include "common/status.h"
+#include "services/memory/memory_module.h"
+#include "services/memory/vault_store.h"
+
+namespace lamem::memory {
+
+class MemoryOutbox {
+ public:
+  virtual ~MemoryOutbox() = default;
+  virtual void PublishTokens(const msg::MemoryTokens& m) = 0;
+  virtual void PublishVaultState(const msg::VaultState& v) = 0;
+  virtual void ReportError(int64_t episode, int32_t step, const Status& s) = 0;
+};
+
+struct MemoryServiceOptions {
+  std::chrono::milliseconds order_timeout{3000};
+  int shard = 0;
+  int num_shards = 1;
+};
+
+// The shard that serves an episode (a fixed hash, stable across versions).
+int ShardOf(int64_t episode_id, int num_shards);
+
+class MemoryService {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  // Reloads every open episode of `store`; fails on a corrupt store.
+  static Status Create(const ModelConfig& config, std::unique_ptr<MemoryModel> model,
+                       std::unique_ptr<VaultStore> store, MemoryServiceOptions options, MemoryOutbox* outbox,
+                       std::unique_ptr<MemoryService>* out);
+
+  void OnControl(const msg::EpisodeControl& c);
+  void OnEncoded(msg::EncodedObservation&& e, Clock::time_point now = Clock::now());
+  void OnActionTokens(msg::ActionTokens&& a, Clock::time_point now = Clock::now());
+  // Fails requests whose wait expired. Call every few tens of milliseconds.
+  void Tick(Clock::time_point now = Clock::now());
+
+  bool Owns(int64_t episode_id) const { return ShardOf(episode_id, options_.num_shards) == options_.shard; }
+  size_t open_episodes() const { return episodes_.size(); }
+  uint64_t handled() const { return handled_; }
+
+ private:
+  struct Episode {
+    std::unique_ptr<MemoryModule> module;
+    int64_t seed = 0;
+    std::string instruction;
+    std::optional<msg::MemoryTokens> last_reply;
+    std::map<int32_t, nn::Mat> x_by_step;  // X_t of read steps whose writes are pending
+    std::map<int32_t, std::pair<msg::EncodedObservation, Clock::time_point>> parked_reads;
+    std::map<int32_t, std::pair<msg::ActionTokens, Clock::time_point>> parked_writes;
+  };
+
+  MemoryService(const ModelConfig& c, std::unique_ptr<MemoryModel> model, std::unique_ptr<VaultStore> store,
+                MemoryServiceOptions o, MemoryOutbox* outbox);
+  Status Validate(const msg::EncodedObservation& e) const;
+  Status ValidateTokens(const msg::ActionTokens& a) const;
+  Episode* Find(int64_t id);
+  Status OpenEpisode(int64_t id, int64_t seed, const std::string& instruction);
+  void Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_point now);
+  void ApplyWrite(Episode& ep, msg::ActionTokens&& a, Clock::time_point now);
+  void Drain(Episode& ep, Clock::time_point now);  // serves whatever became possible
+  Status Persist(int64_t id, const Episode& ep, bool open);
+  void PublishState(int64_t id, const Episode& ep, bool open);
+
+  ModelConfig config_;
+  MemoryDims dims_;
+  std::unique_ptr<MemoryModel> model_;
+  std::unique_ptr<VaultStore> store_;
+  MemoryServiceOptions options_;
+  MemoryOutbox* outbox_;
+  std::map<int64_t, Episode> episodes_;
+  std::map<int64_t, std::map<int32_t, std::pair<msg::EncodedObservation, Clock::time_point>>> unstarted_;
+  std::set<int64_t> closed_;  // ended episodes (kept in the store for inspection)
+  MemoryReadout readout_;
+  nn::Mat x_, instr_, z_;
+  uint64_t handled_ = 0;
+};
+
+}  // namespace lamem::memory

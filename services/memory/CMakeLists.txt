@@ -37,3 +37,6 @@ lamem_add_test(memory_vault_store_test SOURCES test/vault_store_test.cc LIBS lam
 # lamem_memory_service: the memory stage's logic (ordering, persistence, shards).
 add_library(lamem_memory_service STATIC memory_service.cc)
 target_link_libraries(lamem_memory_service PUBLIC lamem_vault_store lamem_service)
+
+add_executable(lamem-memory memory_main.cc)
+target_link_libraries(lamem-memory PRIVATE lamem_memory_service)

@@ -1,0 +1,27 @@
+#include "common/service/cli.h"
+
+namespace lamem::service {
+
+void CommonFlags::Add(CLI::App& app, bool needs_checkpoint) {
+  app.add_option("--vendor", vendor, "DDS vendor: fastdds | cyclone")->envname("LAMEM_DDS_VENDOR");
+  app.add_option("--domain", domain, "DDS domain id (0-232)")->envname("LAMEM_DDS_DOMAIN")->check(CLI::Range(0, 232));
+  app.add_flag("--shm", shm, "use the vendor's shared-memory transport")->envname("LAMEM_DDS_SHM");
+  app.add_flag("--any-network", any_network, "discover peers beyond loopback (multi-host)");
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->envname("LAMEM_LOG_LEVEL");
+  if (needs_checkpoint) {
+    app.add_option("--checkpoint", checkpoint, "checkpoint directory")->envname("LAMEM_CHECKPOINT")->required();
+  }
+}
+
+transport::Options CommonFlags::TransportOptions(const std::string& participant_name) const {
+  transport::Options o;
+  o.vendor = transport::ParseVendor(vendor);
+  o.domain_id = domain;
+  o.shared_memory = shm;
+  o.loopback_only = !any_network;
+  if (const char* n = std::getenv("LAMEM_DDS_NETWORK"); n && std::string(n) == "any") o.loopback_only = false;
+  o.participant_name = participant_name;
+  return o;
+}
+
+}  // namespace lamem::service

@@ -1,0 +1,28 @@
+// Command-line options every lamem service shares (CLI11): transport
+// (--vendor, --domain, --shm, --any-network; env LAMEM_DDS_*), --checkpoint
+// (env LAMEM_CHECKPOINT) and --log-level (env LAMEM_LOG_LEVEL).
+// After parsing, Finish() turns them into transport::Options.
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "common/transport/transport.h"
+
+namespace lamem::service {
+
+struct CommonFlags {
+  std::string vendor = "cyclone";
+  uint32_t domain = 0;
+  bool shm = false;
+  bool any_network = false;
+  std::string checkpoint;
+  std::string log_level;
+
+  void Add(CLI::App& app, bool needs_checkpoint);
+  // Throws transport::TransportError on an unknown vendor.
+  transport::Options TransportOptions(const std::string& participant_name) const;
+};
+
+}  // namespace lamem::service

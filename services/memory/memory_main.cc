@@ -1,0 +1,153 @@
+// lamem-memory: the memory service executable. Wires MemoryService to the
+// transport: EncodedObservation, ActionTokens and EpisodeControl in;
+// MemoryTokens, VaultState, ServiceError and Heartbeat out. All model and
+// store work runs on one worker thread (WorkQueue); DDS callbacks only post.
+//
+//   lamem-memory --checkpoint DIR --data-dir DIR [--shard i/N] [--vendor ...]
+#include <sys/stat.h>
+
+#include <atomic>
+#include <thread>
+
+#include "common/log.h"
+#include "common/service/checkpoint.h"
+#include "common/service/cli.h"
+#include "common/service/runtime.h"
+#include "common/service/work_queue.h"
+#include "common/transport/topics.h"
+#include "services/memory/memory_service.h"
+
+namespace {
+
+using namespace lamem;
+
+class TransportOutbox : public memory::MemoryOutbox {
+ public:
+  TransportOutbox(service::Runtime& rt)
+      : rt_(rt),
+        tokens_(rt.participant().CreateWriter<msg::MemoryTokens>(topics::kMemoryTokens.name, topics::kMemoryTokens.qos)),
+        state_(rt.participant().CreateWriter<msg::VaultState>(topics::kVaultState.name, topics::kVaultState.qos)) {}
+  void PublishTokens(const msg::MemoryTokens& m) override {
+    tokens_->Write(m);
+    rt_.CountHandled();
+  }
+  void PublishVaultState(const msg::VaultState& v) override { state_->Write(v); }
+  void ReportError(int64_t episode, int32_t step, const Status& s) override { rt_.ReportError(episode, step, s); }
+
+ private:
+  service::Runtime& rt_;
+  std::unique_ptr<transport::Writer<msg::MemoryTokens>> tokens_;
+  std::unique_ptr<transport::Writer<msg::VaultState>> state_;
+};
+
+bool ParseShard(const std::string& s, int* i, int* n) {
+  auto slash = s.find('/');
+  if (slash == std::string::npos) return false;
+  try {
+    *i = std::stoi(s.substr(0, slash));
+    *n = std::stoi(s.substr(slash + 1));
+  } catch (...) {
+    return false;
+  }
+  return *n >= 1 && *i >= 0 && *i < *n;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lamem-memory: curator, vaults, seeker and condenser as a service"};
+  service::CommonFlags flags;
+  flags.Add(app, true);
+  std::string data_dir = "var/memory", shard = "0/1";
+  int order_timeout_ms = 3000;
+  bool full_sync = false;
+  app.add_option("--data-dir", data_dir, "directory of the vault store")->envname("LAMEM_MEMORY_DATA");
+  app.add_option("--shard", shard, "serve shard i of N: episodes whose id hashes to i")->envname("LAMEM_MEMORY_SHARD");
+  app.add_option("--order-timeout-ms", order_timeout_ms, "how long step t waits for step t-1's vault writes");
+  app.add_flag("--full-sync", full_sync, "fsync every commit (survives power loss, slower)");
+  CLI11_PARSE(app, argc, argv);
+
+  memory::MemoryServiceOptions options;
+  if (!ParseShard(shard, &options.shard, &options.num_shards)) {
+    std::fprintf(stderr, "--shard: expected i/N with 0 <= i < N, got '%s'\n", shard.c_str());
+    return 2;
+  }
+  options.order_timeout = std::chrono::milliseconds(order_timeout_ms);
+  log::Init("memory" + (options.num_shards > 1 ? "-" + std::to_string(options.shard) : std::string()), flags.log_level);
+
+  std::unique_ptr<service::Checkpoint> ckpt;
+  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) {
+    log::Get()->critical("event=startup_failed what=\"{}\"", s.ToString());
+    return 1;
+  }
+  memory::MemoryDims dims;
+  std::unique_ptr<memory::MemoryModel> model;
+  if (Status s = memory::MemoryDims::FromConfig(ckpt->config, &dims); !s.ok()) {
+    log::Get()->critical("event=startup_failed what=\"{}\"", s.ToString());
+    return 1;
+  }
+  if (Status s = memory::MemoryModel::Load(dims, *ckpt->weights, &model); !s.ok()) {
+    log::Get()->critical("event=startup_failed what=\"{}\"", s.ToString());
+    return 1;
+  }
+  ::mkdir(data_dir.c_str(), 0755);
+  const std::string store_path = data_dir + "/vaults-shard" + std::to_string(options.shard) + "of" +
+                                 std::to_string(options.num_shards) + ".db";
+  std::unique_ptr<memory::VaultStore> store;
+  if (Status s = memory::VaultStore::Open(store_path, full_sync, &store); !s.ok()) {
+    log::Get()->critical("event=startup_failed store={} what=\"{}\"", store_path, s.ToString());
+    return 1;
+  }
+
+  try {
+    service::Runtime rt({"memory", ckpt->model_id, flags.TransportOptions("lamem-memory")});
+    TransportOutbox outbox(rt);
+    std::unique_ptr<memory::MemoryService> svc;
+    if (Status s = memory::MemoryService::Create(ckpt->config, std::move(model), std::move(store), options, &outbox,
+                                                 &svc);
+        !s.ok()) {
+      log::Get()->critical("event=startup_failed store={} what=\"{}\"", store_path, s.ToString());
+      return 1;
+    }
+    service::WorkQueue queue(1024);
+    memory::MemoryService* m = svc.get();
+    auto& p = rt.participant();
+    auto control = p.CreateReader<msg::EpisodeControl>(
+        topics::kEpisodeControl.name, topics::kEpisodeControl.qos,
+        [&](msg::EpisodeControl&& c) { queue.Post([m, c = std::move(c)] { m->OnControl(c); }); });
+    auto encoded = p.CreateReader<msg::EncodedObservation>(
+        topics::kEncodedObservation.name, topics::kEncodedObservation.qos, [&](msg::EncodedObservation&& e) {
+          auto sp = std::make_shared<msg::EncodedObservation>(std::move(e));
+          queue.Post([m, sp] { m->OnEncoded(std::move(*sp)); });
+        });
+    auto tokens = p.CreateReader<msg::ActionTokens>(
+        topics::kActionTokens.name, topics::kActionTokens.qos, [&](msg::ActionTokens&& a) {
+          auto sp = std::make_shared<msg::ActionTokens>(std::move(a));
+          queue.Post([m, sp] { m->OnActionTokens(std::move(*sp)); });
+        });
+    std::atomic<bool> stop{false};
+    std::thread ticker([&] {
+      while (!stop) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        queue.Post([m, &rt, &queue] {
+          m->Tick();
+          rt.SetLoad(static_cast<float>(queue.Pending()));
+        });
+      }
+    });
+    log::Get()->info("event=ready store={} shard={}/{} open_episodes={}", store_path, options.shard,
+                     options.num_shards, svc->open_episodes());
+    rt.SetReady(true);
+    rt.WaitForShutdown();
+    stop = true;
+    ticker.join();
+    control.reset();
+    encoded.reset();
+    tokens.reset();
+    queue.Stop();
+  } catch (const std::exception& e) {
+    log::Get()->critical("event=fatal what=\"{}\"", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -247,7 +247,7 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
     n += 256 * H + H + H * H + H;                            // t_embedder.mlp
     n += C * H + H;                                          // z_embedder.linear
     n += static_cast<long long>(c.llm.n_action_queries) * C;  // z_embedder.uncondition (null condition)
-    n += (c.llm.n_action_queries + 1 + a.horizon) * H;       // positional_embedding
+    n += (c.llm.n_action_queries + a.horizon) * H;           // positional_embedding
     n += a.depth * nn::BlockParameterCount(o);
     n += H * a.action_dim + a.action_dim;                    // final_layer.linear
     p.action_expert = n;

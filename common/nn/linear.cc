@@ -15,8 +15,8 @@ Status Linear::Load(const weights::SafeTensors& st, const std::string& prefix, i
   return Status::Ok();
 }
 
-void Linear::Set(Mat w, Mat b) {
-  w_.Set(std::move(w));
+void Linear::Set(Mat w, Mat b, GemmPrecision precision) {
+  w_.Set(std::move(w), precision);
   b_ = std::move(b);
 }
 

@@ -18,7 +18,7 @@ class Linear {
   Status Load(const weights::SafeTensors& st, const std::string& prefix, int in, int out, bool bias,
               GemmPrecision precision = GemmPrecision::kF32);
   // For tests and synthetic models: takes W [out x in] and b [1 x out] (b may be empty).
-  void Set(Mat w, Mat b);
+  void Set(Mat w, Mat b, GemmPrecision precision = GemmPrecision::kF32);
 
   // y resized to [x.rows x out]. x and y must be distinct.
   void Forward(const Mat& x, Mat* y);

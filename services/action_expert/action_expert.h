@@ -1,0 +1,35 @@
+// lamem::action_expert::ActionExpert: Z_action -> a 16x7 action chunk.
+// DDIM-samples the DiT from request-seeded noise (prng.h), with optional
+// classifier-free guidance eps = eps_null + s (eps_cond - eps_null), then
+// un-normalises with the dataset statistics (paper Sec. 3.5, eq. 10).
+// Not thread-safe: one instance per serving thread.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "common/config.h"
+#include "services/action_expert/action_stats.h"
+#include "services/action_expert/ddim.h"
+#include "services/action_expert/dit.h"
+
+namespace lamem::action_expert {
+
+class ActionExpert {
+ public:
+  nn::Status Load(const weights::SafeTensors& st, const ModelConfig& c,
+                  nn::GemmPrecision precision = nn::GemmPrecision::kF32);
+  // Normalised actions [horizon x action_dim]; z_action is [N_a x C].
+  // cfg_scale < 0 uses the config's value; 1 disables guidance.
+  nn::Status Sample(const nn::Mat& z_action, uint64_t seed, nn::Mat* actions, float cfg_scale = -1.f);
+  DiT& dit() { return dit_; }
+  const DdimSchedule& schedule() const { return ddim_; }
+
+ private:
+  ModelConfig cfg_;
+  DiT dit_;
+  DdimSchedule ddim_;
+  nn::Mat cond_, eps_, eps_null_;
+};
+
+}  // namespace lamem::action_expert

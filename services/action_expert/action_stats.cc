@@ -1,0 +1,55 @@
+#include "services/action_expert/action_stats.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace lamem::action_expert {
+
+nn::Status LoadActionStats(const std::string& path, const std::string& key, int action_dim, ActionStats* out) {
+  std::ifstream f(path);
+  if (!f) return nn::NotFoundError("cannot read dataset statistics " + path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  auto j = nlohmann::json::parse(ss.str(), nullptr, false);
+  if (j.is_discarded() || !j.is_object() || j.empty())
+    return nn::CorruptDataError(path + ": not a JSON object of datasets");
+  std::string k = key;
+  if (k.empty()) {
+    if (j.size() != 1) return nn::InvalidArgumentError(path + ": several datasets, name one (unnorm key)");
+    k = j.begin().key();
+  }
+  if (!j.contains(k)) return nn::NotFoundError(path + ": no dataset '" + k + "'");
+  const auto& a = j[k].contains("action") ? j[k]["action"] : nlohmann::json();
+  ActionStats s;
+  try {
+    s.q01 = a.at("q01").get<std::vector<float>>();
+    s.q99 = a.at("q99").get<std::vector<float>>();
+    s.mask = a.contains("mask") ? a.at("mask").get<std::vector<bool>>() : std::vector<bool>(action_dim, true);
+  } catch (const std::exception& e) {
+    return nn::CorruptDataError(path + ": dataset '" + k + "' action q01/q99/mask: " + e.what());
+  }
+  if (static_cast<int>(s.q01.size()) != action_dim || static_cast<int>(s.q99.size()) != action_dim ||
+      static_cast<int>(s.mask.size()) != action_dim)
+    return nn::CorruptDataError(path + ": action statistics must have " + std::to_string(action_dim) + " entries");
+  for (int i = 0; i < action_dim; ++i)
+    if (!std::isfinite(s.q01[i]) || !std::isfinite(s.q99[i]) || s.q01[i] > s.q99[i])
+      return nn::CorruptDataError(path + ": bad q01/q99 at dimension " + std::to_string(i));
+  *out = std::move(s);
+  return nn::Status::Ok();
+}
+
+void Unnormalize(const ActionStats& s, nn::Mat* x) {
+  const int D = x->cols();
+  for (int r = 0; r < x->rows(); ++r) {
+    float* a = x->row(r);
+    for (int i = 0; i < D; ++i) a[i] = std::fmin(1.f, std::fmax(-1.f, a[i]));
+    a[D - 1] = a[D - 1] >= 0.5f ? 1.f : 0.f;
+    for (int i = 0; i < D; ++i)
+      if (s.mask[i]) a[i] = 0.5f * (a[i] + 1.f) * (s.q99[i] - s.q01[i]) + s.q01[i];
+  }
+}
+
+}  // namespace lamem::action_expert

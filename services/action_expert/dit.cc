@@ -1,0 +1,91 @@
+#include "services/action_expert/dit.h"
+
+#include <cmath>
+
+#include "common/nn/activations.h"
+#include "common/weights/safetensors.h"
+
+namespace lamem::action_expert {
+
+using nn::Mat;
+using nn::Status;
+
+namespace {
+constexpr int kFreqDim = 256;  // DiT's frequency_embedding_size
+}
+
+Status DiT::Load(const weights::SafeTensors& st, const std::string& prefix, const ModelConfig& c,
+                 nn::GemmPrecision precision) {
+  const auto& a = c.action_expert;
+  hidden_ = a.hidden;
+  horizon_ = a.horizon;
+  action_dim_ = a.action_dim;
+  n_cond_ = c.llm.n_action_queries;
+  const int H = hidden_, C = c.llm.hidden;
+  LAMEM_RETURN_IF_ERROR(x_embed_.Load(st, prefix + ".x_embedder.linear", action_dim_, H, true, precision));
+  LAMEM_RETURN_IF_ERROR(t_fc1_.Load(st, prefix + ".t_embedder.mlp.0", kFreqDim, H, true, precision));
+  LAMEM_RETURN_IF_ERROR(t_fc2_.Load(st, prefix + ".t_embedder.mlp.2", H, H, true, precision));
+  LAMEM_RETURN_IF_ERROR(z_embed_.Load(st, prefix + ".z_embedder.linear", C, H, true, precision));
+  Mat uncond;
+  LAMEM_RETURN_IF_ERROR(st.ReadMat(prefix + ".z_embedder.uncondition", {n_cond_, C}, &uncond));
+  LAMEM_RETURN_IF_ERROR(st.ReadMat(prefix + ".positional_embedding", {n_cond_ + horizon_, H}, &pos_));
+  nn::BlockOptions o;
+  o.dim = H;
+  o.heads = a.heads;
+  o.mlp_hidden = 4 * H;
+  o.qkv_bias = true;
+  o.norm_affine = false;
+  o.norm_eps = 1e-6f;
+  o.act = nn::Activation::kGeluTanh;
+  o.precision = precision;
+  blocks_.clear();
+  blocks_.resize(a.depth);
+  for (int i = 0; i < a.depth; ++i)
+    LAMEM_RETURN_IF_ERROR(blocks_[i].Load(st, prefix + ".blocks." + std::to_string(i), o));
+  final_norm_.Set(H, Mat(), Mat(), false, 1e-6f);
+  LAMEM_RETURN_IF_ERROR(final_.Load(st, prefix + ".final_layer.linear", H, action_dim_, true, precision));
+  EmbedCondition(uncond, &null_cond_);
+  // Sinusoid frequencies exp(-ln(10000) * i / half) in float, as the reference.
+  freq_.Resize(1, kFreqDim / 2);
+  for (int i = 0; i < kFreqDim / 2; ++i)
+    freq_.data()[i] = std::exp(-std::log(10000.0f) * static_cast<float>(i) / static_cast<float>(kFreqDim / 2));
+  return Status::Ok();
+}
+
+void DiT::EmbedCondition(const Mat& z_action, Mat* cond) { z_embed_.Forward(z_action, cond); }
+
+void DiT::PredictNoise(const Mat& x, int t, const Mat& cond, Mat* eps) {
+  const int H = hidden_, half = kFreqDim / 2;
+  // Timestep embedding [cos | sin](t * freq) -> Linear-SiLU-Linear.
+  Mat& f = t_hidden_;
+  f.Resize(1, kFreqDim);
+  for (int i = 0; i < half; ++i) {
+    const float arg = static_cast<float>(t) * freq_.data()[i];
+    f.data()[i] = std::cos(arg);
+    f.data()[half + i] = std::sin(arg);
+  }
+  t_fc1_.Forward(f, &out_);
+  nn::Silu(&out_);
+  t_fc2_.Forward(out_, &t_emb_);
+  // Sequence [cond + t_emb ; x_embed(x)] + positional embedding.
+  const int T = n_cond_ + horizon_;
+  seq_.Resize(T, H);
+  x_embed_.Forward(x, &xe_);
+  for (int r = 0; r < T; ++r) {
+    float* s = seq_.row(r);
+    const float* p = pos_.row(r);
+    if (r < n_cond_) {
+      const float* c = cond.row(r);
+      for (int i = 0; i < H; ++i) s[i] = (c[i] + t_emb_.data()[i]) + p[i];
+    } else {
+      const float* e = xe_.row(r - n_cond_);
+      for (int i = 0; i < H; ++i) s[i] = e[i] + p[i];
+    }
+  }
+  for (auto& b : blocks_) b.Forward(&seq_, nn::AttnMask::None());
+  final_norm_.Forward(seq_, &seq_);
+  eps->Resize(horizon_, action_dim_);
+  final_.Forward(seq_.row(n_cond_), horizon_, eps->data());
+}
+
+}  // namespace lamem::action_expert

@@ -1,0 +1,66 @@
+// Parity of the weaver + LLaMA reasoner with training/lamem_ref (eq. 9):
+// S_t assembly and Z_action with both vaults, short only, and none.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "services/action_expert/test/fixture.h"
+#include "services/reasoner/weaver.h"
+
+namespace lamem::reasoner {
+namespace {
+
+constexpr float kTol = 1e-4f;
+
+class WeaverParity : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    fx.Load();
+    Status s = w.Load(*fx.model, fx.cfg);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    ids = fx.meta["instructions"][0]["ids"].get<std::vector<int>>();
+    prompt.Resize(static_cast<int>(ids.size()), fx.cfg.llm.hidden);
+    ASSERT_TRUE(w.llm().Embed(ids, &prompt).ok());
+  }
+  testing::EngineFixture fx;
+  Weaver w;
+  std::vector<int> ids;
+  nn::Mat prompt;
+};
+
+TEST_F(WeaverParity, SequenceAndActionTokens) {
+  nn::Mat x_t = fx.Gold("x_t"), ms = fx.Gold("m_short"), ml = fx.Gold("m_long"), z;
+  Status s = w.Forward(prompt, x_t, &ms, &ml, &z);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  float e_s = nn::MaxAbsDiff(w.last_sequence_input(), fx.Gold("weaver.s_t"));
+  float e_z = nn::MaxAbsDiff(z, fx.Gold("z_action"));
+  EXPECT_LE(e_s, 1e-6f);
+  EXPECT_LE(e_z, kTol);
+  ASSERT_TRUE(w.Forward(prompt, x_t, &ms, nullptr, &z).ok());
+  float e_short = nn::MaxAbsDiff(z, fx.Gold("z_action.short_only"));
+  EXPECT_LE(e_short, kTol);
+  ASSERT_TRUE(w.Forward(prompt, x_t, nullptr, nullptr, &z).ok());
+  float e_none = nn::MaxAbsDiff(z, fx.Gold("z_action.no_memory"));
+  EXPECT_LE(e_none, kTol);
+  std::printf("parity weaver s_t=%.3g z=%.3g short_only=%.3g no_memory=%.3g\n", e_s, e_z, e_short, e_none);
+  // Memory changes the answer (it is really woven in).
+  EXPECT_GT(nn::MaxAbsDiff(fx.Gold("z_action"), fx.Gold("z_action.no_memory")), 1e-3f);
+}
+
+TEST_F(WeaverParity, BadInputsAreErrors) {
+  nn::Mat x_t = fx.Gold("x_t"), ms = fx.Gold("m_short"), z;
+  nn::Mat wrong(5, fx.cfg.llm.hidden);
+  EXPECT_EQ(w.Forward(prompt, wrong, nullptr, nullptr, &z).code(), ErrorCode::kInvalidArgument);
+  EXPECT_EQ(w.Forward(prompt, x_t, &wrong, nullptr, &z).code(), ErrorCode::kInvalidArgument);
+  ms.at(1, 2) = INFINITY;
+  EXPECT_EQ(w.Forward(prompt, x_t, &ms, nullptr, &z).code(), ErrorCode::kNonFinite);
+  nn::Mat too_long(fx.cfg.llm.max_instruction_tokens + 1, fx.cfg.llm.hidden);
+  EXPECT_EQ(w.Forward(too_long, x_t, nullptr, nullptr, &z).code(), ErrorCode::kOutOfRange);
+  nn::Mat e(1, fx.cfg.llm.hidden);
+  EXPECT_EQ(w.llm().Embed({fx.cfg.llm.vocab}, &e).code(), ErrorCode::kOutOfRange);
+  EXPECT_EQ(w.llm().Embed({-1}, &e).code(), ErrorCode::kOutOfRange);
+}
+
+}  // namespace
+}  // namespace lamem::reasoner

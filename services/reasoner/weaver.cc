@@ -1,0 +1,65 @@
+#include "services/reasoner/weaver.h"
+
+#include <cmath>
+
+#include "common/weights/safetensors.h"
+
+namespace lamem::reasoner {
+
+using nn::Mat;
+using nn::Status;
+
+Status Weaver::Load(const weights::SafeTensors& st, const ModelConfig& c, nn::GemmPrecision precision) {
+  cfg_ = c;
+  const int C = c.llm.hidden;
+  LAMEM_RETURN_IF_ERROR(st.ReadMat("weaver.b_s", {C}, &b_s_));
+  LAMEM_RETURN_IF_ERROR(st.ReadMat("weaver.b_l", {C}, &b_l_));
+  LAMEM_RETURN_IF_ERROR(st.ReadMat("weaver.action_queries", {c.llm.n_action_queries, C}, &queries_));
+  const int max_pos = c.SequenceLength(c.llm.max_instruction_tokens);
+  return llm_.Load(st, "llm", c.llm, max_pos, precision);
+}
+
+namespace {
+Status CheckInput(const char* what, const Mat& m, int rows, int cols) {
+  if (m.rows() != rows || m.cols() != cols)
+    return nn::InvalidArgumentError(std::string("weaver: ") + what + " is [" + std::to_string(m.rows()) + " x " +
+                                    std::to_string(m.cols()) + "], expected [" + std::to_string(rows) + " x " +
+                                    std::to_string(cols) + "]");
+  for (size_t i = 0; i < m.size(); ++i)
+    if (!std::isfinite(m.data()[i]))
+      return Status(ErrorCode::kNonFinite, std::string("weaver: ") + what + " holds a non-finite value");
+  return Status::Ok();
+}
+}  // namespace
+
+Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* m_short, const Mat* m_long, Mat* z) {
+  const int C = cfg_.llm.hidden, Na = cfg_.llm.n_action_queries;
+  if (prompt.rows() < 1 || prompt.rows() > cfg_.llm.max_instruction_tokens)
+    return nn::OutOfRangeError("weaver: prompt has " + std::to_string(prompt.rows()) + " tokens, allowed 1.." +
+                               std::to_string(cfg_.llm.max_instruction_tokens));
+  LAMEM_RETURN_IF_ERROR(CheckInput("prompt", prompt, prompt.rows(), C));
+  LAMEM_RETURN_IF_ERROR(CheckInput("X_t", x_t, cfg_.NumPatches(), C));
+  if (m_short) LAMEM_RETURN_IF_ERROR(CheckInput("M_short", *m_short, cfg_.memory.n_short_latents, C));
+  if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, cfg_.memory.n_long_latents, C));
+  const int ns = m_short ? m_short->rows() : 0, nl = m_long ? m_long->rows() : 0;
+  const int T = prompt.rows() + ns + nl + x_t.rows() + Na;
+  s_.Resize(T, C);
+  int r = 0;
+  s_.CopyRowsFrom(prompt, 0, 1, r++);  // BOS
+  for (int i = 0; i < ns; ++i, ++r)
+    for (int k = 0; k < C; ++k) s_.at(r, k) = m_short->at(i, k) + b_s_.data()[k];
+  for (int i = 0; i < nl; ++i, ++r)
+    for (int k = 0; k < C; ++k) s_.at(r, k) = m_long->at(i, k) + b_l_.data()[k];
+  s_.CopyRowsFrom(x_t, 0, x_t.rows(), r);
+  r += x_t.rows();
+  s_.CopyRowsFrom(prompt, 1, prompt.rows() - 1, r);
+  r += prompt.rows() - 1;
+  s_.CopyRowsFrom(queries_, 0, Na, r);
+  s_in_ = s_;
+  LAMEM_RETURN_IF_ERROR(llm_.Forward(&s_));
+  z->Resize(Na, C);
+  z->CopyRowsFrom(s_, T - Na, Na, 0);
+  return Status::Ok();
+}
+
+}  // namespace lamem::reasoner

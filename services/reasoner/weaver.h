@@ -1,0 +1,34 @@
+// lamem::reasoner::Weaver: the latent memory weaver + reasoner (paper eq. 9)
+//   S_t = [BOS; M_short + 1 b_s^T; M_long + 1 b_l^T; X_t; I; Q_action]
+//   Z_action = final-norm hidden states of the last N_a positions.
+// The prompt embeddings I come with BOS in row 0 (tokenizer order); BOS is
+// placed first and the memory tokens right after it. A vault switched off
+// (null pointer) leaves its tokens out. Keys: weaver.b_s, weaver.b_l,
+// weaver.action_queries [N_a x C], plus the llm.* decoder.
+// Not thread-safe (owns scratch); one instance per serving thread.
+#pragma once
+
+#include "common/config.h"
+#include "services/reasoner/llama.h"
+
+namespace lamem::reasoner {
+
+class Weaver {
+ public:
+  nn::Status Load(const weights::SafeTensors& st, const ModelConfig& c,
+                  nn::GemmPrecision precision = nn::GemmPrecision::kF32);
+  // prompt [n x C] (BOS first), x_t [N_i x C], m_short [L_s x C] or null,
+  // m_long [L_l x C] or null -> z_action [N_a x C].
+  nn::Status Forward(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat* m_short, const nn::Mat* m_long,
+                     nn::Mat* z_action);
+  Llama& llm() { return llm_; }
+  // The assembled S_t of the last Forward (before the decoder), for tests.
+  const nn::Mat& last_sequence_input() const { return s_in_; }
+
+ private:
+  ModelConfig cfg_;
+  Llama llm_;
+  nn::Mat b_s_, b_l_, queries_, s_, s_in_;
+};
+
+}  // namespace lamem::reasoner

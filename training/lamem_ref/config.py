@@ -1,0 +1,29 @@
+"""Reads the model config JSON (schema in common/config.h)."""
+
+import json
+from types import SimpleNamespace
+
+
+def _ns(d):
+    if isinstance(d, dict):
+        return SimpleNamespace(**{k: _ns(v) for k, v in d.items()})
+    if isinstance(d, list):
+        return [_ns(v) for v in d]
+    return d
+
+
+def load_config(path):
+    with open(path) as f:
+        raw = json.load(f)
+    cfg = _ns(raw)
+    cfg.raw = raw
+    return cfg
+
+
+def grid_size(cfg):
+    return cfg.image_size // cfg.vision[0].patch
+
+
+def num_memory_tokens(cfg):
+    m = cfg.memory
+    return (m.n_short_latents if m.use_short else 0) + (m.n_long_latents if m.use_long else 0)

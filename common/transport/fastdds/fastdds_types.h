@@ -14,8 +14,8 @@
 
 #include "common/messages.h"
 #include "common/transport/transport.h"
-#include "lamem.h"
-#include "lamemPubSubTypes.h"
+#include "fastdds/lamem.h"
+#include "fastdds/lamemPubSubTypes.h"
 
 namespace lamem::transport::fastdds {
 

@@ -36,7 +36,8 @@ except ImportError:  # ctest treats 77 as "skipped"
     sys.exit(77)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lamem_ref.memory import MemoryConfig, MemoryModule, MemoryWeights, row_mean  # noqa: E402
+from lamem_ref.memory import MemoryConfig, MemoryModule, MemoryWeights, row_mean, slot_mask  # noqa: E402
+from lamem_ref.safetensors_io import save_file  # noqa: E402
 
 MARGIN = 1e-4
 STEPS = 24
@@ -52,26 +53,11 @@ def cfg():
 
 
 def write_safetensors(path, tensors, metadata=None):
-    """Minimal safetensors writer (F32 only): 8-byte LE header size, JSON, data."""
-    header, blobs, off = {}, [], 0
-    if metadata:
-        header["__metadata__"] = metadata
-    for name in sorted(tensors):
-        t = tensors[name].detach().to(torch.float32).contiguous()
-        b = t.numpy().tobytes()
-        header[name] = {"dtype": "F32", "shape": list(t.shape), "data_offsets": [off, off + len(b)]}
-        blobs.append(b)
-        off += len(b)
-    h = json.dumps(header, separators=(",", ":")).encode()
-    h += b" " * ((8 - len(h) % 8) % 8)
-    with open(path, "wb") as f:
-        f.write(struct.pack("<Q", len(h)))
-        f.write(h)
-        for b in blobs:
-            f.write(b)
+    save_file(tensors, path, dtype="F32", metadata=metadata)
 
 
 def read_safetensors(path):
+    """Tensors and metadata (the check compares both)."""
     with open(path, "rb") as f:
         n = struct.unpack("<Q", f.read(8))[0]
         header = json.loads(f.read(n))
@@ -185,7 +171,6 @@ def generate(out_dir):
         x = torch.randn(N_IMAGE, c.hidden, generator=gen)
         ins = torch.randn(N_INSTR, c.hidden, generator=gen)
         seq = torch.cat([x, ins, w.seeker.query_init], 0)
-        from lamem_ref.memory import slot_mask
         allow = slot_mask(N_IMAGE + N_INSTR, c.n_query_slots)
         for blk in w.seeker.blocks:
             seq = blk(seq, allow)

@@ -26,53 +26,8 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .nn import Block  # pre-LN block = lamem::nn::TransformerBlock (timm names)
 
-
-class Attention(nn.Module):
-    """timm-style self-attention: fused qkv Linear, output proj."""
-
-    def __init__(self, dim, heads):
-        super().__init__()
-        self.heads = heads
-        self.qkv = nn.Linear(dim, 3 * dim)
-        self.proj = nn.Linear(dim, dim)
-
-    def forward(self, x, allow):
-        n, c = x.shape
-        d = c // self.heads
-        q, k, v = self.qkv(x).reshape(n, 3, self.heads, d).permute(1, 2, 0, 3)
-        s = (q @ k.transpose(1, 2)) / math.sqrt(d)
-        s = s.masked_fill(~allow, float("-inf"))
-        a = torch.softmax(s, -1) @ v                       # [heads, n, d]
-        return self.proj(a.transpose(0, 1).reshape(n, c))
-
-
-class Mlp(nn.Module):
-    def __init__(self, dim, hidden):
-        super().__init__()
-        self.fc1 = nn.Linear(dim, hidden)
-        self.fc2 = nn.Linear(hidden, dim)
-
-    def forward(self, x):
-        return self.fc2(F.gelu(self.fc1(x)))
-
-
-class Block(nn.Module):
-    """Pre-LN transformer block with timm names (norm1, attn.qkv, attn.proj,
-    norm2, mlp.fc1, mlp.fc2), exact (erf) GELU and a boolean allow-mask:
-    x += Attn(LN1(x)); x += MLP(LN2(x)). The C++ side is
-    lamem::nn::TransformerBlock (common/nn/transformer_block.h)."""
-
-    def __init__(self, dim, heads, mlp_ratio, eps):
-        super().__init__()
-        self.norm1 = nn.LayerNorm(dim, eps=eps)
-        self.attn = Attention(dim, heads)
-        self.norm2 = nn.LayerNorm(dim, eps=eps)
-        self.mlp = Mlp(dim, int(dim * mlp_ratio))
-
-    def forward(self, x, allow):
-        x = x + self.attn(self.norm1(x), allow)
-        return x + self.mlp(self.norm2(x))
 
 
 @dataclass
@@ -90,6 +45,10 @@ class MemoryConfig:
     use_short: bool = True
     use_long: bool = True
     ln_eps: float = 1e-6         # every LayerNorm in the memory modules
+
+    @property
+    def mlp_hidden(self):
+        return int(self.hidden * self.mlp_ratio)
 
     @property
     def se_hidden(self):
@@ -209,7 +168,7 @@ class Seeker(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.query_init = nn.Parameter(torch.randn(cfg.n_query_slots, cfg.hidden) * 0.02)
-        self.blocks = nn.ModuleList(Block(cfg.hidden, cfg.heads, cfg.mlp_ratio, cfg.ln_eps)
+        self.blocks = nn.ModuleList(Block(cfg.hidden, cfg.heads, cfg.mlp_hidden, eps=cfg.ln_eps)
                                     for _ in range(cfg.blocks))
         self.norm = nn.LayerNorm(cfg.hidden, eps=cfg.ln_eps)
 
@@ -230,7 +189,7 @@ class Former(nn.Module):
         super().__init__()
         self.n_slots = n_slots
         self.slots = nn.Parameter(torch.randn(n_slots, cfg.hidden) * 0.02)
-        self.blocks = nn.ModuleList(Block(cfg.hidden, cfg.heads, cfg.mlp_ratio, cfg.ln_eps)
+        self.blocks = nn.ModuleList(Block(cfg.hidden, cfg.heads, cfg.mlp_hidden, eps=cfg.ln_eps)
                                     for _ in range(cfg.blocks))
         self.norm = nn.LayerNorm(cfg.hidden, eps=cfg.ln_eps)
         self.proj = nn.Linear(cfg.hidden, cfg.hidden)

@@ -11,7 +11,8 @@ Files (safetensors, F32; integers are stored as exact F32):
                          "dims" = JSON of the sizes (the C++ test builds MemoryDims from it)
   pool.safetensors       adaptive average pooling cases (in_<i>, out_<i>; metadata "cases")
   curator.safetensors    x -> v (C_s, eq. 3) and its key
-  seeker.safetensors     x, instr -> sequence (after the blocks), q_t, q_vec (eq. 6)
+  seeker.safetensors     x, instr -> sequence (after all blocks), sequence_pre_last (after
+                         all but the last), q_t, q_vec (eq. 6)
   condenser.safetensors  q_t, z_short, z_long -> m_short, m_long (eq. 8), and the
                          empty-vault outputs m_short_empty, m_long_empty
   sequence.safetensors   a 24-step episode with capacity 4 (merges happen): per-step
@@ -172,11 +173,15 @@ def generate(out_dir):
         ins = torch.randn(N_INSTR, c.hidden, generator=gen)
         seq = torch.cat([x, ins, w.seeker.query_init], 0)
         allow = slot_mask(N_IMAGE + N_INSTR, c.n_query_slots)
-        for blk in w.seeker.blocks:
+        pre_last = seq
+        for i, blk in enumerate(w.seeker.blocks):
             seq = blk(seq, allow)
+            if i + 2 == len(w.seeker.blocks):
+                pre_last = seq
         q_t = w.seeker(x, ins)
         write_safetensors(os.path.join(out_dir, "seeker.safetensors"),
-                          {"x": x, "instr": ins, "sequence": seq, "q_t": q_t, "q_vec": row_mean(q_t)})
+                          {"x": x, "instr": ins, "sequence": seq, "sequence_pre_last": pre_last,
+                           "q_t": q_t, "q_vec": row_mean(q_t)})
 
         # Condenser alone, with full and empty evidence.
         z_s = torch.randn(c.top_k * c.n_short_tokens, c.hidden, generator=gen)

@@ -4,6 +4,7 @@ add_library(lamem_memory STATIC
   vault.cc
   adaptive_pool.cc
   slot_mask.cc
+  slot_tail_block.cc
   memory_dims.cc
   curator.cc
   seeker.cc

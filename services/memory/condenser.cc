@@ -10,11 +10,7 @@ Status Condenser::Load(const weights::SafeTensors& st, const MemoryDims& d, int 
                        const std::string& prefix) {
   dim_ = d.hidden;
   slots_ = n_slots;
-  blocks_.clear();
-  blocks_.resize(d.m.blocks);
-  const nn::BlockOptions opt = MemoryBlockOptions(d);
-  for (int i = 0; i < d.m.blocks; ++i)
-    LAMEM_RETURN_IF_ERROR(blocks_[i].Load(st, prefix + ".blocks." + std::to_string(i), opt));
+  LAMEM_RETURN_IF_ERROR(LoadBlocks(st, d, prefix, &blocks_, &tail_, &has_tail_));
   LAMEM_RETURN_IF_ERROR(norm_.Load(st, prefix + ".norm", dim_, true, d.ln_eps));
   LAMEM_RETURN_IF_ERROR(proj_.Load(st, prefix + ".proj", dim_, dim_, true));
   LAMEM_RETURN_IF_ERROR(st.ReadMat(prefix + ".slots", {slots_, dim_}, &slot_init_));
@@ -46,6 +42,7 @@ void Condenser::Run(int n_ctx, nn::Mat* out) {
   BuildSlotMask(n_ctx, slots_, &mask_);  // eq. 8: slots see all, the rest never see slots
   const nn::AttnMask mask = nn::AttnMask::Dense(mask_.data());
   for (auto& b : blocks_) b.Forward(&seq_, mask);
+  if (has_tail_) tail_.Forward(&seq_, n_ctx);
   normed_.Resize(slots_, dim_);
   for (int i = 0; i < slots_; ++i) norm_.ForwardRow(seq_.row(n_ctx + i), normed_.row(i));
   proj_.Forward(normed_, out);

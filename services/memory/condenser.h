@@ -22,6 +22,7 @@
 #include "common/status.h"
 #include "common/weights/safetensors.h"
 #include "services/memory/memory_dims.h"
+#include "services/memory/slot_tail_block.h"
 
 namespace lamem::memory {
 
@@ -35,7 +36,9 @@ class Condenser {
   void Forward(const nn::Mat& q_t, const nn::Mat& z, nn::Mat* out);
 
   int n_slots() const { return slots_; }
-  // [Q_t; Z; T] after the blocks of the last Forward (introspection, tests).
+  // [Q_t; Z; T] of the last Forward before the final LayerNorm: slot rows
+  // after all blocks, the other rows after all but the last block (the last
+  // runs for the slots only, slot_tail_block.h). Introspection, tests.
   const nn::Mat& sequence() const { return seq_; }
   nn::Mat* mutable_slots() { return &slot_init_; }
 
@@ -43,7 +46,9 @@ class Condenser {
   void Run(int n_ctx, nn::Mat* out);
 
   int dim_ = 0, slots_ = 0;
-  std::vector<nn::TransformerBlock> blocks_;
+  std::vector<nn::TransformerBlock> blocks_;  // all but the last
+  SlotTailBlock tail_;                        // the last (when blocks >= 1)
+  bool has_tail_ = false;
   nn::LayerNorm norm_;
   nn::Linear proj_;
   nn::Mat slot_init_, seq_, normed_;

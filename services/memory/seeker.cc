@@ -9,11 +9,7 @@ namespace lamem::memory {
 Status Seeker::Load(const weights::SafeTensors& st, const MemoryDims& d, const std::string& prefix) {
   dim_ = d.hidden;
   slots_ = d.m.n_query_slots;
-  blocks_.clear();
-  blocks_.resize(d.m.blocks);
-  const nn::BlockOptions opt = MemoryBlockOptions(d);
-  for (int i = 0; i < d.m.blocks; ++i)
-    LAMEM_RETURN_IF_ERROR(blocks_[i].Load(st, prefix + ".blocks." + std::to_string(i), opt));
+  LAMEM_RETURN_IF_ERROR(LoadBlocks(st, d, prefix, &blocks_, &tail_, &has_tail_));
   LAMEM_RETURN_IF_ERROR(norm_.Load(st, prefix + ".norm", dim_, true, d.ln_eps));
   LAMEM_RETURN_IF_ERROR(st.ReadMat(prefix + ".query_init", {slots_, dim_}, &query_init_));
   q_vec_.assign(dim_, 0.0f);
@@ -29,6 +25,7 @@ void Seeker::BuildQuery(const nn::Mat& x, const nn::Mat& instr, nn::Mat* q_t) {
   BuildSlotMask(n_ctx, slots_, &mask_);  // eq. 6's mask
   const nn::AttnMask mask = nn::AttnMask::Dense(mask_.data());
   for (auto& b : blocks_) b.Forward(&seq_, mask);
+  if (has_tail_) tail_.Forward(&seq_, n_ctx);
   q_t->Resize(slots_, dim_);
   for (int i = 0; i < slots_; ++i) norm_.ForwardRow(seq_.row(n_ctx + i), q_t->row(i));
   for (int c = 0; c < dim_; ++c) {

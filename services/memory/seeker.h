@@ -23,6 +23,7 @@
 #include "common/status.h"
 #include "common/weights/safetensors.h"
 #include "services/memory/memory_dims.h"
+#include "services/memory/slot_tail_block.h"
 #include "services/memory/vault.h"
 
 namespace lamem::memory {
@@ -35,14 +36,18 @@ class Seeker {
   void BuildQuery(const nn::Mat& x, const nn::Mat& instr, nn::Mat* q_t);
   // q_t = mean(Q_t) of the last BuildQuery, [C] (rows mean in double).
   const float* query_vector() const { return q_vec_.data(); }
-  // [Q_con; Q_init] after the blocks (before the final LayerNorm) of the last
-  // BuildQuery: introspection and the masking tests.
+  // [Q_con; Q_init] of the last BuildQuery, before the final LayerNorm: the
+  // slot rows after all blocks, the Q_con rows after all but the last block
+  // (the last block runs for the slots only, slot_tail_block.h).
+  // Introspection and the masking tests.
   const nn::Mat& sequence() const { return seq_; }
   nn::Mat* mutable_query_init() { return &query_init_; }
 
  private:
   int dim_ = 0, slots_ = 0;
-  std::vector<nn::TransformerBlock> blocks_;
+  std::vector<nn::TransformerBlock> blocks_;  // all but the last
+  SlotTailBlock tail_;                        // the last (when blocks >= 1)
+  bool has_tail_ = false;
   nn::LayerNorm norm_;
   nn::Mat query_init_, seq_;
   std::vector<float> q_vec_;

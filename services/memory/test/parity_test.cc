@@ -81,7 +81,15 @@ TEST_F(ParityTest, Seeker) {
   ASSERT_TRUE(st);
   nn::Mat q_t;
   model_->seeker().BuildQuery(Read(*st, "x"), Read(*st, "instr"), &q_t);
-  const float seq_err = nn::MaxAbsDiff(model_->seeker().sequence(), Read(*st, "sequence"));
+  // sequence(): Q_con rows after all but the last block, slot rows after all.
+  const nn::Mat& seq = model_->seeker().sequence();
+  const nn::Mat full = Read(*st, "sequence"), pre = Read(*st, "sequence_pre_last");
+  ASSERT_EQ(seq.rows(), full.rows());
+  const int n_ctx = seq.rows() - dims_.m.n_query_slots;
+  float seq_err = 0;
+  for (int r = 0; r < seq.rows(); ++r)
+    for (int c = 0; c < seq.cols(); ++c)
+      seq_err = std::max(seq_err, std::fabs(seq.at(r, c) - (r < n_ctx ? pre : full).at(r, c)));
   const float q_err = nn::MaxAbsDiff(q_t, Read(*st, "q_t"));
   const nn::Mat q_vec = Read(*st, "q_vec");
   float v_err = 0;

@@ -38,6 +38,15 @@ void RegisterType(dds::DomainParticipant* p, MsgKind kind) {
   });
 }
 
+// Fast DDS 2.9 accepts any string, even "", as a topic name; other vendors
+// and DDS tools do not. Reject what would not interoperate: empty, overlong,
+// whitespace or control characters, and the partition/filter wildcards.
+void CheckTopicName(const std::string& name) {
+  bool ok = !name.empty() && name.size() <= 255;
+  for (unsigned char c : name) ok = ok && c > 0x20 && c < 0x7f && std::string("*?[]").find(c) == std::string::npos;
+  if (!ok) throw TransportError("fastdds: invalid topic name '" + name + "' (want 1-255 printable ASCII, no *?[])");
+}
+
 }  // namespace
 
 Core::Core(const Options& o) : id_(o.domain_id, o.loopback_only) {
@@ -78,6 +87,7 @@ void Core::Destroy() {
 }
 
 dds::Topic* Core::AcquireTopic(const std::string& name, MsgKind kind) {
+  CheckTopicName(name);
   std::lock_guard<std::mutex> lock(mu_);
   auto it = topics_.find(name);
   if (it != topics_.end()) {

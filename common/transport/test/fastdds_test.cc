@@ -9,6 +9,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <dirent.h>
 #include <mutex>
 #include <stdexcept>
@@ -329,6 +330,11 @@ TEST_F(FastDdsTest, TopicWithTwoTypesIsRejected) {
   EXPECT_NE(r, nullptr);
 }
 
+TEST_F(FastDdsTest, EmptyTopicNameIsAnError) {
+  EXPECT_THROW(pub_->CreateWriter<msg::Heartbeat>("", Qos::kState), TransportError);
+  EXPECT_THROW(sub_->CreateReader<msg::Heartbeat>("", Qos::kState, [](msg::Heartbeat&&) {}), TransportError);
+}
+
 TEST_F(FastDdsTest, FactoryCreatesFastDds) {
   Options o = TestOptions();
   auto p = Participant::Create(o);
@@ -392,6 +398,20 @@ TEST(FastDdsShmTest, SharedMemoryRoundTrips) {
     ASSERT_GT(us, 0) << bytes << " B over SHM failed";
     std::printf("[fastdds shm] %u B round trip p50 = %.0f us\n", bytes, us);
   }
+}
+
+// Multicast discovery on every interface touches the host's network, so it
+// runs only on request: LAMEM_TEST_ANY_NETWORK=1.
+TEST(FastDdsAnyNetworkTest, RoundTripsWithMulticastDiscovery) {
+  const char* on = std::getenv("LAMEM_TEST_ANY_NETWORK");
+  if (on == nullptr || std::string(on) != "1") GTEST_SKIP() << "set LAMEM_TEST_ANY_NETWORK=1 to run";
+  Options o = TestOptions();
+  o.loopback_only = false;
+  auto a = CreateFastDdsParticipant(o);
+  auto b = CreateFastDdsParticipant(o);
+  double us = MedianRoundTripUs(a.get(), b.get(), "test/rtt/any", 4096, 10);
+  ASSERT_GT(us, 0) << "round trip failed with multicast discovery";
+  std::printf("[fastdds any-network] 4096 B round trip p50 = %.0f us\n", us);
 }
 
 TEST(FastDdsIntraprocessTest, RoundTripsWithIntraprocessDelivery) {

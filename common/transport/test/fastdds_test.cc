@@ -335,6 +335,19 @@ TEST_F(FastDdsTest, EmptyTopicNameIsAnError) {
   EXPECT_THROW(sub_->CreateReader<msg::Heartbeat>("", Qos::kState, [](msg::Heartbeat&&) {}), TransportError);
 }
 
+// transport.h asks callers to destroy endpoints first; doing it the other way
+// round must still not crash (endpoints keep the DDS participant alive).
+TEST_F(FastDdsTest, EndpointsMayOutliveTheirParticipant) {
+  auto p = CreateFastDdsParticipant(TestOptions());
+  Inbox<msg::Heartbeat> inbox;
+  auto r = p->CreateReader<msg::Heartbeat>("test/outlive", Qos::kState, inbox.Sink());
+  auto w = p->CreateWriter<msg::Heartbeat>("test/outlive", Qos::kState);
+  p.reset();
+  EXPECT_TRUE(w->Write(testing::MakeSample<msg::Heartbeat>(1, 0)));
+  w.reset();
+  r.reset();
+}
+
 TEST_F(FastDdsTest, FactoryCreatesFastDds) {
   Options o = TestOptions();
   auto p = Participant::Create(o);

@@ -80,7 +80,33 @@ void TraceFromWire(const lamem_wire_RetrievalTrace& w, msg::RetrievalTrace* m) {
   m->long_vault_size = w.long_vault_size;
 }
 
+// Fixed-size fields of any lamem message, with alignment padding, fit in this.
+constexpr size_t kFixedBound = 256;
+template <class T>
+size_t Seq(const std::vector<T>& v) { return 8 + v.size() * sizeof(T); }  // length + padding + elements
+size_t Str(const std::string& s) { return 8 + s.size() + 1; }
+size_t TensorBound(const Tensor& t) { return 8 + Seq(t.shape) + Seq(t.data); }
+
 }  // namespace
+
+size_t SerializedSizeBound(const msg::Observation& m) { return kFixedBound + Str(m.instruction) + Seq(m.image); }
+size_t SerializedSizeBound(const msg::EncodedObservation& m) {
+  return kFixedBound + TensorBound(m.visual_tokens) + TensorBound(m.instruction_tokens);
+}
+size_t SerializedSizeBound(const msg::MemoryTokens& m) {
+  return kFixedBound + TensorBound(m.memory_short) + TensorBound(m.memory_long) + Seq(m.trace.short_unit_ids) +
+         Seq(m.trace.short_scores) + Seq(m.trace.long_unit_ids) + Seq(m.trace.long_scores);
+}
+size_t SerializedSizeBound(const msg::ActionTokens& m) { return kFixedBound + TensorBound(m.action_tokens); }
+size_t SerializedSizeBound(const msg::ActionChunk& m) { return kFixedBound + TensorBound(m.actions); }
+size_t SerializedSizeBound(const msg::EpisodeControl& m) { return kFixedBound + Str(m.instruction) + Str(m.task); }
+size_t SerializedSizeBound(const msg::ServiceError& m) { return kFixedBound + Str(m.stage) + Str(m.message); }
+size_t SerializedSizeBound(const msg::VaultState& m) {
+  return kFixedBound + Seq(m.short_units) + Seq(m.long_units);
+}
+size_t SerializedSizeBound(const msg::Heartbeat& m) {
+  return kFixedBound + Str(m.service) + Str(m.version) + Str(m.model_id) + Str(m.vendor);
+}
 
 void ToWire(const msg::Observation& m, lamem_wire_Observation* w) {
   w->episode_id = m.episode_id;

@@ -14,8 +14,10 @@
 // participant's writer/reader templates use it. Stateless; thread-safe.
 #pragma once
 
+#include <cstddef>
+
 #include "common/messages.h"
-#include "lamem.h"
+#include "cyclone/lamem.h"
 
 namespace lamem::transport::cyclone {
 
@@ -38,6 +40,19 @@ void FromWire(const lamem_wire_EpisodeControl& w, msg::EpisodeControl* m);
 void FromWire(const lamem_wire_ServiceError& w, msg::ServiceError* m);
 void FromWire(const lamem_wire_VaultState& w, msg::VaultState* m);
 void FromWire(const lamem_wire_Heartbeat& w, msg::Heartbeat* m);
+
+// An upper bound on the XCDR1 size of the message (payload bytes, string
+// lengths, per-field overhead). Used to keep samples out of iceoryx chunks
+// they cannot fit (see cyclone_participant.cc).
+size_t SerializedSizeBound(const msg::Observation& m);
+size_t SerializedSizeBound(const msg::EncodedObservation& m);
+size_t SerializedSizeBound(const msg::MemoryTokens& m);
+size_t SerializedSizeBound(const msg::ActionTokens& m);
+size_t SerializedSizeBound(const msg::ActionChunk& m);
+size_t SerializedSizeBound(const msg::EpisodeControl& m);
+size_t SerializedSizeBound(const msg::ServiceError& m);
+size_t SerializedSizeBound(const msg::VaultState& m);
+size_t SerializedSizeBound(const msg::Heartbeat& m);
 
 template <class M> struct WireOf;
 #define LAMEM_CYCLONE_WIRE(T)                                                 \

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -87,6 +88,19 @@ std::string RouDiProblem() {
          "); Cyclone with shared memory would abort after ~60 s waiting for it. " + how;
 }
 
+size_t IoxMaxSampleBytes() {
+  constexpr size_t kHeaderRoom = 1024;  // iceoryx chunk header + Cyclone's iceoryx_header_t, generously
+  size_t chunk = 4u << 20;
+  if (const char* v = std::getenv("LAMEM_IOX_MAX_CHUNK_BYTES"); v && *v) {
+    char* end = nullptr;
+    unsigned long long n = std::strtoull(v, &end, 10);
+    if (*end != '\0' || n <= kHeaderRoom)
+      throw TransportError(std::string("bad LAMEM_IOX_MAX_CHUNK_BYTES '") + v + "' (a byte count above 1024)");
+    chunk = static_cast<size_t>(n);
+  }
+  return chunk - kHeaderRoom;
+}
+
 // One domain configuration. Element names are those of Cyclone DDS 0.10
 // (docs/manual/options.md of the 0.10 release).
 std::string DomainXml(const Options& o) {
@@ -116,11 +130,17 @@ std::string DomainXml(const Options& o) {
   // Large tensors: 64 KB UDP datagrams and fragments cut the per-fragment
   // overhead of a multi-MB sample ~50x versus the 1344 B default.
   general += "<MaxMessageSize>65500B</MaxMessageSize><FragmentSize>65000B</FragmentSize>";
+  // Diagnostics only: LAMEM_CYCLONE_TRACE=<file> writes Cyclone's own trace
+  // (config, discovery, throttling, ...) there. It changes no behaviour.
+  std::string tracing;
+  if (const char* t = std::getenv("LAMEM_CYCLONE_TRACE"); t && *t)
+    tracing = std::string("<Tracing><Category>config,discovery,throttle,trace</Category><OutputFile>") + t +
+              "</OutputFile></Tracing>";
   return "<CycloneDDS><Domain Id=\"any\">"
          "<General>" + general + "</General>"
          "<Discovery>" + discovery + "</Discovery>"
          "<Internal>" + SocketBufferXml() + "</Internal>" +
-         shm +
+         shm + tracing +
          "</Domain></CycloneDDS>";
 }
 

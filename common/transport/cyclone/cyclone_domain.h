@@ -50,4 +50,11 @@ class DomainRef {
 // daemon answers on its well-known socket.
 std::string RouDiProblem();
 
+// The largest serialized sample a shared-memory writer may publish: the
+// payload size of RouDi's largest mempool chunk (LAMEM_IOX_MAX_CHUNK_BYTES,
+// default 4 MiB = iox-roudi's built-in config) less room for the headers.
+// iceoryx aborts the whole process when asked for a bigger chunk, so writers
+// check this first. Throws TransportError on a malformed variable.
+size_t IoxMaxSampleBytes();
+
 }  // namespace lamem::transport::cyclone

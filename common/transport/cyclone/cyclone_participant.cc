@@ -15,6 +15,23 @@
 // reader is destroyed. Caveat: an in-process writer delivers to in-process
 // readers on the writing thread, so a callback must not write to a topic that
 // loops back to its own reader in this process (it would wait on itself).
+//
+// Shared memory (Options::shared_memory, measured with Cyclone 0.10.2 and
+// iceoryx 2.0.3 from Debian): iceoryx does NOT need fixed-size types here;
+// Cyclone serializes variable-size samples into the chunk, and it works
+// across processes (1 MB round trip ~0.3-0.6 ms vs ~1-5 ms over loopback UDP
+// on the loaded 2-core dev VM). Two hazards are handled: with no RouDi the
+// process would abort after ~60 s (DomainXml() refuses up front), and a
+// sample larger than RouDi's largest mempool chunk aborts the process inside
+// iceoryx (Write() refuses such a sample; see IoxMaxSampleBytes()). The
+// built-in RouDi config stops at 4 MiB chunks: multi-MB tensors need
+// `iox-roudi -c <toml>` with bigger ones and LAMEM_IOX_MAX_CHUNK_BYTES.
+// Shared memory only ever carries Cyclone<->Cyclone traffic on one host;
+// Fast DDS peers still get UDP.
+//
+// Large samples and the heap: see resident_heap.h (a 1 MB cross-process round
+// trip took ~23 ms with glibc's default malloc settings on the dev VM, ~1 ms
+// with large buffers kept resident).
 #include <atomic>
 #include <cstring>
 #include <string>
@@ -22,10 +39,12 @@
 #include <vector>
 
 #include <dds/dds.h>
+#include <dds/ddsc/dds_loan_api.h>
 
 #include "common/log.h"
 #include "common/transport/cyclone/cyclone_convert.h"
 #include "common/transport/cyclone/cyclone_domain.h"
+#include "common/transport/cyclone/resident_heap.h"
 #include "common/transport/transport.h"
 
 namespace lamem::transport {
@@ -83,7 +102,9 @@ dds_entity_t CreateTopic(dds_entity_t participant, const std::string& name) {
 template <class M>
 class CycloneWriter final : public RawWriter {
  public:
-  CycloneWriter(dds_entity_t publisher, const std::string& topic, Qos profile) : topic_name_(topic) {
+  // max_sample_bytes > 0 when the domain has shared memory enabled.
+  CycloneWriter(dds_entity_t publisher, const std::string& topic, Qos profile, size_t max_sample_bytes)
+      : topic_name_(topic) {
     topic_ = CreateTopic<M>(dds_get_participant(publisher), topic);
     QosPtr qos;
     FillEndpointQos(profile, qos.q);
@@ -92,6 +113,9 @@ class CycloneWriter final : public RawWriter {
       dds_delete(topic_);
       throw TransportError("cyclone: dds_create_writer('" + topic + "') failed: " + Rc(writer_));
     }
+    // Cyclone decides per writer whether it publishes through iceoryx (QoS
+    // permitting); only those writers need the chunk-size guard.
+    if (max_sample_bytes > 0 && dds_is_shared_memory_available(writer_)) shm_max_sample_ = max_sample_bytes;
   }
   ~CycloneWriter() override {
     dds_delete(writer_);
@@ -99,10 +123,24 @@ class CycloneWriter final : public RawWriter {
   }
 
   bool Write(const void* msg) override {
+    const M& m = *static_cast<const M*>(msg);
+    if (shm_max_sample_ > 0) {
+      const size_t bound = SerializedSizeBound(m);
+      if (bound > shm_max_sample_) {
+        // iceoryx would abort the process for a chunk bigger than its
+        // largest mempool; refuse this one sample instead.
+        log::Get()->error(
+            "event=write_failed vendor=cyclone topic={} reason=sample_exceeds_iceoryx_chunk bytes~{} max={} "
+            "fix=\"run iox-roudi -c <config> with a mempool of larger chunks and set LAMEM_IOX_MAX_CHUNK_BYTES, "
+            "or use shared_memory=false\"",
+            topic_name_, bound, shm_max_sample_);
+        return false;
+      }
+    }
     typename WireOf<M>::type wire;
     std::memset(&wire, 0, sizeof(wire));
     try {
-      ToWire(*static_cast<const M*>(msg), &wire);  // borrows msg's buffers: no payload copy
+      ToWire(m, &wire);  // borrows msg's buffers: no payload copy
     } catch (const std::exception& e) {
       log::Get()->error("event=write_failed vendor=cyclone topic={} what=\"{}\"", topic_name_, e.what());
       return false;
@@ -125,6 +163,7 @@ class CycloneWriter final : public RawWriter {
   std::string topic_name_;
   dds_entity_t topic_ = 0;
   dds_entity_t writer_ = 0;
+  size_t shm_max_sample_ = 0;  // 0: the writer does not use iceoryx
 };
 
 using Deliver = std::function<void(void* msg)>;  // wraps Participant::InvokeGuarded
@@ -218,7 +257,9 @@ class CycloneReader final : public RawReader {
 class CycloneParticipant final : public Participant {
  public:
   explicit CycloneParticipant(const Options& o) : Participant(o) {
+    KeepLargeBuffersResident();
     domain_ = DomainRef::Acquire(o.domain_id, DomainXml(o));
+    if (o.shared_memory) shm_max_sample_ = IoxMaxSampleBytes();
     QosPtr pqos;
     dds_qset_entity_name(pqos.q, o.participant_name.c_str());
     participant_ = dds_create_participant(static_cast<dds_domainid_t>(o.domain_id), pqos.q, nullptr);
@@ -282,7 +323,7 @@ class CycloneParticipant final : public Participant {
  private:
   template <class M>
   std::unique_ptr<RawWriter> MakeWriter(const std::string& topic, Qos qos) {
-    return std::make_unique<CycloneWriter<M>>(publisher_, topic, qos);
+    return std::make_unique<CycloneWriter<M>>(publisher_, topic, qos, shm_max_sample_);
   }
   template <class M>
   std::unique_ptr<RawReader> MakeReader(const std::string& topic, Qos qos, Deliver deliver) {
@@ -293,6 +334,7 @@ class CycloneParticipant final : public Participant {
   dds_entity_t participant_ = 0;
   dds_entity_t publisher_ = 0;
   dds_entity_t subscriber_ = 0;
+  size_t shm_max_sample_ = 0;  // see IoxMaxSampleBytes(); 0 without shared memory
 };
 
 }  // namespace cyclone

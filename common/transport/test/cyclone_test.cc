@@ -290,6 +290,21 @@ TEST(CycloneTest, SharedMemoryWithoutRouDiIsAClearError) {
   }
 }
 
+// With a RouDi running (skipped otherwise): shared memory works, and a sample
+// larger than the configured largest iceoryx chunk fails its Write() instead
+// of letting iceoryx abort the process.
+TEST(CycloneTest, SharedMemoryRoundTripAndChunkGuard) {
+  if (!cyclone::RouDiProblem().empty()) GTEST_SKIP() << "no iox-roudi running: " << cyclone::RouDiProblem();
+  ::setenv("LAMEM_IOX_MAX_CHUNK_BYTES", "65536", 1);
+  Options o = TestOptions();
+  o.shared_memory = true;
+  auto p = CreateCycloneParticipant(o);
+  ::unsetenv("LAMEM_IOX_MAX_CHUNK_BYTES");
+  ExpectRoundTrip<msg::ActionChunk>(*p, "test/shm", lamem::testing::MakeSample<msg::ActionChunk>(8, 4096));
+  auto w = p->CreateWriter<msg::ActionChunk>("test/shm/big", Qos::kStream);
+  EXPECT_FALSE(w->Write(lamem::testing::MakeSample<msg::ActionChunk>(8, 1u << 20)));
+}
+
 // Sanity number, not an assertion: 1 MB ping-pong between two participants
 // of this process (Cyclone delivers in-process without the network).
 TEST(CycloneTest, PrintOneMegabyteRoundTrip) {

@@ -219,21 +219,26 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
   const long long ffn = c.llm.ffn;
   p.llm = c.llm.vocab * C + c.llm.layers * (4 * C * C + 3 * C * ffn + 2 * C) + C;
   p.weaver = 2 * C + static_cast<long long>(c.llm.n_action_queries) * C;
-  // Memory modules, as laid out in training/lamem_ref/memory.py: query
-  // builder B and the two formers F_v, F_c, each `blocks` pre-LN blocks at
-  // width C, plus the learnable slots Q_init, T_s, T_l. The short-term
-  // compressor C_s is counted by the memory engineer's MemoryParameterCount
-  // once it exists; until then it is left out here.
+  // Memory modules, the layout of training/lamem_ref/memory.py and
+  // services/memory/memory_dims.cc (MemoryParameterCount; its test checks
+  // the two agree): seeker and each condenser are `blocks` pre-LN blocks at
+  // width C plus a final LayerNorm; the seeker has K_q query slots; each
+  // condenser has its latent slots and an output Linear(C, C); the curator
+  // C_s is an SE bottleneck C -> C/4 (squeeze C/16) -> C.
   {
     const auto& m = c.memory;
-    nn::BlockOptions o;
-    o.dim = static_cast<int>(C);
-    o.heads = m.heads > 0 ? m.heads : 1;
-    o.mlp_hidden = static_cast<int>(m.mlp_ratio * C);
-    const long long per_former = m.blocks * nn::BlockParameterCount(o);
-    if (m.use_short || m.use_long) p.memory += per_former + m.n_query_slots * C;
-    if (m.use_short) p.memory += per_former + m.n_short_latents * C;
-    if (m.use_long) p.memory += per_former + m.n_long_latents * C;
+    if (m.use_short || m.use_long) {
+      nn::BlockOptions o;
+      o.dim = static_cast<int>(C);
+      o.heads = m.heads > 0 ? m.heads : 1;
+      o.mlp_hidden = static_cast<int>(C * m.mlp_ratio);
+      const long long per_stack = m.blocks * nn::BlockParameterCount(o) + 2 * C;
+      const long long R = C / 4, S = C / 16 > 0 ? C / 16 : 1;
+      p.memory = per_stack + m.n_query_slots * C;
+      if (m.use_short)
+        p.memory += (C * R + R) + (R * S + S) + (S * R + R) + (R * C + C) + per_stack + m.n_short_latents * C + C * C + C;
+      if (m.use_long) p.memory += per_stack + m.n_long_latents * C + C * C + C;
+    }
   }
   {
     const auto& a = c.action_expert;

@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "common/config.h"
+#include "common/weights/safetensors.h"
 
 namespace lamem {
 namespace {
@@ -75,6 +76,34 @@ TEST(Config, PaperParameterCount) {
   // Three 2-block memory transformers at C=4096 are ~1.2B on their own.
   EXPECT_GT(p.memory, 1'000'000'000LL);
   EXPECT_EQ(p.total, p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert);
+}
+
+TEST(Config, ParameterCountMatchesReferenceCheckpoint) {
+  // The untrained tiny checkpoint is the PyTorch reference's full state_dict
+  // (training/make_untrained_checkpoint.py): its numel must equal the count.
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  const std::string dir = std::string(src ? src : ".") + "/checkpoints/tiny-untrained";
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(dir + "/config.json", &c).ok());
+  std::unique_ptr<weights::SafeTensors> st;
+  Status s = weights::SafeTensors::Open(dir + "/model.safetensors", &st);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  long long by_prefix[7] = {0};
+  const char* prefixes[7] = {"vision.", "projector.", "llm.", "weaver.", "action_expert.", "curator.", ""};
+  long long total = 0;
+  for (const auto& n : st->Names()) {
+    const long long k = static_cast<long long>(st->Find(n)->NumElements());
+    total += k;
+    for (int i = 0; i < 6; ++i)
+      if (n.rfind(prefixes[i], 0) == 0) by_prefix[i] += k;
+  }
+  ParameterBreakdown p = ParameterCount(c);
+  EXPECT_EQ(p.vision, by_prefix[0]);
+  EXPECT_EQ(p.projector, by_prefix[1]);
+  EXPECT_EQ(p.llm, by_prefix[2]);
+  EXPECT_EQ(p.weaver, by_prefix[3]);
+  EXPECT_EQ(p.action_expert, by_prefix[4]);
+  EXPECT_EQ(p.total, total);
 }
 
 }  // namespace

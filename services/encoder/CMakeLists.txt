@@ -7,3 +7,9 @@ target_link_libraries(lamem_encoder PUBLIC lamem_nn PRIVATE PkgConfig::SENTENCEP
 target_include_directories(lamem_encoder PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 lamem_add_test(encoder_test SOURCES test/encoder_test.cc LIBS lamem_encoder)
+
+# The encoder service: its logic (shared with the in-process policy) and the executable.
+add_library(lamem_encoder_stage STATIC encoder_stage.cc)
+target_link_libraries(lamem_encoder_stage PUBLIC lamem_encoder lamem_service PRIVATE opencv_imgcodecs opencv_imgproc)
+add_executable(lamem-encoder encoder_main.cc)
+target_link_libraries(lamem-encoder PRIVATE lamem_encoder_stage)

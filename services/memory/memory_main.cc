@@ -13,6 +13,7 @@
 #include "common/service/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/runtime.h"
+#include "common/service/host.h"
 #include "common/service/work_queue.h"
 #include "common/transport/topics.h"
 #include "services/memory/memory_service.h"
@@ -111,36 +112,20 @@ int main(int argc, char** argv) {
     }
     service::WorkQueue queue(1024);
     memory::MemoryService* m = svc.get();
-    auto& p = rt.participant();
-    auto control = p.CreateReader<msg::EpisodeControl>(
-        topics::kEpisodeControl.name, topics::kEpisodeControl.qos,
-        [&](msg::EpisodeControl&& c) { queue.Post([m, c = std::move(c)] { m->OnControl(c); }); });
-    auto encoded = p.CreateReader<msg::EncodedObservation>(
-        topics::kEncodedObservation.name, topics::kEncodedObservation.qos, [&](msg::EncodedObservation&& e) {
-          auto sp = std::make_shared<msg::EncodedObservation>(std::move(e));
-          queue.Post([m, sp] { m->OnEncoded(std::move(*sp)); });
-        });
-    auto tokens = p.CreateReader<msg::ActionTokens>(
-        topics::kActionTokens.name, topics::kActionTokens.qos, [&](msg::ActionTokens&& a) {
-          auto sp = std::make_shared<msg::ActionTokens>(std::move(a));
-          queue.Post([m, sp] { m->OnActionTokens(std::move(*sp)); });
-        });
-    std::atomic<bool> stop{false};
-    std::thread ticker([&] {
-      while (!stop) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        queue.Post([m, &rt, &queue] {
-          m->Tick();
-          rt.SetLoad(static_cast<float>(queue.Pending()));
-        });
-      }
+    auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl,
+                                                           [m](msg::EpisodeControl&& c) { m->OnControl(c); });
+    auto encoded = service::Subscribe<msg::EncodedObservation>(
+        rt, queue, topics::kEncodedObservation, [m](msg::EncodedObservation&& e) { m->OnEncoded(std::move(e)); });
+    auto tokens = service::Subscribe<msg::ActionTokens>(rt, queue, topics::kActionTokens,
+                                                        [m](msg::ActionTokens&& a) { m->OnActionTokens(std::move(a)); });
+    service::Ticker ticker(queue, std::chrono::milliseconds(50), [m, &rt, &queue] {
+      m->Tick();
+      rt.SetLoad(static_cast<float>(queue.Pending()));
     });
     log::Get()->info("event=ready store={} shard={}/{} open_episodes={}", store_path, options.shard,
                      options.num_shards, svc->open_episodes());
     rt.SetReady(true);
     rt.WaitForShutdown();
-    stop = true;
-    ticker.join();
     control.reset();
     encoded.reset();
     tokens.reset();

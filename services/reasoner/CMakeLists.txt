@@ -3,3 +3,9 @@ add_library(lamem_reasoner STATIC llama.cc weaver.cc)
 target_link_libraries(lamem_reasoner PUBLIC lamem_nn)
 
 lamem_add_test(reasoner_test SOURCES test/reasoner_test.cc LIBS lamem_reasoner)
+
+# The reasoner service: its logic (shared with the in-process policy) and the executable.
+add_library(lamem_reasoner_stage STATIC reasoner_stage.cc)
+target_link_libraries(lamem_reasoner_stage PUBLIC lamem_reasoner lamem_service)
+add_executable(lamem-reasoner reasoner_main.cc)
+target_link_libraries(lamem-reasoner PRIVATE lamem_reasoner_stage)

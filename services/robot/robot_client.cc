@@ -121,17 +121,17 @@ bool RobotClient::Query(const msg::Observation& obs, StepRecord* out, std::vecto
   return false;
 }
 
-EpisodeResult RobotClient::RunEpisode(int64_t episode_id, uint64_t scene_seed, int64_t policy_seed,
-                                      int num_queries) {
+EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, uint64_t scene_seed,
+                         int64_t policy_seed, int num_queries) {
   SyntheticScene scene(scene_seed);
   EpisodeResult result;
   result.episode_id = episode_id;
   result.instruction = scene.Instruction();
-  SendControl(episode_id, msg::EpisodeCommand::kStart, policy_seed, result.instruction);
-  ActionEnsembler ensembler(config_.ensemble_chunks, config_.ensemble_alpha);
+  policy.SendControl(episode_id, msg::EpisodeCommand::kStart, policy_seed, result.instruction);
+  ActionEnsembler ensembler(config.ensemble_chunks, config.ensemble_alpha);
   result.completed = true;
   for (int32_t t = 0; t < num_queries; ++t) {
-    cv::Mat rgb = scene.Render(config_.image_size);
+    cv::Mat rgb = scene.Render(config.image_size);
     msg::Observation obs;
     obs.episode_id = episode_id;
     obs.step = t;
@@ -143,7 +143,7 @@ EpisodeResult RobotClient::RunEpisode(int64_t episode_id, uint64_t scene_seed, i
     obs.height = static_cast<uint32_t>(rgb.rows);
     obs.image.assign(rgb.data, rgb.data + rgb.total() * rgb.elemSize());
     StepRecord rec;
-    if (!Query(obs, &rec, &result.errors)) {
+    if (!policy.Query(obs, &rec, &result.errors)) {
       log::Event(spdlog::level::err, episode_id, t, "step_failed", "errors={}", result.errors.size());
       result.completed = false;
       break;
@@ -157,17 +157,17 @@ EpisodeResult RobotClient::RunEpisode(int64_t episode_id, uint64_t scene_seed, i
     }
     std::vector<Action> chunk(a.shape[0]);
     for (size_t i = 0; i < chunk.size(); ++i) std::memcpy(chunk[i].data(), a.f32() + 7 * i, sizeof(Action));
-    if (config_.ensemble) {
+    if (config.ensemble) {
       Action act = ensembler.Step(chunk);
       if (Status s = scene.Apply(act.data()); !s.ok()) log::Event(spdlog::level::warn, episode_id, t, "bad_action", "{}", s.message());
     } else {
-      for (int k = 0; k < std::min<int>(config_.execute_steps, static_cast<int>(chunk.size())); ++k) {
+      for (int k = 0; k < std::min<int>(config.execute_steps, static_cast<int>(chunk.size())); ++k) {
         if (Status s = scene.Apply(chunk[k].data()); !s.ok()) log::Event(spdlog::level::warn, episode_id, t, "bad_action", "{}", s.message());
       }
     }
     result.steps.push_back(std::move(rec));
   }
-  SendControl(episode_id, msg::EpisodeCommand::kEnd, policy_seed, result.instruction);
+  policy.SendControl(episode_id, msg::EpisodeCommand::kEnd, policy_seed, result.instruction);
   return result;
 }
 

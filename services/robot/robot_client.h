@@ -58,7 +58,24 @@ struct EpisodeResult {
 // episode's policy seed and the step, so reruns are reproducible.
 int64_t StepSeed(int64_t policy_seed, int32_t step);
 
-class RobotClient {
+// Where a robot's queries go: the distributed pipeline (RobotClient) or the
+// same stages in one process (InProcessPolicy, services/pipeline/).
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  // One step: false when no chunk came (errors, if given, receives why).
+  virtual bool Query(const msg::Observation& obs, StepRecord* out, std::vector<msg::ServiceError>* errors) = 0;
+  virtual void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
+                           const std::string& instruction) = 0;
+};
+
+// Drives one episode of the synthetic scene through `policy`: start, one
+// Observation per query (seeded by StepSeed), execute each chunk (ensemble or
+// open loop), end.
+EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, uint64_t scene_seed,
+                         int64_t policy_seed, int num_queries);
+
+class RobotClient : public Policy {
  public:
   RobotClient(transport::Participant& participant, RobotClientConfig config);
   ~RobotClient();
@@ -68,12 +85,14 @@ class RobotClient {
   bool WaitForPipeline(std::chrono::milliseconds timeout);
   std::set<std::string> ReadyServices();
 
-  EpisodeResult RunEpisode(int64_t episode_id, uint64_t scene_seed, int64_t policy_seed, int num_queries);
+  EpisodeResult RunEpisode(int64_t episode_id, uint64_t scene_seed, int64_t policy_seed, int num_queries) {
+    return robot::RunEpisode(*this, config_, episode_id, scene_seed, policy_seed, num_queries);
+  }
 
-  // One query without a scene, for tests that drive crafted observations.
-  // Returns false when no chunk arrived after every retry.
-  bool Query(const msg::Observation& obs, StepRecord* out, std::vector<msg::ServiceError>* errors);
-  void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed, const std::string& instruction);
+  // Publishes obs and waits for its chunk, re-sending after each deadline.
+  bool Query(const msg::Observation& obs, StepRecord* out, std::vector<msg::ServiceError>* errors) override;
+  void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
+                   const std::string& instruction) override;
 
  private:
   using Key = std::pair<int64_t, int32_t>;

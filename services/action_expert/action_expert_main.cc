@@ -1,0 +1,43 @@
+// lamem-action-expert: ActionTokens -> ActionChunk (DiT, DDIM).
+//   lamem-action-expert --checkpoint DIR [--vendor ...]
+// Stateless: several instances may run (identical results for one request).
+#include "common/service/checkpoint.h"
+#include "common/service/cli.h"
+#include "common/service/host.h"
+#include "services/action_expert/action_expert_stage.h"
+
+int main(int argc, char** argv) {
+  using namespace lamem;
+  CLI::App app{"lamem-action-expert: diffusion action head as a service"};
+  service::CommonFlags flags;
+  flags.Add(app, true);
+  CLI11_PARSE(app, argc, argv);
+  log::Init("action_expert", flags.log_level);
+
+  std::unique_ptr<service::Checkpoint> ckpt;
+  std::unique_ptr<action_expert::ActionExpertStage> stage;
+  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
+  if (Status s = action_expert::ActionExpertStage::Create(*ckpt, &stage); !s.ok()) return service::StartupFailed(s.ToString());
+  try {
+    service::Runtime rt({"action_expert", ckpt->model_id, flags.TransportOptions("lamem-action-expert")});
+    auto out = rt.participant().CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);
+    service::WorkQueue queue;
+    auto in = service::Subscribe<msg::ActionTokens>(rt, queue, topics::kActionTokens, [&](msg::ActionTokens&& a) {
+      msg::ActionChunk c;
+      if (Status s = stage->Process(a, &c); !s.ok()) return rt.ReportError(a.episode_id, a.step, s);
+      out->Write(c);
+      rt.CountHandled();
+    });
+    auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
+      if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) stage->EndEpisode(c.episode_id);
+    });
+    rt.SetReady(true);
+    rt.WaitForShutdown();
+    in.reset();
+    control.reset();
+    queue.Stop();
+  } catch (const std::exception& e) {
+    return service::StartupFailed(e.what());
+  }
+  return 0;
+}

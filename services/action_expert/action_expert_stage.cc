@@ -1,0 +1,38 @@
+#include "services/action_expert/action_expert_stage.h"
+
+#include "common/service/tensor_mat.h"
+#include "common/validate.h"
+
+namespace lamem::action_expert {
+
+Status ActionExpertStage::Create(const service::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out) {
+  auto s = std::unique_ptr<ActionExpertStage>(new ActionExpertStage());
+  s->config_ = ckpt.config;
+  LAMEM_RETURN_IF_ERROR(s->expert_.Load(*ckpt.weights, ckpt.config));
+  LAMEM_RETURN_IF_ERROR(LoadActionStats(ckpt.Path("dataset_statistics.json"), "", ckpt.config.action_expert.action_dim,
+                                        &s->stats_));
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+Status ActionExpertStage::Process(const msg::ActionTokens& t, msg::ActionChunk* out) {
+  LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(t.episode_id, t.step));
+  TensorSpec spec;
+  spec.dims = {config_.llm.n_action_queries, config_.llm.hidden};
+  LAMEM_RETURN_IF_ERROR(ValidateTensor(t.action_tokens, spec, "action_tokens"));
+  if (auto cached = replies_.Find(t.episode_id, t.step)) {
+    *out = std::move(*cached);
+    return Status::Ok();
+  }
+  service::TensorToMat(t.action_tokens, &z_);
+  LAMEM_RETURN_IF_ERROR(expert_.Sample(z_, static_cast<uint64_t>(t.seed), &actions_));
+  Unnormalize(stats_, &actions_);
+  out->episode_id = t.episode_id;
+  out->step = t.step;
+  out->stamp_ns = t.stamp_ns;
+  out->actions = service::MatToTensor(actions_);
+  replies_.Put(t.episode_id, t.step, *out);
+  return Status::Ok();
+}
+
+}  // namespace lamem::action_expert

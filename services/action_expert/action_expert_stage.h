@@ -1,0 +1,36 @@
+// ActionExpertStage: the action expert service's logic, shared by the
+// lamem-action-expert executable and the in-process policy.
+//
+// ActionTokens (Z_action, seed) -> ActionChunk [H x 7]: validates the tokens,
+// DDIM-samples from noise seeded by the request's seed, un-normalises with
+// the checkpoint's dataset statistics. Stateless apart from a cache that
+// answers a repeated (episode, step) with the first chunk.
+// Thread-safety: none; one worker thread per instance.
+#pragma once
+
+#include <memory>
+
+#include "common/messages.h"
+#include "common/service/checkpoint.h"
+#include "common/service/step_cache.h"
+#include "common/status.h"
+#include "services/action_expert/action_expert.h"
+#include "services/action_expert/action_stats.h"
+
+namespace lamem::action_expert {
+
+class ActionExpertStage {
+ public:
+  static Status Create(const service::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out);
+  Status Process(const msg::ActionTokens& tokens, msg::ActionChunk* out);
+  void EndEpisode(int64_t episode_id) { replies_.Erase(episode_id); }
+
+ private:
+  ModelConfig config_;
+  ActionExpert expert_;
+  ActionStats stats_;
+  service::StepCache<msg::ActionChunk> replies_{4};
+  nn::Mat z_, actions_;
+};
+
+}  // namespace lamem::action_expert

@@ -1,0 +1,45 @@
+// lamem-encoder: Observation -> EncodedObservation (X_t, I).
+//   lamem-encoder --checkpoint DIR [--vendor fastdds|cyclone] [--domain N]
+// Stateless apart from per-episode caches: several instances may run; each
+// answers every observation (identical results, so duplicates are harmless).
+#include "common/service/checkpoint.h"
+#include "common/service/cli.h"
+#include "common/service/host.h"
+#include "services/encoder/encoder_stage.h"
+
+int main(int argc, char** argv) {
+  using namespace lamem;
+  CLI::App app{"lamem-encoder: vision encoder + instruction tokenizer as a service"};
+  service::CommonFlags flags;
+  flags.Add(app, true);
+  CLI11_PARSE(app, argc, argv);
+  log::Init("encoder", flags.log_level);
+
+  std::unique_ptr<service::Checkpoint> ckpt;
+  std::unique_ptr<encoder::EncoderStage> stage;
+  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
+  if (Status s = encoder::EncoderStage::Create(*ckpt, &stage); !s.ok()) return service::StartupFailed(s.ToString());
+  try {
+    service::Runtime rt({"encoder", ckpt->model_id, flags.TransportOptions("lamem-encoder")});
+    auto out = rt.participant().CreateWriter<msg::EncodedObservation>(topics::kEncodedObservation.name,
+                                                                      topics::kEncodedObservation.qos);
+    service::WorkQueue queue;
+    auto obs = service::Subscribe<msg::Observation>(rt, queue, topics::kObservation, [&](msg::Observation&& o) {
+      msg::EncodedObservation e;
+      if (Status s = stage->Process(o, &e); !s.ok()) return rt.ReportError(o.episode_id, o.step, s);
+      out->Write(e);
+      rt.CountHandled();
+    });
+    auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
+      if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) stage->EndEpisode(c.episode_id);
+    });
+    rt.SetReady(true);
+    rt.WaitForShutdown();
+    obs.reset();
+    control.reset();
+    queue.Stop();
+  } catch (const std::exception& e) {
+    return service::StartupFailed(e.what());
+  }
+  return 0;
+}

@@ -1,0 +1,67 @@
+#include "services/encoder/encoder_stage.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "common/service/tensor_mat.h"
+#include "common/validate.h"
+
+namespace lamem::encoder {
+
+Status EncoderStage::Create(const service::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out) {
+  auto s = std::unique_ptr<EncoderStage>(new EncoderStage());
+  s->config_ = ckpt.config;
+  LAMEM_RETURN_IF_ERROR(s->encoder_.Load(*ckpt.weights, ckpt.config, ckpt.Path("tokenizer.model")));
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+void EncoderStage::EndEpisode(int64_t episode_id) {
+  prompts_.erase(episode_id);
+  replies_.Erase(episode_id);
+}
+
+Status EncoderStage::Process(const msg::Observation& obs, msg::EncodedObservation* out) {
+  LAMEM_RETURN_IF_ERROR(ValidateObservation(obs));
+  if (auto cached = replies_.Find(obs.episode_id, obs.step)) {
+    *out = std::move(*cached);
+    return Status::Ok();
+  }
+  // Decode to packed RGB8.
+  const uint8_t* rgb = obs.image.data();
+  size_t nbytes = obs.image.size();
+  int h = static_cast<int>(obs.height), w = static_cast<int>(obs.width);
+  if (obs.image_format != static_cast<uint8_t>(msg::ImageFormat::kRawRgb8)) {
+    cv::Mat buf(1, static_cast<int>(obs.image.size()), CV_8U, const_cast<uint8_t*>(obs.image.data()));
+    cv::Mat bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
+    if (bgr.empty()) return {ErrorCode::kInvalidArgument, "image: PNG/JPEG payload does not decode"};
+    cv::Mat img;
+    cv::cvtColor(bgr, img, cv::COLOR_BGR2RGB);
+    decoded_.assign(img.data, img.data + img.total() * 3);
+    rgb = decoded_.data();
+    nbytes = decoded_.size();
+    h = img.rows;
+    w = img.cols;
+  }
+  LAMEM_RETURN_IF_ERROR(encoder_.EncodeImage(rgb, nbytes, h, w, &x_));
+  Prompt& p = prompts_[obs.episode_id];
+  if (p.embeddings.rows() == 0 || p.instruction != obs.instruction) {
+    std::vector<int> ids;
+    Status s = encoder_.EncodeInstruction(obs.instruction, &ids, &p.embeddings);
+    if (!s.ok()) {
+      prompts_.erase(obs.episode_id);
+      return nn::WithContext(s, "instruction");
+    }
+    p.instruction = obs.instruction;
+  }
+  out->episode_id = obs.episode_id;
+  out->step = obs.step;
+  out->stamp_ns = obs.stamp_ns;
+  out->seed = obs.seed;
+  out->visual_tokens = service::MatToTensor(x_);
+  out->instruction_tokens = service::MatToTensor(p.embeddings);
+  replies_.Put(obs.episode_id, obs.step, *out);
+  return Status::Ok();
+}
+
+}  // namespace lamem::encoder

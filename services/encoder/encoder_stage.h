@@ -1,0 +1,42 @@
+// EncoderStage: the encoder service's logic, shared by the lamem-encoder
+// executable and the in-process policy.
+//
+// Observation -> EncodedObservation (X_t, I): validates the message (common/
+// validate.h), decodes PNG/JPEG or takes raw RGB8, runs the Encoder, and
+// caches the tokenised instruction per episode (re-tokenised only when the
+// instruction changes). A repeated (episode, step) is answered with the
+// first result. Thread-safety: none; one worker thread.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "common/messages.h"
+#include "common/service/checkpoint.h"
+#include "common/service/step_cache.h"
+#include "common/status.h"
+#include "services/encoder/encoder.h"
+
+namespace lamem::encoder {
+
+class EncoderStage {
+ public:
+  static Status Create(const service::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out);
+  Status Process(const msg::Observation& obs, msg::EncodedObservation* out);
+  void EndEpisode(int64_t episode_id);
+
+ private:
+  struct Prompt {
+    std::string instruction;
+    nn::Mat embeddings;  // I [n x C]
+  };
+  ModelConfig config_;
+  Encoder encoder_;
+  std::map<int64_t, Prompt> prompts_;
+  service::StepCache<msg::EncodedObservation> replies_{4};
+  std::vector<uint8_t> decoded_;
+  nn::Mat x_;
+};
+
+}  // namespace lamem::encoder

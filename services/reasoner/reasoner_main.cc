@@ -1,0 +1,51 @@
+// lamem-reasoner: EncodedObservation(t) + MemoryTokens(t) -> ActionTokens(t).
+//   lamem-reasoner --checkpoint DIR [--join-timeout-ms 3000] [--vendor ...]
+#include "common/service/checkpoint.h"
+#include "common/service/cli.h"
+#include "common/service/host.h"
+#include "services/reasoner/reasoner_stage.h"
+
+int main(int argc, char** argv) {
+  using namespace lamem;
+  CLI::App app{"lamem-reasoner: the memory weaver + LLaMA reasoner as a service"};
+  service::CommonFlags flags;
+  flags.Add(app, true);
+  int join_timeout_ms = 3000;
+  app.add_option("--join-timeout-ms", join_timeout_ms, "how long half of a step waits for the other half");
+  CLI11_PARSE(app, argc, argv);
+  log::Init("reasoner", flags.log_level);
+
+  std::unique_ptr<service::Checkpoint> ckpt;
+  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
+  try {
+    service::Runtime rt({"reasoner", ckpt->model_id, flags.TransportOptions("lamem-reasoner")});
+    auto out = rt.participant().CreateWriter<msg::ActionTokens>(topics::kActionTokens.name, topics::kActionTokens.qos);
+    std::unique_ptr<reasoner::ReasonerStage> stage;
+    Status s = reasoner::ReasonerStage::Create(
+        *ckpt, std::chrono::milliseconds(join_timeout_ms),
+        [&](const msg::ActionTokens& a) {
+          out->Write(a);
+          rt.CountHandled();
+        },
+        [&](int64_t e, int32_t t, const Status& st) { rt.ReportError(e, t, st); }, &stage);
+    if (!s.ok()) return service::StartupFailed(s.ToString());
+    service::WorkQueue queue;
+    auto enc = service::Subscribe<msg::EncodedObservation>(rt, queue, topics::kEncodedObservation,
+                                                           [&](msg::EncodedObservation&& e) { stage->OnEncoded(std::move(e)); });
+    auto mem = service::Subscribe<msg::MemoryTokens>(rt, queue, topics::kMemoryTokens,
+                                                     [&](msg::MemoryTokens&& m) { stage->OnMemory(std::move(m)); });
+    auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
+      if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) stage->EndEpisode(c.episode_id);
+    });
+    service::Ticker ticker(queue, std::chrono::milliseconds(50), [&] { stage->Tick(); });
+    rt.SetReady(true);
+    rt.WaitForShutdown();
+    enc.reset();
+    mem.reset();
+    control.reset();
+    queue.Stop();
+  } catch (const std::exception& e) {
+    return service::StartupFailed(e.what());
+  }
+  return 0;
+}

@@ -1,0 +1,116 @@
+#include "services/reasoner/reasoner_stage.h"
+
+#include "common/service/tensor_mat.h"
+#include "common/validate.h"
+
+namespace lamem::reasoner {
+
+Status ReasonerStage::Create(const service::Checkpoint& ckpt, std::chrono::milliseconds join_timeout, Emit emit,
+                             Fail fail, std::unique_ptr<ReasonerStage>* out) {
+  auto s = std::unique_ptr<ReasonerStage>(new ReasonerStage());
+  s->config_ = ckpt.config;
+  s->uses_memory_ = ckpt.config.memory.use_short || ckpt.config.memory.use_long;
+  s->join_timeout_ = join_timeout;
+  s->emit_ = std::move(emit);
+  s->fail_ = std::move(fail);
+  LAMEM_RETURN_IF_ERROR(s->weaver_.Load(*ckpt.weights, ckpt.config));
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+Status ReasonerStage::ValidateEncoded(const msg::EncodedObservation& e) const {
+  LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(e.episode_id, e.step));
+  TensorSpec x;
+  x.dims = {config_.NumPatches(), config_.llm.hidden};
+  LAMEM_RETURN_IF_ERROR(ValidateTensor(e.visual_tokens, x, "visual_tokens"));
+  TensorSpec i;
+  i.dims = {TensorSpec::kAnyDim, config_.llm.hidden};
+  i.max_dim = static_cast<uint32_t>(config_.llm.max_instruction_tokens + 1);
+  LAMEM_RETURN_IF_ERROR(ValidateTensor(e.instruction_tokens, i, "instruction_tokens"));
+  if (e.instruction_tokens.shape[0] == 0) return {ErrorCode::kInvalidArgument, "instruction_tokens: no tokens (BOS missing)"};
+  return Status::Ok();
+}
+
+Status ReasonerStage::ValidateMemory(const msg::MemoryTokens& m) const {
+  LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(m.episode_id, m.step));
+  TensorSpec s;
+  s.dims = {config_.memory.use_short ? config_.memory.n_short_latents : 0, config_.llm.hidden};
+  LAMEM_RETURN_IF_ERROR(ValidateTensor(m.memory_short, s, "memory_short"));
+  TensorSpec l;
+  l.dims = {config_.memory.use_long ? config_.memory.n_long_latents : 0, config_.llm.hidden};
+  return ValidateTensor(m.memory_long, l, "memory_long");
+}
+
+void ReasonerStage::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now) {
+  if (Status s = ValidateEncoded(e); !s.ok()) return fail_(e.episode_id, e.step, s);
+  const Key key{e.episode_id, e.step};
+  if (auto cached = replies_.Find(key.first, key.second)) return emit_(*cached);
+  auto& p = pending_[key];
+  if (!p.encoded && !p.memory) p.deadline = now + join_timeout_;
+  p.encoded = std::move(e);
+  TryRun(key);
+}
+
+void ReasonerStage::OnMemory(msg::MemoryTokens&& m, Clock::time_point now) {
+  if (!uses_memory_) return;
+  if (Status s = ValidateMemory(m); !s.ok()) return fail_(m.episode_id, m.step, s);
+  const Key key{m.episode_id, m.step};
+  if (replies_.Find(key.first, key.second)) return;  // already answered (the encoded retry re-emits)
+  auto& p = pending_[key];
+  if (!p.encoded && !p.memory) p.deadline = now + join_timeout_;
+  p.memory = std::move(m);
+  TryRun(key);
+}
+
+void ReasonerStage::TryRun(const Key& key) {
+  auto it = pending_.find(key);
+  Pending& p = it->second;
+  if (!p.encoded || (uses_memory_ && !p.memory)) return;
+  service::TensorToMat(p.encoded->visual_tokens, &x_);
+  service::TensorToMat(p.encoded->instruction_tokens, &prompt_);
+  const nn::Mat* ms = nullptr;
+  const nn::Mat* ml = nullptr;
+  if (uses_memory_) {
+    if (config_.memory.use_short) {
+      service::TensorToMat(p.memory->memory_short, &m_short_);
+      ms = &m_short_;
+    }
+    if (config_.memory.use_long) {
+      service::TensorToMat(p.memory->memory_long, &m_long_);
+      ml = &m_long_;
+    }
+  }
+  msg::ActionTokens out;
+  out.episode_id = key.first;
+  out.step = key.second;
+  out.stamp_ns = p.encoded->stamp_ns;
+  out.seed = p.encoded->seed;
+  pending_.erase(it);
+  if (Status s = weaver_.Forward(prompt_, x_, ms, ml, &z_); !s.ok()) return fail_(key.first, key.second, s);
+  out.action_tokens = service::MatToTensor(z_);
+  replies_.Put(key.first, key.second, out);
+  emit_(out);
+}
+
+void ReasonerStage::Tick(Clock::time_point now) {
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    if (it->second.deadline > now) {
+      ++it;
+      continue;
+    }
+    const char* missing = it->second.encoded ? "MemoryTokens" : "EncodedObservation";
+    fail_(it->first.first, it->first.second,
+          {ErrorCode::kDeadlineExceeded, std::string("no ") + missing + " within " +
+                                             std::to_string(join_timeout_.count()) + " ms"});
+    it = pending_.erase(it);
+  }
+}
+
+void ReasonerStage::EndEpisode(int64_t episode_id) {
+  replies_.Erase(episode_id);
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    it = it->first.first == episode_id ? pending_.erase(it) : std::next(it);
+  }
+}
+
+}  // namespace lamem::reasoner

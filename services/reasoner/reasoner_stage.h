@@ -1,0 +1,64 @@
+// ReasonerStage: the reasoner-weaver service's logic, shared by the
+// lamem-reasoner executable and the in-process policy.
+//
+// Joins EncodedObservation(e, t) with MemoryTokens(e, t) (DDS delivers the two
+// topics in any order), runs the weaver over S_t (eq. 9) and emits
+// ActionTokens(e, t) carrying the request's seed. A half that waits longer
+// than `join_timeout` for its partner is dropped with DEADLINE_EXCEEDED
+// naming what is missing. When the checkpoint switches both vaults off, no
+// MemoryTokens are awaited. A repeated (e, t) is answered from a cache.
+// Thread-safety: none; one worker thread.
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+
+#include "common/messages.h"
+#include "common/service/checkpoint.h"
+#include "common/service/step_cache.h"
+#include "common/status.h"
+#include "services/reasoner/weaver.h"
+
+namespace lamem::reasoner {
+
+class ReasonerStage {
+ public:
+  using Clock = std::chrono::steady_clock;
+  using Emit = std::function<void(const msg::ActionTokens&)>;
+  using Fail = std::function<void(int64_t episode, int32_t step, const Status&)>;
+
+  static Status Create(const service::Checkpoint& ckpt, std::chrono::milliseconds join_timeout, Emit emit,
+                       Fail fail, std::unique_ptr<ReasonerStage>* out);
+
+  void OnEncoded(msg::EncodedObservation&& e, Clock::time_point now = Clock::now());
+  void OnMemory(msg::MemoryTokens&& m, Clock::time_point now = Clock::now());
+  void Tick(Clock::time_point now = Clock::now());
+  void EndEpisode(int64_t episode_id);
+  bool uses_memory() const { return uses_memory_; }
+
+ private:
+  using Key = std::pair<int64_t, int32_t>;
+  struct Pending {
+    std::optional<msg::EncodedObservation> encoded;
+    std::optional<msg::MemoryTokens> memory;
+    Clock::time_point deadline;
+  };
+  Status ValidateEncoded(const msg::EncodedObservation& e) const;
+  Status ValidateMemory(const msg::MemoryTokens& m) const;
+  void TryRun(const Key& key);
+
+  ModelConfig config_;
+  Weaver weaver_;
+  bool uses_memory_ = true;
+  std::chrono::milliseconds join_timeout_{3000};
+  Emit emit_;
+  Fail fail_;
+  std::map<Key, Pending> pending_;
+  service::StepCache<msg::ActionTokens> replies_{4};
+  nn::Mat x_, prompt_, m_short_, m_long_, z_;
+};
+
+}  // namespace lamem::reasoner

@@ -41,3 +41,7 @@ target_link_libraries(lamem_memory_service PUBLIC lamem_vault_store lamem_servic
 
 add_executable(lamem-memory memory_main.cc)
 target_link_libraries(lamem-memory PRIVATE lamem_memory_service)
+
+# Benchmark (not a test): one memory step at a config's sizes, random weights.
+add_executable(lamem-bench-memory memory_bench.cc)
+target_link_libraries(lamem-bench-memory PRIVATE lamem_memory CLI11::CLI11)

@@ -42,6 +42,26 @@ TEST_F(ParityTest, ParameterCountMatchesStateDict) {
   EXPECT_EQ(MemoryParameterCount(dims_), param_count_);
 }
 
+// common/config.cc's ParameterCount has its own copy of the layout: they must agree.
+TEST(ParameterCountTest, MatchesModelConfigBreakdown) {
+  for (const char* name : {"tiny", "base", "paper"}) {
+    ModelConfig c;
+    const Status s = LoadConfig(std::string(std::getenv("LAMEM_SOURCE_DIR") ? std::getenv("LAMEM_SOURCE_DIR") : ".") +
+                                    "/configs/" + name + ".json",
+                                &c);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    MemoryDims d;
+    ASSERT_TRUE(MemoryDims::FromConfig(c, &d).ok()) << name;
+    EXPECT_EQ(MemoryParameterCount(d), ParameterCount(c).memory) << name;
+    for (auto [us, ul] : {std::pair{true, false}, std::pair{false, true}, std::pair{false, false}}) {
+      c.memory.use_short = us;
+      c.memory.use_long = ul;
+      ASSERT_TRUE(MemoryDims::FromConfig(c, &d).ok());
+      EXPECT_EQ(MemoryParameterCount(d), ParameterCount(c).memory) << name << " " << us << ul;
+    }
+  }
+}
+
 TEST(PoolParity, AdaptiveAvgPoolMatchesTorch) {
   auto st = OpenFixture("pool.safetensors");
   ASSERT_TRUE(st);

@@ -110,11 +110,13 @@ void DenseWeight::Apply(const float* x, int M, const float* bias, float* y) {
   }
   p.dst.set_data_handle(y);
   p.bias.set_data_handle(const_cast<float*>(bias ? bias : impl_->zeros.data()));
-  p.mm.execute(Stream(), {{DNNL_ARG_SRC, p.src},
-                          {DNNL_ARG_WEIGHTS, impl_->packed[p.packed].mem},
-                          {DNNL_ARG_BIAS, p.bias},
-                          {DNNL_ARG_DST, p.dst}});
-  Stream().wait();
+  // The C API with a fixed argument array: the C++ execute() would build a
+  // std::unordered_map of arguments on every call.
+  const dnnl_exec_arg_t args[4] = {{DNNL_ARG_SRC, p.src.get()},
+                                   {DNNL_ARG_WEIGHTS, impl_->packed[p.packed].mem.get()},
+                                   {DNNL_ARG_BIAS, p.bias.get()},
+                                   {DNNL_ARG_DST, p.dst.get()}};
+  dnnl_primitive_execute(p.mm.get(), Stream().get(), 4, args);
 #else
   Eigen::Map<const RowMat> X(x, M, K);
   Eigen::Map<const RowMat> W(w_.data(), N, K);

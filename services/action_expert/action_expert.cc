@@ -24,12 +24,10 @@ nn::Status ActionExpert::Sample(const nn::Mat& z, uint64_t seed, nn::Mat* x, flo
   GaussianNoise(seed, x->size(), x->data());
   const auto& ts = ddim_.timesteps();
   for (size_t i = 0; i < ts.size(); ++i) {
-    dit_.PredictNoise(*x, ts[i], cond_, &eps_);
-    if (s != 1.f) {
-      dit_.PredictNoise(*x, ts[i], dit_.null_condition(), &eps_null_);
-      for (size_t k = 0; k < eps_.size(); ++k)
-        eps_.data()[k] = eps_null_.data()[k] + s * (eps_.data()[k] - eps_null_.data()[k]);
-    }
+    if (s != 1.f)
+      dit_.PredictNoiseGuided(*x, ts[i], cond_, s, &eps_);
+    else
+      dit_.PredictNoise(*x, ts[i], cond_, &eps_);
     ddim_.Step(static_cast<int>(i), eps_, x);
   }
   return nn::Status::Ok();

@@ -29,7 +29,7 @@ class ActionExpert {
   ModelConfig cfg_;
   DiT dit_;
   DdimSchedule ddim_;
-  nn::Mat cond_, eps_, eps_null_;
+  nn::Mat cond_, eps_;
 };
 
 }  // namespace lamem::action_expert

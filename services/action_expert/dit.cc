@@ -54,9 +54,9 @@ Status DiT::Load(const weights::SafeTensors& st, const std::string& prefix, cons
 
 void DiT::EmbedCondition(const Mat& z_action, Mat* cond) { z_embed_.Forward(z_action, cond); }
 
-void DiT::PredictNoise(const Mat& x, int t, const Mat& cond, Mat* eps) {
-  const int H = hidden_, half = kFreqDim / 2;
-  // Timestep embedding [cos | sin](t * freq) -> Linear-SiLU-Linear.
+void DiT::TimestepEmbedding(int t) {
+  // [cos | sin](t * freq) -> Linear-SiLU-Linear.
+  const int half = kFreqDim / 2;
   Mat& f = t_hidden_;
   f.Resize(1, kFreqDim);
   for (int i = 0; i < half; ++i) {
@@ -67,12 +67,13 @@ void DiT::PredictNoise(const Mat& x, int t, const Mat& cond, Mat* eps) {
   t_fc1_.Forward(f, &out_);
   nn::Silu(&out_);
   t_fc2_.Forward(out_, &t_emb_);
-  // Sequence [cond + t_emb ; x_embed(x)] + positional embedding.
-  const int T = n_cond_ + horizon_;
-  seq_.Resize(T, H);
-  x_embed_.Forward(x, &xe_);
+}
+
+void DiT::Assemble(const Mat& cond, int row0) {
+  // [cond + t_emb ; x_embed(x)] + positional embedding (xe_ holds x_embed(x)).
+  const int H = hidden_, T = n_cond_ + horizon_;
   for (int r = 0; r < T; ++r) {
-    float* s = seq_.row(r);
+    float* s = seq_.row(row0 + r);
     const float* p = pos_.row(r);
     if (r < n_cond_) {
       const float* c = cond.row(r);
@@ -82,10 +83,43 @@ void DiT::PredictNoise(const Mat& x, int t, const Mat& cond, Mat* eps) {
       for (int i = 0; i < H; ++i) s[i] = e[i] + p[i];
     }
   }
+}
+
+void DiT::PredictNoise(const Mat& x, int t, const Mat& cond, Mat* eps) {
+  TimestepEmbedding(t);
+  x_embed_.Forward(x, &xe_);
+  seq_.Resize(n_cond_ + horizon_, hidden_);
+  Assemble(cond, 0);
   for (auto& b : blocks_) b.Forward(&seq_, nn::AttnMask::None());
   final_norm_.Forward(seq_, &seq_);
   eps->Resize(horizon_, action_dim_);
   final_.Forward(seq_.row(n_cond_), horizon_, eps->data());
+}
+
+void DiT::PredictNoiseGuided(const Mat& x, int t, const Mat& cond, float scale, Mat* eps) {
+  const int T = n_cond_ + horizon_;
+  if (pair_mask_.empty()) {
+    pair_mask_.assign(static_cast<size_t>(4) * T * T, 0);
+    for (int i = 0; i < 2 * T; ++i)
+      for (int j = 0; j < 2 * T; ++j) pair_mask_[static_cast<size_t>(i) * 2 * T + j] = (i / T) == (j / T);
+  }
+  TimestepEmbedding(t);
+  x_embed_.Forward(x, &xe_);
+  seq_.Resize(2 * T, hidden_);
+  Assemble(cond, 0);
+  Assemble(null_cond_, T);
+  const nn::AttnMask mask = nn::AttnMask::Dense(pair_mask_.data());
+  for (auto& b : blocks_) b.Forward(&seq_, mask);
+  final_norm_.Forward(seq_, &seq_);
+  // Output rows: cond noise at [n_cond, T), null noise at [T + n_cond, 2T).
+  eps2_.Resize(2 * T, action_dim_);
+  final_.Forward(seq_, &eps2_);
+  eps->Resize(horizon_, action_dim_);
+  for (int r = 0; r < horizon_; ++r)
+    for (int k = 0; k < action_dim_; ++k) {
+      const float c = eps2_.at(n_cond_ + r, k), u = eps2_.at(T + n_cond_ + r, k);
+      eps->at(r, k) = u + scale * (c - u);
+    }
 }
 
 }  // namespace lamem::action_expert

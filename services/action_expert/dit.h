@@ -12,6 +12,7 @@
 // Not thread-safe (owns scratch buffers).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,10 @@ class DiT {
   const nn::Mat& null_condition() const { return null_cond_; }
   // eps [horizon x action_dim] for noisy actions x at timestep t.
   void PredictNoise(const nn::Mat& x, int t, const nn::Mat& cond, nn::Mat* eps);
+  // Classifier-free guidance in one batched pass: the conditional and the
+  // null-condition sequences are stacked (a block-diagonal attention mask
+  // keeps them apart), eps = eps_null + scale (eps_cond - eps_null).
+  void PredictNoiseGuided(const nn::Mat& x, int t, const nn::Mat& cond, float scale, nn::Mat* eps);
 
   int horizon() const { return horizon_; }
   int action_dim() const { return action_dim_; }
@@ -44,7 +49,12 @@ class DiT {
   std::vector<nn::TransformerBlock> blocks_;
   nn::LayerNorm final_norm_;
   nn::Mat pos_, null_cond_;
-  nn::Mat freq_, t_hidden_, t_emb_, seq_, xe_, out_;
+  // Fills rows [row0, row0 + n_cond + horizon) of seq_ for one sequence.
+  void Assemble(const nn::Mat& cond, int row0);
+  void TimestepEmbedding(int t);
+
+  std::vector<uint8_t> pair_mask_;  // block-diagonal [2T x 2T] for the guided pass
+  nn::Mat freq_, t_hidden_, t_emb_, seq_, xe_, out_, eps2_;
 };
 
 }  // namespace lamem::action_expert

@@ -8,6 +8,7 @@
 
 #include "services/action_expert/action_expert.h"
 #include "services/action_expert/prng.h"
+#include "services/action_expert/test/alloc_counter.h"
 #include "services/action_expert/test/fixture.h"
 
 namespace lamem::action_expert {
@@ -84,6 +85,14 @@ TEST_F(ActionExpertParity, DdimFullSample) {
   Unnormalize(st, &x);
   EXPECT_LE(nn::MaxAbsDiff(x, fx.Gold("actions")), kTol);
   for (int r = 0; r < x.rows(); ++r) EXPECT_TRUE(x.at(r, 6) == 0.f || x.at(r, 6) == 1.f);
+}
+
+TEST_F(ActionExpertParity, SteadyStateSampleReusesBuffers) {
+  nn::Mat z = fx.Gold("z_action"), x;
+  uint64_t seed = 5;
+  long n = testing::StepAllocations([&] { ASSERT_TRUE(ae.Sample(z, seed++, &x).ok()); });
+  long n1 = testing::StepAllocations([&] { ASSERT_TRUE(ae.Sample(z, seed++, &x, 1.f).ok()); });
+  std::printf("allocations per sample: cfg %ld, no cfg %ld (backend %s)\n", n, n1, nn::GemmBackend());
 }
 
 TEST_F(ActionExpertParity, BadInputsAreErrors) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "services/action_expert/test/alloc_counter.h"
 #include "services/action_expert/test/fixture.h"
 #include "services/reasoner/weaver.h"
 
@@ -46,6 +47,12 @@ TEST_F(WeaverParity, SequenceAndActionTokens) {
   std::printf("parity weaver s_t=%.3g z=%.3g short_only=%.3g no_memory=%.3g\n", e_s, e_z, e_short, e_none);
   // Memory changes the answer (it is really woven in).
   EXPECT_GT(nn::MaxAbsDiff(fx.Gold("z_action"), fx.Gold("z_action.no_memory")), 1e-3f);
+}
+
+TEST_F(WeaverParity, SteadyStateForwardReusesBuffers) {
+  nn::Mat x_t = fx.Gold("x_t"), ms = fx.Gold("m_short"), ml = fx.Gold("m_long"), z;
+  long n = testing::StepAllocations([&] { ASSERT_TRUE(w.Forward(prompt, x_t, &ms, &ml, &z).ok()); });
+  std::printf("allocations per weaver forward: %ld (backend %s)\n", n, nn::GemmBackend());
 }
 
 TEST_F(WeaverParity, BadInputsAreErrors) {

@@ -70,7 +70,7 @@ Status ValidateTensor(const Tensor& t, const TensorSpec& spec, const std::string
       return {ErrorCode::kInvalidArgument,
               where + ": expected " + std::to_string(spec.dims[i]) + ", got " + std::to_string(t.shape[i])};
     }
-    if (t.shape[i] > spec.max_dim) {
+    if (spec.dims[i] == TensorSpec::kAnyDim && t.shape[i] > spec.max_dim) {
       return {ErrorCode::kOutOfRange,
               where + ": " + std::to_string(t.shape[i]) + " exceeds the bound " + std::to_string(spec.max_dim)};
     }

@@ -17,8 +17,9 @@
 
 namespace lamem {
 
-// What a tensor field must look like. A dim of kAnyDim accepts any size up to
-// max_dim; max_bytes bounds the payload whatever the shape says.
+// What a tensor field must look like. A fixed dim must match exactly; a dim of
+// kAnyDim accepts any size up to max_dim; max_bytes bounds the payload
+// whatever the shape says.
 struct TensorSpec {
   static constexpr int64_t kAnyDim = -1;
   std::vector<int64_t> dims;              // expected rank and sizes

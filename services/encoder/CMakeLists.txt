@@ -2,8 +2,15 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
 
-add_library(lamem_encoder STATIC vit.cc projector.cc tokenizer.cc image.cc encoder.cc)
-target_link_libraries(lamem_encoder PUBLIC lamem_nn PRIVATE PkgConfig::SENTENCEPIECE opencv_core opencv_imgproc)
+# SentencePiece is reached through a dlopen()ed shim (see spm_shim.cc), so
+# no lamem binary links libsentencepiece directly.
+add_library(lamem_spm MODULE spm_shim.cc)
+target_link_libraries(lamem_spm PRIVATE PkgConfig::SENTENCEPIECE)
+set_target_properties(lamem_spm PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin PREFIX "lib")
+
+add_library(lamem_encoder STATIC vit.cc projector.cc tokenizer.cc spm.cc image.cc encoder.cc)
+target_link_libraries(lamem_encoder PUBLIC lamem_nn ${CMAKE_DL_LIBS} PRIVATE opencv_core opencv_imgproc)
+add_dependencies(lamem_encoder lamem_spm)
 target_include_directories(lamem_encoder PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 lamem_add_test(encoder_test SOURCES test/encoder_test.cc LIBS lamem_encoder)

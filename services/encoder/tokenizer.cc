@@ -1,6 +1,5 @@
 #include "services/encoder/tokenizer.h"
 
-#include <sentencepiece_processor.h>
 
 namespace lamem::encoder {
 
@@ -32,11 +31,8 @@ PromptTokenizer::PromptTokenizer() = default;
 PromptTokenizer::~PromptTokenizer() = default;
 
 nn::Status PromptTokenizer::Load(const std::string& path, int max_tokens) {
-  auto sp = std::make_unique<sentencepiece::SentencePieceProcessor>();
-  auto st = sp->Load(path);
-  if (!st.ok()) return nn::NotFoundError("tokenizer " + path + ": " + st.ToString());
-  if (sp->bos_id() < 0) return nn::CorruptDataError("tokenizer " + path + " has no BOS piece");
-  sp_ = std::move(sp);
+  LAMEM_RETURN_IF_ERROR(sp_.Load(path));
+  if (sp_.bos_id() < 0) return nn::CorruptDataError("tokenizer " + path + " has no BOS piece");
   max_tokens_ = max_tokens;
   return nn::Status::Ok();
 }
@@ -49,7 +45,7 @@ std::string PromptTokenizer::BuildPrompt(const std::string& instruction) {
 }
 
 nn::Status PromptTokenizer::Encode(const std::string& instruction, std::vector<int>* ids) const {
-  if (!sp_) return nn::InternalError("tokenizer not loaded");
+  if (!sp_.loaded()) return nn::InternalError("tokenizer not loaded");
   if (instruction.empty()) return nn::InvalidArgumentError("instruction is empty");
   if (instruction.size() > kMaxInstructionBytes)
     return nn::OutOfRangeError("instruction is " + std::to_string(instruction.size()) + " bytes, limit " +
@@ -61,18 +57,17 @@ nn::Status PromptTokenizer::Encode(const std::string& instruction, std::vector<i
                                       std::string(1, "0123456789abcdef"[ch >> 4]) +
                                       std::string(1, "0123456789abcdef"[ch & 15]));
   std::vector<int> pieces;
-  auto st = sp_->Encode(BuildPrompt(instruction), &pieces);
-  if (!st.ok()) return nn::InvalidArgumentError("tokenizer: " + st.ToString());
+  LAMEM_RETURN_IF_ERROR(sp_.Encode(BuildPrompt(instruction), &pieces));
   if (static_cast<int>(pieces.size()) + 1 > max_tokens_)
     return nn::OutOfRangeError("prompt is " + std::to_string(pieces.size() + 1) + " tokens, limit " +
                                std::to_string(max_tokens_));
   ids->clear();
-  ids->push_back(sp_->bos_id());
+  ids->push_back(sp_.bos_id());
   ids->insert(ids->end(), pieces.begin(), pieces.end());
   return nn::Status::Ok();
 }
 
-int PromptTokenizer::vocab_size() const { return sp_ ? sp_->GetPieceSize() : 0; }
-int PromptTokenizer::bos_id() const { return sp_ ? sp_->bos_id() : -1; }
+int PromptTokenizer::vocab_size() const { return sp_.vocab_size(); }
+int PromptTokenizer::bos_id() const { return sp_.bos_id(); }
 
 }  // namespace lamem::encoder

@@ -11,8 +11,7 @@
 #include <vector>
 
 #include "common/nn/status.h"
-
-namespace sentencepiece { class SentencePieceProcessor; }
+#include "services/encoder/spm.h"
 
 namespace lamem::encoder {
 
@@ -30,7 +29,7 @@ class PromptTokenizer {
   int bos_id() const;
 
  private:
-  std::unique_ptr<sentencepiece::SentencePieceProcessor> sp_;
+  SentencePiece sp_;
   int max_tokens_ = 0;
 };
 

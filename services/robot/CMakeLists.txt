@@ -5,3 +5,6 @@ target_link_libraries(lamem_robot PUBLIC lamem_transport ${OpenCV_LIBS})
 target_include_directories(lamem_robot PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 lamem_add_test(robot_test SOURCES test/robot_test.cc LIBS lamem_robot)
+
+add_executable(lamem-sim sim_main.cc)
+target_link_libraries(lamem-sim PRIVATE lamem_pipeline lamem_service nlohmann_json::nlohmann_json)

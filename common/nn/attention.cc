@@ -52,7 +52,11 @@ void Attend(const float* q, int ldq, const float* k, int ldk, const float* v, in
   scratch->scores.Resize(heads * Tq, Tk);
   const float scale = 1.0f / std::sqrt(static_cast<float>(head_dim));
   const float ninf = -std::numeric_limits<float>::infinity();
-#pragma omp parallel for schedule(static)
+  // Small attention (DiT, memory formers) stays on one thread: a parallel
+  // region costs more than it saves there, and far more when the cores are
+  // shared with other processes (spinning barriers).
+  const long long work = static_cast<long long>(heads) * Tq * Tk * head_dim;
+#pragma omp parallel for schedule(static) if (work >= (1LL << 20))
   for (int h = 0; h < heads; ++h) {
     const size_t off = static_cast<size_t>(h) * head_dim;
     CMap Q(q + off, Tq, head_dim, Stride(ldq));

@@ -9,3 +9,5 @@ add_library(lamem_action_expert_stage STATIC action_expert_stage.cc)
 target_link_libraries(lamem_action_expert_stage PUBLIC lamem_action_expert lamem_service)
 add_executable(lamem-action-expert action_expert_main.cc)
 target_link_libraries(lamem-action-expert PRIVATE lamem_action_expert_stage)
+lamem_add_test(engine_step_test SOURCES test/engine_step_test.cc
+               LIBS lamem_encoder lamem_reasoner lamem_action_expert)

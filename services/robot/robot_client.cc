@@ -122,7 +122,7 @@ bool RobotClient::Query(const msg::Observation& obs, StepRecord* out, std::vecto
 }
 
 EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, uint64_t scene_seed,
-                         int64_t policy_seed, int num_queries) {
+                         int64_t policy_seed, int num_queries, const std::function<void(int32_t)>& before_step) {
   SyntheticScene scene(scene_seed);
   EpisodeResult result;
   result.episode_id = episode_id;
@@ -131,6 +131,7 @@ EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_
   ActionEnsembler ensembler(config.ensemble_chunks, config.ensemble_alpha);
   result.completed = true;
   for (int32_t t = 0; t < num_queries; ++t) {
+    if (before_step) before_step(t);
     cv::Mat rgb = scene.Render(config.image_size);
     msg::Observation obs;
     obs.episode_id = episode_id;

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -72,8 +73,11 @@ class Policy {
 // Drives one episode of the synthetic scene through `policy`: start, one
 // Observation per query (seeded by StepSeed), execute each chunk (ensemble or
 // open loop), end.
+// `before_step`, if set, runs before each query (tests use it to crash and
+// restart services mid-episode).
 EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, uint64_t scene_seed,
-                         int64_t policy_seed, int num_queries);
+                         int64_t policy_seed, int num_queries,
+                         const std::function<void(int32_t step)>& before_step = nullptr);
 
 class RobotClient : public Policy {
  public:

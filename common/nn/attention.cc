@@ -1,5 +1,6 @@
 #include "common/nn/attention.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -59,25 +60,32 @@ void Attend(const float* q, int ldq, const float* k, int ldk, const float* v, in
 #pragma omp parallel for schedule(static) if (work >= (1LL << 20))
   for (int h = 0; h < heads; ++h) {
     const size_t off = static_cast<size_t>(h) * head_dim;
-    CMap Q(q + off, Tq, head_dim, Stride(ldq));
-    CMap K(k + off, Tk, head_dim, Stride(ldk));
-    CMap V(v + off, Tk, head_dim, Stride(ldv));
-    MMap S(scratch->scores.row(h * Tq), Tq, Tk, Stride(Tk));
-    MMap O(out + off, Tq, head_dim, Stride(ldo));
-    // Inside the parallel region Eigen runs single-threaded (no nesting).
-    S.noalias() = (Q * K.transpose()) * scale;
-    for (int i = 0; i < Tq; ++i) {
-      float* srow = &S(i, 0);
-      if (mask.kind == AttnMask::Kind::kCausal) {
-        for (int j = mask.q_offset + i + 1; j < Tk; ++j) srow[j] = ninf;
-      } else if (mask.kind == AttnMask::Kind::kDense) {
-        const uint8_t* a = mask.allowed + static_cast<size_t>(i) * Tk;
-        for (int j = 0; j < Tk; ++j)
-          if (!a[j]) srow[j] = ninf;
+    // Causal attention runs in blocks of query rows, each against only the
+    // keys it may see (about half the work of the full square).
+    const int block = mask.kind == AttnMask::Kind::kCausal ? 32 : Tq;
+    for (int i0 = 0; i0 < Tq; i0 += block) {
+      const int nq = std::min(block, Tq - i0);
+      const int nk = mask.kind == AttnMask::Kind::kCausal ? std::min(Tk, mask.q_offset + i0 + nq) : Tk;
+      CMap Q(q + static_cast<size_t>(i0) * ldq + off, nq, head_dim, Stride(ldq));
+      CMap K(k + off, nk, head_dim, Stride(ldk));
+      CMap V(v + off, nk, head_dim, Stride(ldv));
+      MMap S(scratch->scores.row(h * Tq + i0), nq, nk, Stride(Tk));
+      MMap O(out + static_cast<size_t>(i0) * ldo + off, nq, head_dim, Stride(ldo));
+      // Inside the parallel region Eigen runs single-threaded (no nesting).
+      S.noalias() = (Q * K.transpose()) * scale;
+      for (int i = 0; i < nq; ++i) {
+        float* srow = &S(i, 0);
+        if (mask.kind == AttnMask::Kind::kCausal) {
+          for (int j = mask.q_offset + i0 + i + 1; j < nk; ++j) srow[j] = ninf;
+        } else if (mask.kind == AttnMask::Kind::kDense) {
+          const uint8_t* a = mask.allowed + static_cast<size_t>(i0 + i) * Tk;
+          for (int j = 0; j < nk; ++j)
+            if (!a[j]) srow[j] = ninf;
+        }
+        SoftmaxRow(srow, nk);
       }
-      SoftmaxRow(srow, Tk);
+      O.noalias() = S * V;
     }
-    O.noalias() = S * V;
   }
 }
 

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "common/nn/activations.h"
+#include "common/nn/fast_math.h"
 #include "common/weights/safetensors.h"
 
 namespace lamem::reasoner {
@@ -87,7 +88,7 @@ Status Llama::Forward(Mat* x) {
       const float* g = gu_.row(t);
       const float* u = g + F;
       float* a = act_.row(t);
-      for (int i = 0; i < F; ++i) a[i] = g[i] / (1.0f + std::exp(-g[i])) * u[i];
+      for (int i = 0; i < F; ++i) a[i] = g[i] / (1.0f + nn::FastExp(-g[i])) * u[i];
     }
     L.down.Forward(act_, &proj_);
     for (size_t k = 0; k < x->size(); ++k) x->data()[k] += proj_.data()[k];

@@ -7,6 +7,7 @@
 
 #include "common/nn/activations.h"
 #include "common/nn/attention.h"
+#include "common/nn/fast_math.h"
 #include "common/nn/linear.h"
 #include "common/nn/norm.h"
 #include "common/nn/transformer_block.h"
@@ -159,6 +160,35 @@ TEST(Attention, MasksMatchNaive) {
   }
   // Row 3 of `dense` may attend nothing: zeros, not NaN.
   for (int c = 0; c < D; ++c) EXPECT_EQ(out.at(3, c), 0.f);
+}
+
+TEST(Attention, CausalBlocksAndOffsetMatchNaive) {
+  // Several 32-row blocks, and queries that start at key position 30.
+  const int Tk = 70, D = 32, H = 2;
+  for (int off : {0, 30}) {
+    const int Tq = Tk - off;
+    Mat q = Random(Tq, D, 11), k = Random(Tk, D, 12), v = Random(Tk, D, 13), out(Tq, D), ref;
+    std::vector<uint8_t> allowed(Tq * Tk, 0);
+    for (int i = 0; i < Tq; ++i)
+      for (int j = 0; j <= off + i; ++j) allowed[i * Tk + j] = 1;
+    AttnScratch scratch;
+    Attend(q.data(), D, k.data(), D, v.data(), D, Tq, Tk, H, D / H, AttnMask::Causal(off), out.data(), D, &scratch);
+    NaiveAttend(q, k, v, H, allowed, &ref);
+    EXPECT_LT(MaxAbsDiff(out, ref), 1e-5) << off;
+  }
+}
+
+TEST(FastExp, CloseToStdExp) {
+  float worst = 0.f;
+  for (float x = -87.f; x < 88.f; x += 0.01f) {
+    const float r = FastExp(x) / std::exp(x) - 1.f;
+    worst = std::max(worst, std::fabs(r));
+  }
+  EXPECT_LT(worst, 5e-7f);
+  EXPECT_EQ(FastExp(-INFINITY), 0.f);
+  EXPECT_EQ(FastExp(-100.f), 0.f);
+  EXPECT_TRUE(std::isinf(FastExp(100.f)));
+  EXPECT_EQ(FastExp(0.f), 1.f);
 }
 
 TEST(Rope, RotatesPairsAndKeepsNorm) {

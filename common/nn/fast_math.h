@@ -1,0 +1,36 @@
+// Vectorisable float exp for the engine's hot loops (softmax, SiLU/SwiGLU,
+// GELU-tanh): Cody-Waite range reduction x = n ln2 + r, a degree-6
+// polynomial for e^r and 2^n built in the exponent bits. Relative error
+// about 2 ulp over [-87, 88] (the fixtures' 1e-4 parity is unaffected);
+// x < -87.3 (including -inf) gives exactly 0, x > 88.7 gives +inf. Plain
+// arithmetic only, so GCC turns loops of it into AVX-512 code.
+// Pure functions: thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+
+namespace lamem::nn {
+
+inline float FastExp(float x) {
+  const float kLog2e = 1.44269504088896341f;
+  const float kLn2Hi = 0.693359375f, kLn2Lo = -2.12194440e-4f;
+  const float xc = x < -87.3f ? -87.3f : (x > 88.7f ? 88.7f : x);
+  const float n = __builtin_floorf(xc * kLog2e + 0.5f);
+  const float r = (xc - n * kLn2Hi) - n * kLn2Lo;
+  // e^r on |r| <= ln2/2 (Cephes expf coefficients).
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  const float y = p * scale;
+  return x < -87.3f ? 0.0f : (x > 88.7f ? __builtin_inff() : y);
+}
+
+}  // namespace lamem::nn

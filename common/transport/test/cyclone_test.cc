@@ -241,6 +241,54 @@ TEST(CycloneTest, TwoParticipantsOneDomain) {
   ExpectRoundTrip<msg::Heartbeat>(*p3, "test/two/again", lamem::testing::MakeSample<msg::Heartbeat>(2, 0));
 }
 
+// Write() is thread-safe: concurrent writers lose nothing (one key per
+// sample, so keep-last never replaces an unacknowledged one).
+TEST(CycloneTest, ConcurrentWritesAllArrive) {
+  auto p = CreateCycloneParticipant(TestOptions());
+  Collector<msg::ActionChunk> got;
+  auto r = p->CreateReader<msg::ActionChunk>("test/concurrent", Qos::kStream, got.Callback());
+  auto w = p->CreateWriter<msg::ActionChunk>("test/concurrent", Qos::kStream);
+  ASSERT_TRUE(w->WaitForReaders(1, 5s));
+  std::this_thread::sleep_for(150ms);
+  std::atomic<int> failed{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      auto c = lamem::testing::MakeSample<msg::ActionChunk>(static_cast<uint64_t>(t), 2048);
+      for (int i = 0; i < 50; ++i) {
+        c.episode_id = t * 1000 + i;
+        if (!w->Write(c)) ++failed;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(failed.load(), 0);
+  EXPECT_TRUE(got.WaitCount(200, 10s)) << got.Size();
+}
+
+// Misuse the contract allows to be survivable: endpoints destroyed after
+// their participant must not crash.
+TEST(CycloneTest, EndpointsOutlivingParticipantDoNotCrash) {
+  auto p = CreateCycloneParticipant(TestOptions());
+  Collector<msg::Heartbeat> got;
+  auto r = p->CreateReader<msg::Heartbeat>("test/outlive", Qos::kStream, got.Callback());
+  auto w = p->CreateWriter<msg::Heartbeat>("test/outlive", Qos::kStream);
+  p.reset();
+  EXPECT_FALSE(w->Write(lamem::testing::MakeSample<msg::Heartbeat>(1, 0)));
+  EXPECT_EQ(w->MatchedReaders(), 0);
+  EXPECT_EQ(r->MatchedWriters(), 0);
+  w.reset();
+  r.reset();
+}
+
+TEST(CycloneTest, BadDomainOrTopicIsATransportError) {
+  Options o = TestOptions();
+  o.domain_id = 5000;  // beyond what the RTPS port mapping allows
+  EXPECT_THROW(CreateCycloneParticipant(o), TransportError);
+  auto p = CreateCycloneParticipant(TestOptions());
+  EXPECT_THROW(p->CreateWriter<msg::Heartbeat>("bad topic*name?", Qos::kStream), TransportError);
+}
+
 TEST(CycloneTest, SameDomainWithOtherNetworkOptionsIsRefused) {
   auto o = TestOptions();
   auto p = CreateCycloneParticipant(o);

@@ -57,6 +57,18 @@ TEST(Linear, MatchesNaive) {
   }
 }
 
+TEST(Linear, Bf16WeightsStayClose) {
+  Mat w = Random(64, 96, 21, 0.1f), b = Random(1, 64, 22), x = Random(40, 96, 23), y32, y16;
+  Linear l32, l16;
+  l32.Set(w, b);
+  l16.Set(w, b, GemmPrecision::kBF16);
+  l32.Forward(x, &y32);
+  l16.Forward(x, &y16);
+  // bf16 keeps 8 mantissa bits: |err| ~ 2^-8 * sqrt(K) * |w||x|.
+  EXPECT_LT(MaxAbsDiff(y32, y16), 0.05f);
+  if (std::string(GemmBackend()) == "onednn") EXPECT_GT(MaxAbsDiff(y32, y16), 0.f);  // eigen: fp32 only
+}
+
 TEST(Norms, LayerNormAndRms) {
   Mat x = Random(5, 32, 4, 3.f);
   Mat w = Random(1, 32, 5), b = Random(1, 32, 6);

@@ -24,7 +24,9 @@ add_library(lamem_nn STATIC
   nn/activations.cc
   nn/attention.cc
   nn/transformer_block.cc
+  nn/threads.cc
   weights/safetensors.cc
+  weights/checkpoint.cc
   config.cc
 )
 target_include_directories(lamem_nn PUBLIC ${PROJECT_SOURCE_DIR})

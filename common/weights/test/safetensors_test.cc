@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "common/weights/checkpoint.h"
 #include "common/weights/safetensors.h"
 
 namespace lamem::weights {
@@ -100,6 +101,19 @@ TEST(SafeTensors, ErrorsNameTheProblem) {
   s = st->ReadF32("w", {2, 2}, buf.data());
   EXPECT_EQ(s.code(), ErrorCode::kCorruptData);
   std::remove(p.c_str());
+}
+
+TEST(Checkpoint, OpensTheTinyCheckpointAndNamesMissingFiles) {
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  const std::string dir = std::string(src ? src : ".") + "/checkpoints/tiny-untrained";
+  Checkpoint c;
+  Status s = OpenCheckpoint(dir, &c);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_TRUE(c.weights->Has("llm.embed_tokens.weight"));
+  EXPECT_EQ(c.weights->Find("llm.embed_tokens.weight")->dtype, StDType::kF16);
+  s = OpenCheckpoint(Tmp(""), &c);
+  EXPECT_EQ(s.code(), ErrorCode::kNotFound);
+  EXPECT_NE(s.message().find("config.json"), std::string::npos);
 }
 
 }  // namespace

@@ -25,19 +25,42 @@ void Silu(float* x, size_t n) {
   for (size_t i = 0; i < n; ++i) x[i] = x[i] / (1.0f + FastExp(-x[i]));
 }
 
-void SoftmaxRow(float* x, int n) {
+namespace {
+// 16 independent lanes so the reductions vectorise without -ffast-math.
+constexpr int kLanes = 16;
+
+float RowMax(const float* x, int n) {
+  float acc[kLanes];
+  for (int j = 0; j < kLanes; ++j) acc[j] = -std::numeric_limits<float>::infinity();
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes)
+    for (int j = 0; j < kLanes; ++j) acc[j] = x[i + j] > acc[j] ? x[i + j] : acc[j];
   float m = -std::numeric_limits<float>::infinity();
-  for (int i = 0; i < n; ++i) m = x[i] > m ? x[i] : m;
+  for (int j = 0; j < kLanes; ++j) m = acc[j] > m ? acc[j] : m;
+  for (; i < n; ++i) m = x[i] > m ? x[i] : m;
+  return m;
+}
+
+float RowSum(const float* x, int n) {
+  float acc[kLanes] = {0.f};
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes)
+    for (int j = 0; j < kLanes; ++j) acc[j] += x[i + j];
+  float s = 0.f;
+  for (int j = 0; j < kLanes; ++j) s += acc[j];
+  for (; i < n; ++i) s += x[i];
+  return s;
+}
+}  // namespace
+
+void SoftmaxRow(float* x, int n) {
+  const float m = RowMax(x, n);
   if (m == -std::numeric_limits<float>::infinity()) {
     for (int i = 0; i < n; ++i) x[i] = 0.f;
     return;
   }
-  float s = 0.f;
-  for (int i = 0; i < n; ++i) {
-    x[i] = FastExp(x[i] - m);
-    s += x[i];
-  }
-  const float inv = 1.0f / s;
+  for (int i = 0; i < n; ++i) x[i] = FastExp(x[i] - m);
+  const float inv = 1.0f / RowSum(x, n);
   for (int i = 0; i < n; ++i) x[i] *= inv;
 }
 

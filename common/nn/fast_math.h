@@ -8,7 +8,6 @@
 #pragma once
 
 #include <cstdint>
-#include <cstring>
 
 namespace lamem::nn {
 
@@ -16,7 +15,9 @@ inline float FastExp(float x) {
   const float kLog2e = 1.44269504088896341f;
   const float kLn2Hi = 0.693359375f, kLn2Lo = -2.12194440e-4f;
   const float xc = x < -87.3f ? -87.3f : (x > 88.7f ? 88.7f : x);
-  const float n = __builtin_floorf(xc * kLog2e + 0.5f);
+  // Round to nearest with the 1.5 * 2^23 trick (floorf blocks vectorisation).
+  const float kRound = 12582912.0f;
+  const float n = (xc * kLog2e + kRound) - kRound;
   const float r = (xc - n * kLn2Hi) - n * kLn2Lo;
   // e^r on |r| <= ln2/2 (Cephes expf coefficients).
   float p = 1.9875691500e-4f;
@@ -26,9 +27,7 @@ inline float FastExp(float x) {
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
   p = p * r * r + r + 1.0f;
-  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof(scale));
+  const float scale = __builtin_bit_cast(float, (static_cast<int32_t>(n) + 127) << 23);
   const float y = p * scale;
   return x < -87.3f ? 0.0f : (x > 88.7f ? __builtin_inff() : y);
 }

@@ -39,6 +39,8 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* m_short, co
                                std::to_string(cfg_.llm.max_instruction_tokens));
   LAMEM_RETURN_IF_ERROR(CheckInput("prompt", prompt, prompt.rows(), C));
   LAMEM_RETURN_IF_ERROR(CheckInput("X_t", x_t, cfg_.NumPatches(), C));
+  if ((m_short && !cfg_.memory.use_short) || (m_long && !cfg_.memory.use_long))
+    return nn::InvalidArgumentError("weaver: memory tokens given for a vault the config switches off");
   if (m_short) LAMEM_RETURN_IF_ERROR(CheckInput("M_short", *m_short, cfg_.memory.n_short_latents, C));
   if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, cfg_.memory.n_long_latents, C));
   const int ns = m_short ? m_short->rows() : 0, nl = m_long ? m_long->rows() : 0;

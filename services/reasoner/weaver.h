@@ -3,7 +3,8 @@
 //   Z_action = final-norm hidden states of the last N_a positions.
 // The prompt embeddings I come with BOS in row 0 (tokenizer order); BOS is
 // placed first and the memory tokens right after it. A vault switched off
-// (null pointer) leaves its tokens out. Keys: weaver.b_s, weaver.b_l,
+// (null pointer) leaves its tokens out; tokens for a vault the config
+// switches off (memory.use_short/use_long false) are an error. Keys: weaver.b_s, weaver.b_l,
 // weaver.action_queries [N_a x C], plus the llm.* decoder.
 // Not thread-safe (owns scratch); one instance per serving thread.
 #pragma once

@@ -64,6 +64,13 @@ TEST_F(WeaverParity, BadInputsAreErrors) {
   EXPECT_EQ(w.Forward(prompt, x_t, &ms, nullptr, &z).code(), ErrorCode::kNonFinite);
   nn::Mat too_long(fx.cfg.llm.max_instruction_tokens + 1, fx.cfg.llm.hidden);
   EXPECT_EQ(w.Forward(too_long, x_t, nullptr, nullptr, &z).code(), ErrorCode::kOutOfRange);
+  Weaver no_long;
+  ModelConfig c2 = fx.cfg;
+  c2.memory.use_long = false;
+  ASSERT_TRUE(no_long.Load(*fx.model, c2).ok());
+  nn::Mat ml = fx.Gold("m_long");
+  EXPECT_EQ(no_long.Forward(prompt, x_t, nullptr, &ml, &z).code(), ErrorCode::kInvalidArgument);
+  EXPECT_TRUE(no_long.Forward(prompt, x_t, nullptr, nullptr, &z).ok());
   nn::Mat e(1, fx.cfg.llm.hidden);
   EXPECT_EQ(w.llm().Embed({fx.cfg.llm.vocab}, &e).code(), ErrorCode::kOutOfRange);
   EXPECT_EQ(w.llm().Embed({-1}, &e).code(), ErrorCode::kOutOfRange);

@@ -32,8 +32,10 @@ struct DenseWeight::Impl {
   };
   struct Prim {
     dnnl::matmul mm;
-    dnnl::memory src, dst, bias, zero_bias;
-    int packed = -1;  // index into packed
+    dnnl::memory src, dst, bias;
+    dnnl::memory user_src;  // bf16 only: the caller's f32 activations
+    dnnl::reorder to_bf16;  // bf16 only: f32 -> bf16 staging
+    int packed = -1;        // index into packed
   };
   std::vector<Packed> packed;  // one per distinct weight layout
   std::map<int, Prim> by_m;
@@ -92,7 +94,9 @@ void DenseWeight::Apply(const float* x, int M, const float* bias, float* y) {
     if (sdt == dt::f32) {
       p.src = dnnl::memory(src_md, Engine(), DNNL_MEMORY_NONE);
     } else {
-      p.src = dnnl::memory(src_md, Engine());  // bf16 staging buffer
+      p.src = dnnl::memory(src_md, Engine());  // bf16 staging buffer, owned
+      p.user_src = dnnl::memory({{M, K}, dt::f32, tag::ab}, Engine(), DNNL_MEMORY_NONE);
+      p.to_bf16 = dnnl::reorder(p.user_src, p.src);
     }
     p.dst = dnnl::memory(dst_md, Engine(), DNNL_MEMORY_NONE);
     p.bias = dnnl::memory(b_md, Engine(), DNNL_MEMORY_NONE);
@@ -100,11 +104,9 @@ void DenseWeight::Apply(const float* x, int M, const float* bias, float* y) {
   }
   Impl::Prim& p = it->second;
   if (precision_ == GemmPrecision::kBF16) {
-    dnnl::memory user(p.src.get_desc().data_type() == dt::bf16
-                          ? dnnl::memory::desc({M, K}, dt::f32, tag::ab)
-                          : p.src.get_desc(),
-                      Engine(), const_cast<float*>(x));
-    dnnl::reorder(user, p.src).execute(Stream(), user, p.src);
+    p.user_src.set_data_handle(const_cast<float*>(x));
+    const dnnl_exec_arg_t rargs[2] = {{DNNL_ARG_FROM, p.user_src.get()}, {DNNL_ARG_TO, p.src.get()}};
+    dnnl_primitive_execute(p.to_bf16.get(), Stream().get(), 2, rargs);
   } else {
     p.src.set_data_handle(const_cast<float*>(x));
   }

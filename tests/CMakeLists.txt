@@ -22,4 +22,7 @@ endfunction()
 function(lamem_add_integration_tests)
   lamem_add_test(transport_interop_test SOURCES ${PROJECT_SOURCE_DIR}/tests/interop_test.cc LIBS lamem_transport TIMEOUT 600)
   add_dependencies(transport_interop_test lamem-echo)
+  lamem_add_test(pipeline_test SOURCES ${PROJECT_SOURCE_DIR}/tests/pipeline_test.cc
+                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_pipeline TIMEOUT 900)
+  add_dependencies(pipeline_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
 endfunction()

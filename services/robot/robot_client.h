@@ -89,8 +89,9 @@ class RobotClient : public Policy {
   bool WaitForPipeline(std::chrono::milliseconds timeout);
   std::set<std::string> ReadyServices();
 
-  EpisodeResult RunEpisode(int64_t episode_id, uint64_t scene_seed, int64_t policy_seed, int num_queries) {
-    return robot::RunEpisode(*this, config_, episode_id, scene_seed, policy_seed, num_queries);
+  EpisodeResult RunEpisode(int64_t episode_id, uint64_t scene_seed, int64_t policy_seed, int num_queries,
+                           const std::function<void(int32_t)>& before_step = nullptr) {
+    return robot::RunEpisode(*this, config_, episode_id, scene_seed, policy_seed, num_queries, before_step);
   }
 
   // Publishes obs and waits for its chunk, re-sending after each deadline.

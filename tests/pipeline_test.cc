@@ -1,0 +1,177 @@
+// End to end: the four services as real processes over a real DDS domain
+// (loopback only, a domain of this test's own), driven by the robot client.
+//
+// The reference for every check is the in-process path (InProcessPolicy):
+// the same stage classes in one process. With the same checkpoint, inputs and
+// seeds, the distributed pipeline must give byte-identical ActionChunks —
+// across vendors, across a kill -9 of the memory service, across restarts of
+// the other stages, with 8 robots at once, and with two memory shards.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <sys/stat.h>
+#include <thread>
+
+#include "common/transport/topics.h"
+#include "common/transport/transport.h"
+#include "services/memory/memory_service.h"
+#include "services/memory/vault_store.h"
+#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/robot_client.h"
+#include "tests/support/collector.h"
+#include "tests/support/pipeline_fixture.h"
+#include "tests/support/test_domain.h"
+
+namespace lamem {
+namespace {
+
+using namespace std::chrono_literals;
+using robot::EpisodeResult;
+
+constexpr int kSteps = 20;  // > vault capacity (16): merges happen
+
+robot::RobotClientConfig ClientConfig() {
+  robot::RobotClientConfig c;
+  c.step_deadline = 4000ms;
+  c.max_retries = 8;
+  return c;
+}
+
+// The in-process reference for one episode (cached per (episode, seed)).
+EpisodeResult Reference(int64_t episode, int64_t seed, int steps = kSteps) {
+  static std::map<std::tuple<int64_t, int64_t, int>, EpisodeResult> cache;
+  auto key = std::make_tuple(episode, seed, steps);
+  if (auto it = cache.find(key); it != cache.end()) return it->second;
+  std::unique_ptr<pipeline::InProcessPolicy> p;
+  Status s = pipeline::InProcessPolicy::Create(testing::TinyCheckpoint(), ":memory:", &p);
+  EXPECT_TRUE(s.ok()) << s.ToString();
+  EpisodeResult r = robot::RunEpisode(*p, ClientConfig(), episode, static_cast<uint64_t>(seed), seed, steps);
+  EXPECT_TRUE(r.completed);
+  return cache[key] = r;
+}
+
+::testing::AssertionResult SameChunks(const EpisodeResult& a, const EpisodeResult& b) {
+  if (!a.completed || !b.completed) return ::testing::AssertionFailure() << "incomplete episode";
+  if (a.steps.size() != b.steps.size()) {
+    return ::testing::AssertionFailure() << "steps " << a.steps.size() << " vs " << b.steps.size();
+  }
+  for (size_t i = 0; i < a.steps.size(); ++i) {
+    const Tensor& x = a.steps[i].chunk.actions;
+    const Tensor& y = b.steps[i].chunk.actions;
+    if (!(x == y)) return ::testing::AssertionFailure() << "chunk of step " << i << " differs";
+  }
+  return ::testing::AssertionSuccess();
+}
+
+class Pipeline : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    domain_ = testing::ClaimTestDomain();
+    dir_ = MakeTempDir("lamem-pipeline");
+    procs_ = std::make_unique<testing::PipelineProcesses>(domain_, testing::TinyCheckpoint(), dir_);
+  }
+  std::unique_ptr<robot::RobotClient> Client(const std::string& vendor) {
+    transport::Options o;
+    o.vendor = transport::ParseVendor(vendor);
+    o.domain_id = domain_;
+    participants_.push_back(transport::Participant::Create(o));
+    auto c = std::make_unique<robot::RobotClient>(*participants_.back(), ClientConfig());
+    EXPECT_TRUE(c->WaitForPipeline(90s)) << procs_->Logs();
+    return c;
+  }
+  uint32_t domain_ = 0;
+  std::string dir_;
+  std::vector<std::unique_ptr<transport::Participant>> participants_;
+  std::unique_ptr<testing::PipelineProcesses> procs_;
+};
+
+TEST_F(Pipeline, DistributedEqualsInProcess) {
+  procs_->Start(testing::PipelineProcesses::AllOn("cyclone"));
+  auto client = Client("cyclone");
+  EpisodeResult got = client->RunEpisode(101, 7, 7, kSteps);
+  EXPECT_TRUE(SameChunks(got, Reference(101, 7))) << procs_->Logs();
+  EXPECT_TRUE(got.errors.empty());
+}
+
+TEST_F(Pipeline, MixedVendorsGiveTheSameActions) {
+  procs_->Start({{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "fastdds", {}},
+                 {"action_expert", "cyclone", {}}});
+  auto client = Client("fastdds");
+  EXPECT_TRUE(SameChunks(client->RunEpisode(102, 8, 8, kSteps), Reference(102, 8))) << procs_->Logs();
+}
+
+TEST_F(Pipeline, MemoryKill9MidEpisodeLosesNothing) {
+  procs_->Start(testing::PipelineProcesses::AllOn("cyclone"));
+  auto client = Client("cyclone");
+  EpisodeResult got = client->RunEpisode(103, 9, 9, kSteps, [&](int32_t step) {
+    if (step == 11) {  // vaults hold steps 0..10; a merge has not happened yet at 16 capacity
+      procs_->Kill9("memory");
+      procs_->Start(testing::ServiceSpec{"memory", "cyclone", {}});
+    }
+  });
+  EXPECT_TRUE(SameChunks(got, Reference(103, 9))) << procs_->Logs();
+  EXPECT_NE(procs_->Get("memory")->ReadLog().find("event=episode_reloaded"), std::string::npos) << procs_->Logs();
+}
+
+TEST_F(Pipeline, OtherStagesRestartAndTheEpisodeContinues) {
+  procs_->Start(testing::PipelineProcesses::AllOn("fastdds"));
+  auto client = Client("fastdds");
+  EpisodeResult got = client->RunEpisode(104, 10, 10, kSteps, [&](int32_t step) {
+    const char* victim = step == 4 ? "encoder" : step == 9 ? "reasoner" : step == 14 ? "action_expert" : nullptr;
+    if (!victim) return;
+    procs_->Kill9(victim);
+    // Down for a moment: the robot's retries bridge the gap.
+    std::thread([this, v = std::string(victim)] {
+      std::this_thread::sleep_for(1s);
+      procs_->Start(testing::ServiceSpec{v, "fastdds", {}});
+    }).detach();
+  });
+  std::this_thread::sleep_for(1500ms);  // let the last restart thread finish before teardown
+  EXPECT_TRUE(SameChunks(got, Reference(104, 10))) << procs_->Logs();
+  int retries = 0;
+  for (const auto& s : got.steps) retries += s.retries;
+  EXPECT_GT(retries, 0) << "stages were down: some steps must have needed a retry";
+}
+
+TEST_F(Pipeline, EightRobotsAtOnceNoCrossTalk) {
+  procs_->Start(testing::PipelineProcesses::AllOn("cyclone"));
+  auto client = Client("cyclone");
+  constexpr int kRobots = 8, kShort = 6;
+  std::vector<EpisodeResult> got(kRobots);
+  std::vector<std::thread> robots;
+  for (int i = 0; i < kRobots; ++i) {
+    robots.emplace_back([&, i] { got[i] = client->RunEpisode(200 + i, 50 + i, 50 + i, kShort); });
+  }
+  for (auto& t : robots) t.join();
+  for (int i = 0; i < kRobots; ++i) {
+    EXPECT_TRUE(SameChunks(got[i], Reference(200 + i, 50 + i, kShort))) << "robot " << i << "\n" << procs_->Logs();
+  }
+}
+
+TEST_F(Pipeline, TwoMemoryShardsServeEachEpisodeOnce) {
+  procs_->Start({{"encoder", "cyclone", {}}, {"memory:0", "cyclone", {"--shard", "0/2"}},
+                 {"memory:1", "cyclone", {"--shard", "1/2"}}, {"reasoner", "cyclone", {}},
+                 {"action_expert", "cyclone", {}}});
+  auto client = Client("cyclone");
+  std::set<int> shards_used;
+  for (int64_t ep = 301; ep <= 304; ++ep) {
+    shards_used.insert(memory::ShardOf(ep, 2));
+    EXPECT_TRUE(SameChunks(client->RunEpisode(ep, ep, ep, 4), Reference(ep, ep, 4))) << procs_->Logs();
+  }
+  ASSERT_EQ(shards_used.size(), 2u) << "pick episode ids that cover both shards";
+  // Each store holds exactly the episodes of its shard.
+  for (int shard = 0; shard < 2; ++shard) {
+    std::unique_ptr<memory::VaultStore> store;
+    const std::string path = dir_ + "/memory-data/vaults-shard" + std::to_string(shard) + "of2.db";
+    ASSERT_TRUE(memory::VaultStore::Open(path, false, &store).ok()) << path;
+    std::vector<int64_t> ids;
+    ASSERT_TRUE(store->ListEpisodes(&ids).ok());
+    for (int64_t ep = 301; ep <= 304; ++ep) {
+      bool has = std::find(ids.begin(), ids.end(), ep) != ids.end();
+      EXPECT_EQ(has, memory::ShardOf(ep, 2) == shard) << "episode " << ep << " shard " << shard;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace lamem

@@ -1,0 +1,47 @@
+// PipelineProcesses: the four lamem services as real child processes on this
+// test's DDS domain (loopback only), each on a chosen vendor, with logs and
+// the vault store in a fresh temp directory. Start() waits for nothing; use
+// RobotClient::WaitForPipeline. Restart(name) kill -9s a service and starts
+// it again with the same arguments. Not thread-safe.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/subprocess.h"
+
+namespace lamem::testing {
+
+struct ServiceSpec {
+  std::string name;    // "encoder", "memory", "reasoner", "action_expert"
+  std::string vendor;  // "fastdds" or "cyclone"
+  std::vector<std::string> extra_args;
+};
+
+class PipelineProcesses {
+ public:
+  PipelineProcesses(uint32_t domain, std::string checkpoint, std::string dir);
+  ~PipelineProcesses();
+
+  static std::vector<ServiceSpec> AllOn(const std::string& vendor);
+  void Start(const std::vector<ServiceSpec>& services);
+  void Start(const ServiceSpec& s);
+  void Kill9(const std::string& name);
+  void Stop(const std::string& name);  // SIGTERM, wait
+  ChildProcess* Get(const std::string& name) { return procs_.at(name).get(); }
+  std::string Logs() const;  // every service's log, for failure messages
+  const std::string& dir() const { return dir_; }
+
+ private:
+  uint32_t domain_;
+  std::string checkpoint_, dir_;
+  std::map<std::string, ServiceSpec> specs_;
+  std::map<std::string, std::unique_ptr<ChildProcess>> procs_;
+  std::map<std::string, int> starts_;
+};
+
+std::string TinyCheckpoint();  // $LAMEM_SOURCE_DIR/checkpoints/tiny-untrained
+
+}  // namespace lamem::testing

@@ -18,6 +18,7 @@
 #include <atomic>
 #include <chrono>
 #include <climits>
+#include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
@@ -189,6 +190,10 @@ int main(int argc, char** argv) {
     if (!log_level.empty()) a.insert(a.end(), {"--log-level", log_level});
     return a;
   };
+  // Several OpenMP processes share the cores: idle threads that spin would
+  // steal them from the busy stage, so they sleep unless the user says otherwise.
+  std::vector<std::string> child_env;
+  if (!std::getenv("OMP_WAIT_POLICY")) child_env.push_back("OMP_WAIT_POLICY=passive");
   std::vector<launch::ServiceSpec> specs;
   std::vector<std::string> spec_vendor;
   auto add = [&](const std::string& name, const std::string& exe, const std::string& proc,
@@ -197,7 +202,7 @@ int main(int argc, char** argv) {
     auto c = common(proc);
     a.insert(a.end(), c.begin(), c.end());
     a.insert(a.end(), extra.begin(), extra.end());
-    specs.push_back({name, a, run_dir + "/" + name + ".log"});
+    specs.push_back({name, a, run_dir + "/" + name + ".log", child_env});
     spec_vendor.push_back(vendors[proc]);
   };
   add("encoder", "lamem-encoder", "encoder", {});
@@ -235,7 +240,7 @@ int main(int argc, char** argv) {
   int sim_status = -1;
   std::string failure;
   {
-    ChildProcess sim(sim_argv, sim_log);
+    ChildProcess sim(sim_argv, sim_log, child_env);
     std::streamoff shown = 0;
     while (sim.Running()) {
       if (g_stop) {

@@ -30,7 +30,7 @@ Supervisor::Supervisor(std::vector<ServiceSpec> specs, RestartPolicy policy, std
 Supervisor::~Supervisor() { StopAll(std::chrono::seconds(5)); }
 
 void Supervisor::Start(Service& s) {
-  s.child = std::make_unique<ChildProcess>(s.spec.argv, s.spec.log_path);
+  s.child = std::make_unique<ChildProcess>(s.spec.argv, s.spec.log_path, s.spec.env);
   s.started = Clock::now();
   s.waiting = false;
 }

@@ -26,6 +26,7 @@ struct ServiceSpec {
   std::string name;               // "encoder", "memory-1", ...
   std::vector<std::string> argv;  // argv[0]: absolute path of the executable
   std::string log_path;
+  std::vector<std::string> env;   // extra NAME=value entries
 };
 
 struct RestartPolicy {

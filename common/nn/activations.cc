@@ -8,7 +8,7 @@
 namespace lamem::nn {
 
 void GeluErf(float* x, size_t n) {
-  for (size_t i = 0; i < n; ++i) x[i] = 0.5f * x[i] * (1.0f + std::erf(x[i] * 0.70710678118654752f));
+  for (size_t i = 0; i < n; ++i) x[i] = 0.5f * x[i] * (1.0f + FastErf(x[i] * 0.70710678118654752f));
 }
 
 void GeluTanh(float* x, size_t n) {

@@ -1,4 +1,4 @@
-// Vectorisable float exp for the engine's hot loops (softmax, SiLU/SwiGLU,
+// Vectorisable float exp (and erf, below) for the engine's hot loops (softmax, SiLU/SwiGLU,
 // GELU-tanh): Cody-Waite range reduction x = n ln2 + r, a degree-6
 // polynomial for e^r and 2^n built in the exponent bits. Relative error
 // about 2 ulp over [-87, 88] (the fixtures' 1e-4 parity is unaffected);
@@ -30,6 +30,20 @@ inline float FastExp(float x) {
   const float scale = __builtin_bit_cast(float, (static_cast<int32_t>(n) + 127) << 23);
   const float y = p * scale;
   return x < -87.3f ? 0.0f : (x > 88.7f ? __builtin_inff() : y);
+}
+
+// erf by Abramowitz & Stegun 7.1.26 (absolute error 1.5e-7, ~4e-7 in float), odd
+// symmetry; vectorisable like FastExp. Used by the exact-GELU activation.
+inline float FastErf(float x) {
+  const float ax = x < 0.f ? -x : x;
+  const float t = 1.0f / (1.0f + 0.3275911f * ax);
+  float p = 1.061405429f;
+  p = p * t - 1.453152027f;
+  p = p * t + 1.421413741f;
+  p = p * t - 0.284496736f;
+  p = p * t + 0.254829592f;
+  const float y = 1.0f - p * t * FastExp(-ax * ax);
+  return x < 0.f ? -y : y;
 }
 
 }  // namespace lamem::nn

@@ -203,6 +203,12 @@ TEST(FastExp, CloseToStdExp) {
   EXPECT_EQ(FastExp(0.f), 1.f);
 }
 
+TEST(FastErf, CloseToStdErf) {
+  float worst = 0.f;
+  for (float x = -6.f; x < 6.f; x += 0.001f) worst = std::max(worst, std::fabs(FastErf(x) - std::erf(x)));
+  EXPECT_LT(worst, 5e-7f);  // 1.5e-7 of the formula plus float rounding
+}
+
 TEST(Rope, RotatesPairsAndKeepsNorm) {
   Rope r;
   r.Init(8, 10000.f, 16);

@@ -2,7 +2,7 @@
 # Each backend is every .cc in its folder.
 file(GLOB LAMEM_FASTDDS_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fastdds/*.cc)
 file(GLOB LAMEM_CYCLONE_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cyclone/*.cc)
-add_library(lamem_transport STATIC transport.cc ${LAMEM_FASTDDS_SRCS} ${LAMEM_CYCLONE_SRCS})
+add_library(lamem_transport STATIC transport.cc discovery.cc ${LAMEM_FASTDDS_SRCS} ${LAMEM_CYCLONE_SRCS})
 target_link_libraries(lamem_transport
   PUBLIC lamem_common
   PRIVATE lamem_idl_fastdds lamem_idl_cyclone)

@@ -57,7 +57,12 @@ void Attend(const float* q, int ldq, const float* k, int ldk, const float* v, in
   // region costs more than it saves there, and far more when the cores are
   // shared with other processes (spinning barriers).
   const long long work = static_cast<long long>(heads) * Tq * Tk * head_dim;
-#pragma omp parallel for schedule(static) if (work >= (1LL << 20))
+  const bool parallel = work >= (1LL << 20);
+  // On the serial path Eigen's GEMM would start its own OpenMP team (it only
+  // stays single-threaded inside an active parallel region): use its
+  // coefficient-based product there instead, which never threads.
+  const bool lazy = !parallel;
+#pragma omp parallel for schedule(static) if (parallel)
   for (int h = 0; h < heads; ++h) {
     const size_t off = static_cast<size_t>(h) * head_dim;
     // Causal attention runs in blocks of query rows, each against only the
@@ -72,7 +77,10 @@ void Attend(const float* q, int ldq, const float* k, int ldk, const float* v, in
       MMap S(scratch->scores.row(h * Tq + i0), nq, nk, Stride(Tk));
       MMap O(out + static_cast<size_t>(i0) * ldo + off, nq, head_dim, Stride(ldo));
       // Inside the parallel region Eigen runs single-threaded (no nesting).
-      S.noalias() = (Q * K.transpose()) * scale;
+      if (lazy)
+        S.noalias() = Q.lazyProduct(K.transpose()) * scale;
+      else
+        S.noalias() = (Q * K.transpose()) * scale;
       for (int i = 0; i < nq; ++i) {
         float* srow = &S(i, 0);
         if (mask.kind == AttnMask::Kind::kCausal) {
@@ -84,7 +92,10 @@ void Attend(const float* q, int ldq, const float* k, int ldk, const float* v, in
         }
         SoftmaxRow(srow, nk);
       }
-      O.noalias() = S * V;
+      if (lazy)
+        O.noalias() = S.lazyProduct(V);
+      else
+        O.noalias() = S * V;
     }
   }
 }

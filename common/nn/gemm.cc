@@ -5,6 +5,8 @@
 
 #include <Eigen/Core>
 
+#include <omp.h>
+
 #ifdef LAMEM_HAVE_DNNL
 #include <oneapi/dnnl/dnnl.hpp>
 #endif
@@ -23,6 +25,29 @@ dnnl::stream& Stream() {
   thread_local dnnl::stream s(Engine());
   return s;
 }
+}  // namespace
+
+namespace {
+// Below this many multiply-adds a GEMM runs on the calling thread only: a
+// parallel region costs more than it saves there, and much more when the
+// cores are shared (spinning or sleeping barriers).
+constexpr long long kSerialMacs = 1LL << 23;
+
+// Sets the calling thread's OpenMP team size for the scope (oneDNN sizes its
+// parallel work by omp_get_max_threads() when a primitive is created and run).
+class ScopedThreads {
+ public:
+  explicit ScopedThreads(bool serial) : saved_(omp_get_max_threads()), active_(serial && saved_ > 1) {
+    if (active_) omp_set_num_threads(1);
+  }
+  ~ScopedThreads() {
+    if (active_) omp_set_num_threads(saved_);
+  }
+
+ private:
+  int saved_;
+  bool active_;
+};
 }  // namespace
 
 struct DenseWeight::Impl {
@@ -69,6 +94,8 @@ void DenseWeight::Apply(const float* x, int M, const float* bias, float* y) {
     impl_ = std::make_unique<Impl>();
     impl_->zeros.assign(N, 0.f);
   }
+  // Same team size at creation and execution: the primitive is built for it.
+  ScopedThreads threads(static_cast<long long>(M) * N * K < kSerialMacs);
   auto it = impl_->by_m.find(M);
   if (it == impl_->by_m.end()) {
     const dt wdt = precision_ == GemmPrecision::kBF16 ? dt::bf16 : dt::f32;

@@ -18,7 +18,8 @@ void InstallStopHandlers() {
 void AddDdsFlags(CLI::App* sub, DdsFlags* f) {
   sub->add_option("--vendor", f->vendor, "DDS vendor of the inspector: fastdds | cyclone (sees both)")
       ->envname("LAMEM_DDS_VENDOR")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::IsMember({"fastdds", "fast", "fastrtps", "cyclone", "cyclonedds"}));
   sub->add_option("--domain", f->domain, "DDS domain id")->envname("LAMEM_DDS_DOMAIN")->capture_default_str()
       ->check(CLI::Range(0, 232));
   sub->add_flag("--any-network", f->any_network, "discover beyond loopback (multi-host deployments)");

@@ -143,10 +143,10 @@ std::string FormatGraph(const DiscoverySnapshot& s) {
   std::map<std::string, const DiscoveredParticipant*> parts;
   for (const auto& p : s.participants) parts[p.guid_prefix] = &p;
   std::ostringstream out;
-  out << "participants:\n";
+  std::vector<std::vector<std::string>> rows;
   for (const auto& p : s.participants)
-    out << "  " << (p.name.empty() ? "(unnamed)" : p.name) << "  " << p.vendor << "  " << p.guid_prefix
-        << (p.self ? "  (self)" : "") << "\n";
+    rows.push_back({"  " + (p.name.empty() ? "(unnamed)" : p.name), p.vendor, p.guid_prefix, p.self ? "(self)" : ""});
+  out << "participants:\n" << Table(rows);
   out << "topics:\n";
   for (const auto& [topic, eps] : ByTopic(s)) {
     std::set<std::string> types;

@@ -7,6 +7,7 @@
 //   lamem-inspect timeline <trace.jsonl>      render a retrieval timeline PNG (lamem_inspect_timeline.cc)
 //
 // Logs go to stderr (warnings and up unless --log-level), results to stdout.
+// Exit codes: 0 success, 1 runtime failure (DDS, file, store, timeout), 2 usage.
 #include <iostream>
 
 #include <CLI/CLI.hpp>
@@ -26,7 +27,11 @@ int main(int argc, char** argv) {
   inspect::AddVaultCommand(app, &run);
   inspect::AddRecordCommand(app, &run);
   inspect::AddTimelineCommand(app, &run);
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help is 0; every usage error is 2
+  }
   log::Init("lamem-inspect", level);
   try {
     return run ? run() : 2;

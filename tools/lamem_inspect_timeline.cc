@@ -150,7 +150,9 @@ void DrawPanel(cv::Mat& img, const Panel& p, const std::string& title, const Tim
            {static_cast<int>(p.X(p.extent - 0.5)), static_cast<int>(p.Y(p.extent - 0.5))}, cv::Scalar(200, 200, 200),
            1, cv::LINE_AA);
   cv::rectangle(img, p.box, axis, 1);
-  Text(img, title, {p.box.x, p.box.y - 8}, 0.5, 1);
+  int baseline = 0;
+  const cv::Size title_size = cv::getTextSize(title, cv::FONT_HERSHEY_SIMPLEX, 0.5, 1, &baseline);
+  Text(img, title, {p.box.x + (p.box.width - title_size.width) / 2, p.box.y - 8}, 0.5, 1);
   Text(img, "current step", {p.box.x + p.box.width / 2 - 45, p.box.y + p.box.height + 34}, 0.45);
   if (!is_long) Text(img, "past step", {4, p.box.y - 8}, 0.45);
 

@@ -50,7 +50,7 @@ if ! podman image exists "$BASE"; then
     tar -C "$CACHE/rootfs" -cf "$CACHE/bookworm-minbase.tar" .
     rm -rf "$CACHE/rootfs"
   fi
-  podman import "$CACHE/bookworm-minbase.tar" "$BASE" >/dev/null
+  podman import -q "$CACHE/bookworm-minbase.tar" "$BASE" >/dev/null
   say "base image $BASE imported"
 fi
 
@@ -70,7 +70,10 @@ else
   touch "$CTX/lib/OFFLINE"
 fi
 say "building $IMAGE"
-podman build -q -t "$IMAGE" -f deploy/Containerfile "$CTX" >/dev/null
+mkdir -p "$ROOT/var/deploy"
+podman build -t "$IMAGE" -f deploy/Containerfile "$CTX" >"$ROOT/var/deploy/build.log" 2>&1 ||
+  { tail -20 "$ROOT/var/deploy/build.log"; say "image build failed (var/deploy/build.log)"; exit 1; }
+say "images ready after $((SECONDS - START)) s"
 
 COMPOSE=(podman-compose -p lamem -f deploy/compose.yaml)
 OUTDIR=$ROOT/var/deploy/last
@@ -83,7 +86,8 @@ teardown() {
 }
 trap teardown EXIT
 
-say "podman-compose up ($(date +%T))"
+UP=$SECONDS
+say "podman-compose up"
 "${COMPOSE[@]}" up -d >"$OUTDIR/up.log" 2>&1 || { say "podman-compose up failed:"; tail -20 "$OUTDIR/up.log"; exit 1; }
 container_of() {
   podman ps -a --filter label=io.podman.compose.project=lamem --filter "label=com.docker.compose.service=$1" \
@@ -93,6 +97,7 @@ SIM=$(container_of sim)
 [ -n "$SIM" ] || { say "no sim container"; exit 1; }
 say "waiting for $SIM to finish (LAMEM_EPISODES=${LAMEM_EPISODES:-2} x LAMEM_STEPS=${LAMEM_STEPS:-20})"
 status=$(timeout "${LAMEM_DEPLOY_TIMEOUT:-600}" podman wait "$SIM" || echo timeout)
+say "sim finished $((SECONDS - UP)) s after up"
 podman logs "$SIM" >"$OUTDIR/sim.log" 2>&1 || true
 podman cp "$SIM:/var/lib/lamem/results/results.json" "$OUTDIR/results.json" 2>/dev/null || true
 grep -E '^(episode|model|results)' "$OUTDIR/sim.log" || true

@@ -25,3 +25,9 @@ target_link_libraries(lamem-inspect PRIVATE lamem_inspect_lib)
 
 lamem_add_test(inspect_test SOURCES test/inspect_test.cc LIBS lamem_inspect_lib TIMEOUT 300)
 add_dependencies(inspect_test lamem-inspect)
+
+# lamem-reshard: moves memory vault stores from N shards to M (offline).
+add_executable(lamem-reshard lamem_reshard.cc)
+target_link_libraries(lamem-reshard PRIVATE lamem_memory_service CLI11::CLI11 SQLite::SQLite3)
+lamem_add_test(reshard_test SOURCES test/reshard_test.cc LIBS lamem_memory_service)
+add_dependencies(reshard_test lamem-reshard)

@@ -145,7 +145,9 @@ int main(int argc, char** argv) {
   std::printf("%-22s %-5s %10s %10s %10s %11s %10s %6s %10s\n", "pairing", "path", "bytes", "rtt_p50_us",
               "rtt_p99_us", "oneway_us", "MB/s", "lost", "memcpy_us");
   for (const auto& c : cases) {
-    std::string prefix = std::string("lamem/bench/") + transport::VendorName(c.a) + "-" + transport::VendorName(c.b);
+    // Cyclone accepts only [A-Za-z0-9_/] in topic names.
+    std::string prefix = std::string("lamem/bench/") + transport::VendorName(c.a) + "_" + transport::VendorName(c.b) +
+                         (c.shm ? "_shm" : "");
     std::vector<std::string> argv_echo = {bin + "/lamem-echo", "--vendor", transport::VendorName(c.b), "--domain",
                                           std::to_string(domain), "--in", prefix + "/in", "--out", prefix + "/out",
                                           "--stdin-exit", "--log-level", "warn"};

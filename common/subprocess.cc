@@ -15,7 +15,13 @@ namespace lamem {
 
 std::string BinDir() {
   const char* d = std::getenv("LAMEM_BIN_DIR");
-  return d && *d ? d : ".";
+  if (d && *d) return d;
+  // Default: where the running executable lives (all lamem binaries share bin/).
+  char buf[4096];
+  ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) return ".";
+  std::string p(buf, static_cast<size_t>(n));
+  return p.substr(0, p.rfind('/'));
 }
 
 std::string MakeTempDir(const std::string& prefix) {

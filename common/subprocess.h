@@ -42,6 +42,7 @@ class ChildProcess {
 
 // A fresh directory under $TMPDIR for one test's logs and data.
 std::string MakeTempDir(const std::string& prefix);
+// $LAMEM_BIN_DIR, else the directory of the running executable.
 std::string BinDir();
 
 }  // namespace lamem

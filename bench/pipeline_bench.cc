@@ -1,0 +1,117 @@
+// lamem-bench-pipeline: step latency of the distributed pipeline next to the
+// in-process path, measured in one run.
+//
+// It starts the four services as child processes on one DDS domain, then
+// alternates episodes: one through the services (RobotClient over DDS), the
+// same episode in this process (InProcessPolicy, the very same stage
+// classes), so drift in machine load hits both alike. It prints per-stage
+// latency (from the in-process path, where each stage is timed alone),
+// end-to-end p50/p99 of both paths, the pipeline's overhead and steps/s.
+//
+//   lamem-bench-pipeline --checkpoint DIR [--episodes 4] [--steps 20] [--vendor cyclone]
+#include <algorithm>
+#include <cstdio>
+#include <numeric>
+
+#include <CLI/CLI.hpp>
+
+#include "common/log.h"
+#include "common/subprocess.h"
+#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/robot_client.h"
+
+namespace {
+
+using namespace lamem;
+
+double Pct(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"lamem pipeline benchmark: distributed vs in-process step latency"};
+  std::string checkpoint = "checkpoints/tiny-untrained", vendor = "cyclone";
+  int episodes = 4, steps = 20, warmup = 3;
+  uint32_t domain = 92;
+  app.add_option("--checkpoint", checkpoint, "checkpoint directory");
+  app.add_option("--episodes", episodes, "episodes per path");
+  app.add_option("--steps", steps, "steps per episode");
+  app.add_option("--warmup", warmup, "untimed steps first (JIT, page faults)");
+  app.add_option("--vendor", vendor, "DDS vendor of every process");
+  app.add_option("--domain", domain, "DDS domain id");
+  CLI11_PARSE(app, argc, argv);
+  log::Init("bench", "warn");
+
+  const std::string bin = BinDir();
+  const std::string dir = MakeTempDir("lamem-bench-pipeline");
+  std::vector<std::unique_ptr<ChildProcess>> services;
+  for (std::string s : {"encoder", "memory", "reasoner", "action-expert"}) {
+    std::vector<std::string> a = {bin + "/lamem-" + s, "--checkpoint", checkpoint, "--vendor", vendor,
+                                  "--domain", std::to_string(domain), "--log-level", "warn"};
+    if (s == "memory") {
+      a.push_back("--data-dir");
+      a.push_back(dir + "/memory");
+    }
+    services.push_back(std::make_unique<ChildProcess>(a, dir + "/" + s + ".log",
+                                                      std::vector<std::string>{"OMP_WAIT_POLICY=passive"}));
+  }
+  transport::Options o;
+  o.vendor = transport::ParseVendor(vendor);
+  o.domain_id = domain;
+  auto participant = transport::Participant::Create(o);
+  robot::RobotClientConfig cfg;
+  cfg.step_deadline = std::chrono::seconds(30);
+  robot::RobotClient client(*participant, cfg);
+  if (!client.WaitForPipeline(std::chrono::seconds(300))) {
+    std::fprintf(stderr, "pipeline did not come up; logs in %s\n", dir.c_str());
+    return 1;
+  }
+  std::unique_ptr<pipeline::InProcessPolicy> local;
+  if (Status s = pipeline::InProcessPolicy::Create(checkpoint, ":memory:", &local); !s.ok()) {
+    std::fprintf(stderr, "%s\n", s.ToString().c_str());
+    return 1;
+  }
+  // Warm both paths (oneDNN primitive creation, first-touch page faults).
+  robot::RunEpisode(client, cfg, 9000, 1, 1, warmup);
+  robot::RunEpisode(*local, cfg, 9000, 1, 1, warmup);
+
+  std::vector<double> dist, inproc, enc, mread, reas, mwrite, expert;
+  for (int e = 0; e < episodes; ++e) {
+    const int64_t id = 1 + e;
+    auto d = robot::RunEpisode(client, cfg, id, static_cast<uint64_t>(id), id, steps);
+    for (const auto& s : d.steps) dist.push_back(s.latency_ms);
+    robot::RunEpisode(*local, cfg, id, static_cast<uint64_t>(id), id, steps, nullptr);
+    // Per-stage times of the in-process run, one step at a time.
+    auto r = robot::RunEpisode(*local, cfg, 1000 + id, static_cast<uint64_t>(id), id, steps, [&](int32_t t) {
+      if (t == 0) return;
+      const auto& st = local->last_times();
+      enc.push_back(st.encoder);
+      mread.push_back(st.memory_read);
+      reas.push_back(st.reasoner);
+      mwrite.push_back(st.memory_write);
+      expert.push_back(st.action_expert);
+      inproc.push_back(st.total());
+    });
+    if (!d.completed || !r.completed) std::fprintf(stderr, "episode %lld incomplete\n", static_cast<long long>(id));
+  }
+  std::printf("checkpoint %s, vendor %s, %d episodes x %d steps per path\n", checkpoint.c_str(), vendor.c_str(),
+              episodes, steps);
+  std::printf("%-28s %10s %10s\n", "", "p50_ms", "p99_ms");
+  auto row = [](const char* n, const std::vector<double>& v) { std::printf("%-28s %10.2f %10.2f\n", n, Pct(v, .5), Pct(v, .99)); };
+  row("stage encoder", enc);
+  row("stage memory read", mread);
+  row("stage reasoner (weaver)", reas);
+  row("stage memory write", mwrite);
+  row("stage action expert", expert);
+  row("in-process step", inproc);
+  row("distributed step", dist);
+  const double p50d = Pct(dist, .5), p50i = Pct(inproc, .5);
+  const double mean_d = dist.empty() ? 0 : std::accumulate(dist.begin(), dist.end(), 0.0) / dist.size();
+  std::printf("pipeline overhead (p50): %+.1f%%   distributed %.1f steps/s (mean %.2f ms)\n",
+              p50i > 0 ? 100.0 * (p50d - p50i) / p50i : 0.0, mean_d > 0 ? 1000.0 / mean_d : 0.0, mean_d);
+  return 0;
+}

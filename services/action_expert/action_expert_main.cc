@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<action_expert::ActionExpertStage> stage;
   if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
   if (Status s = action_expert::ActionExpertStage::Create(*ckpt, &stage); !s.ok()) return service::StartupFailed(s.ToString());
+  // Warm up before any subscription exists: the stage is not thread-safe.
+  if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
   try {
     service::Runtime rt({"action_expert", ckpt->model_id, flags.TransportOptions("lamem-action-expert")});
     auto out = rt.participant().CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);

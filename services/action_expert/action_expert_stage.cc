@@ -15,6 +15,11 @@ Status ActionExpertStage::Create(const service::Checkpoint& ckpt, std::unique_pt
   return Status::Ok();
 }
 
+Status ActionExpertStage::Warmup() {
+  nn::Mat z(config_.llm.n_action_queries, config_.llm.hidden);
+  return expert_.Sample(z, 0, &actions_);
+}
+
 Status ActionExpertStage::Process(const msg::ActionTokens& t, msg::ActionChunk* out) {
   LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(t.episode_id, t.step));
   TensorSpec spec;

@@ -24,6 +24,7 @@ class ActionExpertStage {
   static Status Create(const service::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out);
   Status Process(const msg::ActionTokens& tokens, msg::ActionChunk* out);
   void EndEpisode(int64_t episode_id) { replies_.Erase(episode_id); }
+  Status Warmup();  // one untimed DDIM sample (see EncoderStage::Warmup)
 
  private:
   ModelConfig config_;

@@ -41,8 +41,12 @@ nn::Status LoadActionStats(const std::string& path, const std::string& key, int 
   return nn::Status::Ok();
 }
 
-void Unnormalize(const ActionStats& s, nn::Mat* x) {
+nn::Status Unnormalize(const ActionStats& s, nn::Mat* x) {
   const int D = x->cols();
+  if (D == 0 || s.q01.size() != static_cast<size_t>(D) || s.q99.size() != static_cast<size_t>(D) ||
+      s.mask.size() != static_cast<size_t>(D))
+    return nn::InvalidArgumentError("unnormalize: actions have " + std::to_string(D) + " dims, statistics " +
+                                    std::to_string(s.q01.size()));
   for (int r = 0; r < x->rows(); ++r) {
     float* a = x->row(r);
     for (int i = 0; i < D; ++i) a[i] = std::fmin(1.f, std::fmax(-1.f, a[i]));
@@ -50,6 +54,7 @@ void Unnormalize(const ActionStats& s, nn::Mat* x) {
     for (int i = 0; i < D; ++i)
       if (s.mask[i]) a[i] = 0.5f * (a[i] + 1.f) * (s.q99[i] - s.q01[i]) + s.q01[i];
   }
+  return nn::Status::Ok();
 }
 
 }  // namespace lamem::action_expert

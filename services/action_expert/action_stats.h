@@ -24,6 +24,7 @@ nn::Status LoadActionStats(const std::string& path, const std::string& key, int 
 
 // In place on x [horizon x action_dim]: clip to [-1, 1]; gripper (last dim)
 // binarised (x >= 0.5 -> 1, else 0); a = 0.5 (x + 1)(q99 - q01) + q01 where mask.
-void Unnormalize(const ActionStats& s, nn::Mat* x);
+// Fails (x untouched) when x's width is not the statistics' dimension.
+nn::Status Unnormalize(const ActionStats& s, nn::Mat* x);
 
 }  // namespace lamem::action_expert

@@ -21,11 +21,12 @@ Status ViT::Load(const weights::SafeTensors& st, const std::string& p, const Vis
   patch_.Set(std::move(w), std::move(b), precision);
   if (v.class_token) LAMEM_RETURN_IF_ERROR(st.ReadMat(p + ".cls_token", {1, 1, W}, &cls_));
   if (v.registers) {
-    LAMEM_RETURN_IF_ERROR(st.ReadMat(p + ".reg_token", {1, v.registers, W}, &reg_));
-    reg_.Resize(v.registers, W);  // [1, R*W] -> [R, W], same memory
+    reg_.Resize(v.registers, W);
+    LAMEM_RETURN_IF_ERROR(st.ReadF32(p + ".reg_token", {1, v.registers, W}, reg_.data()));
   }
-  LAMEM_RETURN_IF_ERROR(st.ReadMat(p + ".pos_embed", {1, N + (v.class_token ? 1 : 0), W}, &pos_));
-  pos_.Resize(N + (v.class_token ? 1 : 0), W);
+  const int n_pos = N + (v.class_token ? 1 : 0);
+  pos_.Resize(n_pos, W);
+  LAMEM_RETURN_IF_ERROR(st.ReadF32(p + ".pos_embed", {1, n_pos, W}, pos_.data()));
   nn::BlockOptions o;
   o.dim = W;
   o.heads = v.heads;

@@ -82,7 +82,9 @@ TEST_F(ActionExpertParity, DdimFullSample) {
   ActionStats st;
   Status s = LoadActionStats(testing::FixtureDir() + "/dataset_statistics.json", "", 7, &st);
   ASSERT_TRUE(s.ok()) << s.ToString();
-  Unnormalize(st, &x);
+  ASSERT_TRUE(Unnormalize(st, &x).ok());
+  nn::Mat narrow(2, 3);
+  EXPECT_EQ(Unnormalize(st, &narrow).code(), ErrorCode::kInvalidArgument);
   EXPECT_LE(nn::MaxAbsDiff(x, fx.Gold("actions")), kTol);
   for (int r = 0; r < x.rows(); ++r) EXPECT_TRUE(x.at(r, 6) == 0.f || x.at(r, 6) == 1.f);
 }

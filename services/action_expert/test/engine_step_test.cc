@@ -58,7 +58,7 @@ TEST(EngineStep, TinyCheckpointEndToEnd) {
     ASSERT_TRUE(enc.EncodeInstruction("Put the eggplant in the basket", &ids, &prompt).ok());
     ASSERT_TRUE(weaver.Forward(prompt, x_t, &ms, &ml, &z).ok());
     ASSERT_TRUE(expert.Sample(z, seed, out).ok());
-    action_expert::Unnormalize(stats, out);
+    ASSERT_TRUE(action_expert::Unnormalize(stats, out).ok());
   };
   step(1, &actions);  // warm-up
   const auto t0 = std::chrono::steady_clock::now();

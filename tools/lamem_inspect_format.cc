@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 
@@ -70,11 +71,20 @@ std::string List(const std::vector<V>& v, size_t max_items = 16) {
   return s + "]";
 }
 
-// A float as JSON: a number, or the string "NaN"/"Inf"/"-Inf" (JSON has no such numbers).
+// v rounded to `digits` significant decimal digits, so JSON shows 0.208 and
+// not the float's double expansion 0.20800000429153442.
+double Round(double v, int digits) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return std::strtod(buf, nullptr);
+}
+
+// A float as JSON: a number (9 significant digits: every float round-trips),
+// or the string "NaN"/"Inf"/"-Inf" (JSON has no such numbers).
 Json FloatJson(double v) {
   if (std::isnan(v)) return "NaN";
   if (std::isinf(v)) return v > 0 ? "Inf" : "-Inf";
-  return v;
+  return Round(v, 9);
 }
 
 const char* ImageFormatName(uint8_t f) {
@@ -206,9 +216,10 @@ Json TensorJson(const Tensor& t, bool full) {
     j["error"] = s.problem;
     return j;
   }
-  j["min"] = s.min;
-  j["max"] = s.max;
-  j["mean"] = s.mean;
+  // A summary for people: 7 significant digits.
+  j["min"] = Round(s.min, 7);
+  j["max"] = Round(s.max, 7);
+  j["mean"] = Round(s.mean, 7);
   j["finite"] = s.nonfinite == 0;
   if (s.nonfinite > 0) {
     j["first_nonfinite"] = s.first_nonfinite;
@@ -216,7 +227,9 @@ Json TensorJson(const Tensor& t, bool full) {
   }
   if (full) {
     Json d = Json::array();
-    for (size_t i = 0; i < s.elements; ++i) d.push_back(FloatJson(At(t, i)));
+    const bool integral = t.dtype == DType::kU8 || t.dtype == DType::kI32;
+    for (size_t i = 0; i < s.elements; ++i)
+      d.push_back(integral ? Json(static_cast<int64_t>(At(t, i))) : FloatJson(At(t, i)));
     j["data"] = std::move(d);
   }
   return j;

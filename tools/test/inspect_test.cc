@@ -183,6 +183,12 @@ TEST(Format, ReportsUnreadableTensorsInsteadOfReadingThem) {
   Tensor i = Tensor::Zeros(DType::kI32, {3});
   reinterpret_cast<int32_t*>(i.data.data())[1] = -7;
   EXPECT_EQ(SummarizeTensor(i), "i32[3] min=-7 max=0 mean=-2.333 finite");
+  reinterpret_cast<int32_t*>(i.data.data())[2] = 2147483647;
+  EXPECT_EQ(TensorJson(i, true)["data"][2], 2147483647) << "integers stay exact in --full";
+  const float f[] = {0.208f};
+  EXPECT_EQ(TensorJson(Tensor::F32({1}, f), false).dump(),
+            R"({"dtype":"f32","shape":[1],"min":0.208,"max":0.208,"mean":0.208,"finite":true})");
+  EXPECT_EQ(TensorJson(Tensor::F32({1}, f), true)["data"][0].get<float>(), 0.208f) << "floats round-trip";
 }
 
 TEST(Format, OneLinePerMessageWithTrace) {

@@ -1,6 +1,9 @@
 #include "common/config.h"
 
 #include <fstream>
+#include <limits>
+#include <stdexcept>
+#include <type_traits>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -23,15 +26,32 @@ Status Get(const json& j, const char* section, const char* key, T* v, bool optio
     return InvalidArgumentError(std::string("config: missing ") + section + "." + key);
   }
   try {
-    *v = j.at(key).get<T>();
+    if constexpr (std::is_same_v<T, int>) {
+      // Read wide first: get<int> would silently truncate 1e11 to some int.
+      const auto& x = j.at(key);
+      if (!x.is_number_integer()) throw std::invalid_argument("not an integer: " + x.dump());
+      const long long w = x.get<long long>();
+      if (w < std::numeric_limits<int>::min() || w > std::numeric_limits<int>::max())
+        throw std::out_of_range("out of range: " + x.dump());
+      *v = static_cast<int>(w);
+    } else {
+      *v = j.at(key).get<T>();
+    }
   } catch (const std::exception& e) {
     return InvalidArgumentError(std::string("config: bad ") + section + "." + key + ": " + e.what());
   }
   return Status::Ok();
 }
 
+// Upper bound of every size: far above the paper model (C = 4096, ffn 11008,
+// vocab 32000), low enough that no product of two sizes overflows an int.
+constexpr long long kMaxDim = 1 << 17;
+
 Status Positive(const char* field, long long v) {
   if (v <= 0) return InvalidArgumentError(std::string("config: ") + field + " must be > 0, got " + std::to_string(v));
+  if (v > kMaxDim)
+    return InvalidArgumentError(std::string("config: ") + field + " = " + std::to_string(v) + " exceeds " +
+                                std::to_string(kMaxDim));
   return Status::Ok();
 }
 
@@ -122,6 +142,7 @@ Status LoadConfig(const std::string& path, ModelConfig* out) {
 
 Status ValidateConfig(const ModelConfig& c) {
   LAMEM_RETURN_IF_ERROR(Positive("image_size", c.image_size));
+  if (c.image_size > 4096) return InvalidArgumentError("config: image_size must be <= 4096");
   if (c.vision.empty()) return InvalidArgumentError("config: vision needs at least one backbone");
   for (size_t i = 0; i < c.vision.size(); ++i) {
     const auto& v = c.vision[i];
@@ -151,6 +172,10 @@ Status ValidateConfig(const ModelConfig& c) {
     return InvalidArgumentError("config: llm.hidden/heads must be an even integer (RoPE)");
   if (!(l.rope_theta > 0) || !(l.rms_eps > 0)) return InvalidArgumentError("config: llm.rope_theta and rms_eps must be > 0");
   const auto& m = c.memory;
+  for (long long v : {m.n_short_tokens, m.capacity, m.top_k, m.n_query_slots, m.n_short_latents, m.n_long_latents,
+                      m.heads, m.blocks})
+    if (v > kMaxDim) return InvalidArgumentError("config: memory sizes must be <= " + std::to_string(kMaxDim));
+  if (!(m.mlp_ratio <= 64)) return InvalidArgumentError("config: memory.mlp_ratio must be <= 64");
   if (m.n_short_tokens < 0 || m.capacity < 0 || m.top_k < 0 || m.n_query_slots < 0 || m.n_short_latents < 0 ||
       m.n_long_latents < 0 || m.heads < 0 || m.blocks < 0 || !(m.mlp_ratio >= 0))
     return InvalidArgumentError("config: memory sizes must be >= 0");

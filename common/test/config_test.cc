@@ -52,6 +52,8 @@ TEST(Config, BadFieldsAreNamed) {
   expect_bad("\"image_size\": 112", "\"image_size\": 113", "image_size");
   expect_bad("\"vocab\": 1000", "\"vocab\": \"x\"", "llm.vocab");
   expect_bad("\"inference_steps\": 10", "\"inference_steps\": 7", "inference_steps");
+  expect_bad("\"ffn\": 704", "\"ffn\": 99999999999", "llm.ffn");
+  expect_bad("\"image_size\": 112", "\"image_size\": 1000006", "image_size");
   ModelConfig out;
   EXPECT_FALSE(ParseConfig("not json", &out).ok());
   EXPECT_FALSE(ParseConfig("{}", &out).ok());

@@ -118,6 +118,7 @@ int main(int argc, char** argv) {
   std::string vendor = "cyclone", log_level;
   std::vector<std::string> vendor_of, sim_args;
   int episodes = 3, steps = 20, shards = 1, domain = -1, grace_s = 10;
+  launch::RestartPolicy policy;
   int64_t seed = 1;
   app.add_option("--checkpoint", checkpoint, "checkpoint directory")->envname("LAMEM_CHECKPOINT");
   app.add_option("--episodes", episodes, "lamem-sim episodes");
@@ -134,6 +135,8 @@ int main(int argc, char** argv) {
   app.add_option("--bin-dir", bin_dir, "where the lamem executables are (default: next to lamem-launch)");
   app.add_option("--log-level", log_level, "services' log level")->envname("LAMEM_LOG_LEVEL");
   app.add_option("--stop-grace-s", grace_s, "seconds services get to exit on SIGTERM before SIGKILL");
+  app.add_option("--max-restarts", policy.max_quick_failures,
+                 "give up on a service after this many restarts in a row that each lived < 30 s");
   app.add_option("sim_args", sim_args, "after --: extra lamem-sim arguments");
   CLI11_PARSE(app, argc, argv);
 
@@ -233,7 +236,7 @@ int main(int argc, char** argv) {
   }
 
   const auto t0 = std::chrono::steady_clock::now();
-  launch::Supervisor sup(specs, launch::RestartPolicy{}, Say);
+  launch::Supervisor sup(specs, policy, Say);
   sup.StartAll();
   for (size_t i = 0; i < specs.size(); ++i) Say("started " + specs[i].name + " (" + spec_vendor[i] + "), log " + specs[i].log_path);
 

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<encoder::EncoderStage> stage;
   if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
   if (Status s = encoder::EncoderStage::Create(*ckpt, &stage); !s.ok()) return service::StartupFailed(s.ToString());
+  // Warm up before any subscription exists: the stage is not thread-safe.
+  if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
   try {
     service::Runtime rt({"encoder", ckpt->model_id, flags.TransportOptions("lamem-encoder")});
     auto out = rt.participant().CreateWriter<msg::EncodedObservation>(topics::kEncodedObservation.name,

@@ -16,6 +16,15 @@ Status EncoderStage::Create(const service::Checkpoint& ckpt, std::unique_ptr<Enc
   return Status::Ok();
 }
 
+Status EncoderStage::Warmup() {
+  const int n = config_.image_size;
+  std::vector<uint8_t> gray(static_cast<size_t>(n) * n * 3, 128);
+  LAMEM_RETURN_IF_ERROR(encoder_.EncodeImage(gray.data(), gray.size(), n, n, &x_));
+  std::vector<int> ids;
+  nn::Mat prompt;
+  return encoder_.EncodeInstruction("warm up", &ids, &prompt);
+}
+
 void EncoderStage::EndEpisode(int64_t episode_id) {
   prompts_.erase(episode_id);
   replies_.Erase(episode_id);

@@ -24,6 +24,9 @@ class EncoderStage {
  public:
   static Status Create(const service::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out);
   Status Process(const msg::Observation& obs, msg::EncodedObservation* out);
+  // One untimed forward so the first real step does not pay for oneDNN
+  // primitive creation and first-touch page faults.
+  Status Warmup();
   void EndEpisode(int64_t episode_id);
 
  private:

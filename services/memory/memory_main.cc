@@ -110,6 +110,8 @@ int main(int argc, char** argv) {
       log::Get()->critical("event=startup_failed store={} what=\"{}\"", store_path, s.ToString());
       return 1;
     }
+    // Warm up before any subscription exists: the service is not thread-safe.
+    if (Status w = svc->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
     service::WorkQueue queue(1024);
     memory::MemoryService* m = svc.get();
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl,

@@ -321,6 +321,16 @@ void MemoryService::Drain(Episode& ep, Clock::time_point now) {
   }
 }
 
+Status MemoryService::Warmup() {
+  MemoryModule scratch(model_.get());
+  nn::Mat x(dims_.n_image_tokens, dims_.hidden), instr(8, dims_.hidden), z(dims_.n_action_tokens, dims_.hidden);
+  for (int32_t t = 0; t < 2; ++t) {  // step 1 reads a non-empty vault
+    LAMEM_RETURN_IF_ERROR(scratch.Read(t, x, instr, &readout_));
+    LAMEM_RETURN_IF_ERROR(scratch.Write(t, x, z));
+  }
+  return Status::Ok();
+}
+
 void MemoryService::Tick(Clock::time_point now) {
   for (auto it = unstarted_.begin(); it != unstarted_.end();) {
     auto& steps = it->second;

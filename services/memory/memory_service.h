@@ -70,6 +70,8 @@ class MemoryService {
   void OnActionTokens(msg::ActionTokens&& a, Clock::time_point now = Clock::now());
   // Fails requests whose wait expired. Call every few tens of milliseconds.
   void Tick(Clock::time_point now = Clock::now());
+  // Reads and writes a scratch MemoryModule once (nothing is stored).
+  Status Warmup();
 
   bool Owns(int64_t episode_id) const { return ShardOf(episode_id, options_.num_shards) == options_.shard; }
   size_t open_episodes() const { return episodes_.size(); }

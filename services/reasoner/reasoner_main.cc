@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
         },
         [&](int64_t e, int32_t t, const Status& st) { rt.ReportError(e, t, st); }, &stage);
     if (!s.ok()) return service::StartupFailed(s.ToString());
+    // Warm up before any subscription exists: the stage is not thread-safe.
+    if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
     service::WorkQueue queue;
     auto enc = service::Subscribe<msg::EncodedObservation>(rt, queue, topics::kEncodedObservation,
                                                            [&](msg::EncodedObservation&& e) { stage->OnEncoded(std::move(e)); });

@@ -106,6 +106,14 @@ void ReasonerStage::Tick(Clock::time_point now) {
   }
 }
 
+Status ReasonerStage::Warmup() {
+  const int c = config_.llm.hidden;
+  nn::Mat prompt(12, c), x(config_.NumPatches(), c), ms(config_.memory.n_short_latents, c),
+      ml(config_.memory.n_long_latents, c);
+  return weaver_.Forward(prompt, x, config_.memory.use_short ? &ms : nullptr, config_.memory.use_long ? &ml : nullptr,
+                         &z_);
+}
+
 void ReasonerStage::EndEpisode(int64_t episode_id) {
   replies_.Erase(episode_id);
   for (auto it = pending_.begin(); it != pending_.end();) {

@@ -36,6 +36,7 @@ class ReasonerStage {
   void OnEncoded(msg::EncodedObservation&& e, Clock::time_point now = Clock::now());
   void OnMemory(msg::MemoryTokens&& m, Clock::time_point now = Clock::now());
   void Tick(Clock::time_point now = Clock::now());
+  Status Warmup();  // one untimed forward (see EncoderStage::Warmup)
   void EndEpisode(int64_t episode_id);
   bool uses_memory() const { return uses_memory_; }
 

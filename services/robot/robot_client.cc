@@ -124,15 +124,43 @@ bool RobotClient::Query(const msg::Observation& obs, StepRecord* out, std::vecto
 EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, uint64_t scene_seed,
                          int64_t policy_seed, int num_queries, const std::function<void(int32_t)>& before_step) {
   SyntheticScene scene(scene_seed);
+  EpisodeHooks hooks;
+  hooks.before_step = before_step;
+  return RunEpisode(policy, config, episode_id, scene, policy_seed, num_queries, hooks);
+}
+
+namespace {
+msg::ServiceError RobotError(int64_t episode, int32_t step, ErrorCode code, std::string message) {
+  msg::ServiceError e;
+  e.episode_id = episode;
+  e.step = step;
+  e.stamp_ns = NowNs();
+  e.stage = "robot";
+  e.code = static_cast<int32_t>(code);
+  e.message = std::move(message);
+  return e;
+}
+}  // namespace
+
+EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, Environment& env,
+                         int64_t policy_seed, int num_queries, const EpisodeHooks& hooks) {
   EpisodeResult result;
   result.episode_id = episode_id;
-  result.instruction = scene.Instruction();
+  result.task = env.Task();
+  result.instruction = env.Instruction();
   policy.SendControl(episode_id, msg::EpisodeCommand::kStart, policy_seed, result.instruction);
   ActionEnsembler ensembler(config.ensemble_chunks, config.ensemble_alpha);
   result.completed = true;
-  for (int32_t t = 0; t < num_queries; ++t) {
-    if (before_step) before_step(t);
-    cv::Mat rgb = scene.Render(config.image_size);
+  auto apply = [&](int32_t t, const Action& act) {
+    if (Status s = env.Apply(act.data()); !s.ok()) {
+      log::Event(spdlog::level::warn, episode_id, t, "bad_action", "{}", s.message());
+      result.errors.push_back(RobotError(episode_id, t, s.code(), "action rejected: " + s.message()));
+    }
+    ++result.env_steps;
+  };
+  for (int32_t t = 0; t < num_queries && !env.Done(); ++t) {
+    if (hooks.before_step) hooks.before_step(t);
+    cv::Mat rgb = env.Render(config.image_size);
     msg::Observation obs;
     obs.episode_id = episode_id;
     obs.step = t;
@@ -153,21 +181,26 @@ EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_
     const Tensor& a = rec.chunk.actions;
     if (a.dtype != DType::kF32 || a.shape.size() != 2 || a.shape[1] != 7 || a.shape[0] == 0 || !a.ConsistentSize()) {
       log::Event(spdlog::level::err, episode_id, t, "bad_chunk", "shape={}", a.ShapeString());
+      result.errors.push_back(RobotError(episode_id, t, ErrorCode::kInvalidArgument,
+                                         "action chunk must be [H x 7] float32, got " + a.ShapeString()));
       result.completed = false;
       break;
     }
     std::vector<Action> chunk(a.shape[0]);
     for (size_t i = 0; i < chunk.size(); ++i) std::memcpy(chunk[i].data(), a.f32() + 7 * i, sizeof(Action));
+    std::vector<Action> executed;
     if (config.ensemble) {
-      Action act = ensembler.Step(chunk);
-      if (Status s = scene.Apply(act.data()); !s.ok()) log::Event(spdlog::level::warn, episode_id, t, "bad_action", "{}", s.message());
+      executed.push_back(ensembler.Step(chunk));
     } else {
-      for (int k = 0; k < std::min<int>(config.execute_steps, static_cast<int>(chunk.size())); ++k) {
-        if (Status s = scene.Apply(chunk[k].data()); !s.ok()) log::Event(spdlog::level::warn, episode_id, t, "bad_action", "{}", s.message());
-      }
+      executed.assign(chunk.begin(), chunk.begin() + std::min<int>(config.execute_steps, static_cast<int>(chunk.size())));
     }
+    size_t ran = 0;
+    for (; ran < executed.size() && !env.Done(); ++ran) apply(t, executed[ran]);
+    executed.resize(ran);
+    if (hooks.after_step) hooks.after_step(t, rgb, executed);
     result.steps.push_back(std::move(rec));
   }
+  result.success = env.Success();
   policy.SendControl(episode_id, msg::EpisodeCommand::kEnd, policy_seed, result.instruction);
   return result;
 }

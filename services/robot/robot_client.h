@@ -26,6 +26,7 @@
 #include "common/messages.h"
 #include "common/transport/transport.h"
 #include "services/robot/ensembler.h"
+#include "services/robot/environment.h"
 #include "services/robot/scene.h"
 
 namespace lamem::robot {
@@ -49,8 +50,11 @@ struct StepRecord {
 
 struct EpisodeResult {
   int64_t episode_id = 0;
+  std::string task;
   std::string instruction;
-  bool completed = false;  // every query answered
+  bool completed = false;  // every query answered (or the environment finished first)
+  bool success = false;    // the environment's success test at the end
+  int env_steps = 0;       // actions executed
   std::vector<StepRecord> steps;
   std::vector<msg::ServiceError> errors;
 };
@@ -69,6 +73,23 @@ class Policy {
   virtual void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
                            const std::string& instruction) = 0;
 };
+
+// Optional per-episode hooks of RunEpisode.
+struct EpisodeHooks {
+  // Runs before each query (tests use it to crash and restart services).
+  std::function<void(int32_t step)> before_step;
+  // After each query's actions ran: the image the query saw and the actions
+  // executed for it (the evaluator's contact sheets, the recorder).
+  std::function<void(int32_t step, const cv::Mat& rgb, const std::vector<Action>& executed)> after_step;
+};
+
+// Drives one episode of `env` through `policy`: start, one Observation per
+// query (seeded by StepSeed), execute each chunk (ensemble or open loop),
+// end. Stops early once env.Done(). A chunk that is not [H x 7] float32 ends
+// the episode with a ServiceError from stage "robot" in result.errors; an
+// action the environment rejects (non-finite) is skipped and reported there.
+EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, Environment& env,
+                         int64_t policy_seed, int num_queries, const EpisodeHooks& hooks = {});
 
 // Drives one episode of the synthetic scene through `policy`: start, one
 // Observation per query (seeded by StepSeed), execute each chunk (ensemble or

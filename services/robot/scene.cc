@@ -62,6 +62,14 @@ std::string SyntheticScene::Instruction() const {
   return "put the " + blocks_[0].name + " block on the " + blocks_[1].name + " block";
 }
 
+bool SyntheticScene::Success() const {
+  if (blocks_.size() < 2) return held_ == 0 && blocks_[0].pos[2] > kBlockSize;
+  const auto& a = blocks_[0].pos;
+  const auto& b = blocks_[1].pos;
+  return held_ < 0 && std::fabs(a[0] - b[0]) < kBlockSize / 2 && std::fabs(a[1] - b[1]) < kBlockSize / 2 &&
+         std::fabs(a[2] - (b[2] + kBlockSize)) < 1e-4f;
+}
+
 Status SyntheticScene::Apply(const float a[7]) {
   for (int i = 0; i < 7; ++i) {
     if (!std::isfinite(a[i])) {

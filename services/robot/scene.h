@@ -8,7 +8,8 @@
 // gripper within kGraspRadius of a block's top grasps it, the grasped block
 // follows the gripper, opening releases it onto the table below.
 // Non-finite actions are rejected; out-of-range deltas are clamped.
-// The task suite with success tests is not built yet (later work).
+// Success: the first block rests on the second (the instruction); no terminal
+// state. The benchmark tasks live in services/tabletop/.
 // Value type; not thread-safe.
 #pragma once
 
@@ -20,6 +21,7 @@
 #include <opencv2/core.hpp>
 
 #include "common/status.h"
+#include "services/robot/environment.h"
 
 namespace lamem::robot {
 
@@ -29,7 +31,7 @@ struct Block {
   std::string name;
 };
 
-class SyntheticScene {
+class SyntheticScene : public Environment {
  public:
   static constexpr float kGraspRadius = 0.04f;
   static constexpr float kMaxDelta = 0.05f;  // metres per action, per axis
@@ -38,15 +40,18 @@ class SyntheticScene {
   explicit SyntheticScene(uint64_t seed, int num_blocks = 3);
 
   // Renders the current state as RGB8, size x size (deterministic per state).
-  cv::Mat Render(int size) const;
+  cv::Mat Render(int size) const override;
   // Applies one 7-DoF action; rejects non-finite values.
-  Status Apply(const float action[7]);
+  Status Apply(const float action[7]) override;
 
   const std::vector<Block>& blocks() const { return blocks_; }
   const std::array<float, 3>& gripper() const { return gripper_; }
   bool gripper_open() const { return open_; }
   int held() const { return held_; }
-  std::string Instruction() const;  // e.g. "put the red block on the blue block"
+  std::string Instruction() const override;  // e.g. "put the red block on the blue block"
+  std::string Task() const override { return "synthetic"; }
+  bool Success() const override;
+  bool Done() const override { return false; }
 
  private:
   std::vector<Block> blocks_;

@@ -1,0 +1,34 @@
+// Environment: what RunEpisode drives. A world the robot observes through one
+// rendered RGB camera image and changes with 7-DoF end-effector deltas
+//   a = [dx, dy, dz, droll, dpitch, dyaw, gripper]   (metres, radians, >0.5 = open)
+// with a task: an instruction and a success test. Implementations:
+// SyntheticScene (services/robot/scene.h, a placeholder with no terminal
+// state) and TabletopEnv (services/tabletop/, the benchmark tasks).
+// Not thread-safe; one episode per instance.
+#pragma once
+
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "common/status.h"
+
+namespace lamem::robot {
+
+class Environment {
+ public:
+  virtual ~Environment() = default;
+  virtual std::string Task() const = 0;         // task name, e.g. "restore"
+  virtual std::string Instruction() const = 0;  // the language instruction of this episode
+  // The current camera image, RGB8, size x size; a pure function of the state.
+  virtual cv::Mat Render(int size) const = 0;
+  // One action. Non-finite values are rejected (state unchanged); out-of-range
+  // values are clamped (documented per implementation).
+  virtual Status Apply(const float action[7]) = 0;
+  virtual bool Success() const = 0;
+  // Terminal: success, failure or the step budget spent. RunEpisode stops
+  // executing actions once this is true.
+  virtual bool Done() const = 0;
+};
+
+}  // namespace lamem::robot

@@ -1,0 +1,98 @@
+#include "services/tabletop/expert.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace lamem::tabletop {
+namespace {
+
+constexpr float kAlign = 0.006f;  // xy/z tolerance before the next phase
+
+struct Move {
+  float x, y, z;
+  bool open;
+};
+
+// Where to go next for a waypoint: rise to the travel height before moving
+// sideways, descend only once above the target.
+Move Towards(const Gripper& g, float x, float y, float z, bool open) {
+  if (std::hypot(g.x - x, g.y - y) > 0.01f) {
+    const float tz = std::max(z, kTravelZ);
+    if (g.z < tz - 0.02f) return {g.x, g.y, tz, open};
+    return {x, y, tz, open};
+  }
+  return {x, y, z, open};
+}
+
+bool At(const Gripper& g, float x, float y, float z) {
+  return std::hypot(g.x - x, g.y - y) <= kAlign && std::fabs(g.z - z) <= kAlign;
+}
+
+Move ForGoal(const World& w, const Goal& goal) {
+  const Gripper& g = w.gripper;
+  switch (goal.type) {
+    case Goal::kWait:
+      return {g.x, g.y, g.z, g.open};
+    case Goal::kHome:
+      return Towards(g, goal.x, goal.y, 0.2f, true);
+    case Goal::kPick:
+    case Goal::kLift: {
+      const Object& o = w.objects[goal.object];
+      if (g.held == goal.object) return {g.x, g.y, 0.12f, false};  // lift
+      if (g.held >= 0) return {g.x, g.y, g.z, true};                // drop what is wrong
+      const float gz = o.z + 0.5f * o.height;
+      if (At(g, o.x, o.y, gz)) return {g.x, g.y, g.z, !g.open ? true : false};  // re-open, then close
+      return Towards(g, o.x, o.y, gz, true);
+    }
+    case Goal::kPlace: {
+      const Object& o = w.objects[g.held];
+      const float rz = SupportHeight(w, goal.x, goal.y, g.held) - g.hold_dz + 0.004f;
+      const float tx = goal.x - g.hold_dx, ty = goal.y - g.hold_dy;
+      (void)o;
+      if (At(g, tx, ty, rz)) return {g.x, g.y, g.z, true};
+      return Towards(g, tx, ty, rz, false);
+    }
+    case Goal::kPress: {
+      const Object& b = w.objects[goal.object];
+      if (!b.armed) return {b.x, b.y, b.top() + 0.05f, true};
+      return Towards(g, b.x, b.y, b.top() - 0.002f, true);
+    }
+  }
+  return {g.x, g.y, g.z, g.open};
+}
+
+}  // namespace
+
+robot::Action Expert::Act(const TabletopEnv& env) const {
+  robot::Action a{};
+  const World& w = env.world();
+  if (env.in_intro()) {
+    a[6] = w.gripper.open ? 1.f : 0.f;
+    return a;
+  }
+  const Move m = ForGoal(w, env.task().NextGoal(w));
+  Rng noise(o_.seed ^ 0x6e6f697365ull, static_cast<uint64_t>(env.steps()));
+  const float target[3] = {m.x - w.gripper.x, m.y - w.gripper.y, m.z - w.gripper.z};
+  for (int i = 0; i < 3; ++i) a[i] = std::clamp(target[i], -o_.speed, o_.speed) + o_.noise * noise.Normal();
+  for (int i = 3; i < 6; ++i) a[i] = o_.rot_noise * noise.Normal();
+  a[6] = m.open ? 1.f : 0.f;
+  return a;
+}
+
+std::vector<robot::Action> Expert::Plan(const TabletopEnv& env, int horizon) const {
+  std::vector<robot::Action> out;
+  TabletopEnv sim(env);
+  for (int k = 0; k < horizon; ++k) {
+    if (sim.Done()) {
+      robot::Action rest{};
+      rest[6] = sim.world().gripper.open ? 1.f : 0.f;
+      out.push_back(rest);
+      continue;
+    }
+    out.push_back(Act(sim));
+    sim.Apply(out.back().data());
+  }
+  return out;
+}
+
+}  // namespace lamem::tabletop

@@ -1,0 +1,42 @@
+// Expert: the scripted expert that solves every task from the true state.
+// It asks the task for its next subgoal (Task::NextGoal: pick, place, press,
+// lift, home) and turns it into one 7-DoF action: a proportional move
+// towards the subgoal's waypoint, clamped to kSpeed per axis, travelling at
+// kTravelZ between places, plus Gaussian noise on translation (sigma
+// kNoise) and rotation (sigma kRotNoise; the kinematics ignore rotation).
+// The noise is a pure function of (seed, env step), so a plan made on a
+// copy of the environment sees the same noise as the real episode.
+// Stateless apart from the seed; thread-compatible.
+#pragma once
+
+#include <vector>
+
+#include "services/robot/ensembler.h"
+#include "services/tabletop/env.h"
+
+namespace lamem::tabletop {
+
+struct ExpertOptions {
+  float speed = 0.03f;      // metres per step per axis
+  float noise = 0.002f;     // sigma of translation noise, metres
+  float rot_noise = 0.01f;  // sigma of rotation noise, radians
+  uint64_t seed = 0;
+};
+
+class Expert {
+ public:
+  explicit Expert(ExpertOptions options = {}) : o_(options) {}
+  // The action for the environment's current state.
+  robot::Action Act(const TabletopEnv& env) const;
+  // The next `horizon` actions: acts on a copy of env and steps it, so
+  // chunk[k] is what the expert would do k steps from now if every earlier
+  // action ran. Steps past the end of the episode repeat a resting action.
+  std::vector<robot::Action> Plan(const TabletopEnv& env, int horizon) const;
+
+ private:
+  ExpertOptions o_;
+};
+
+constexpr float kTravelZ = 0.13f;
+
+}  // namespace lamem::tabletop

@@ -1,0 +1,112 @@
+// lamem-launch over the real services on the tiny checkpoint: a clean run
+// exits with the sim's status and stops every service with SIGTERM; a
+// service killed with SIGKILL is restarted and counted; a service that can
+// never start (corrupt vault store) is given up on with its log's reason.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/stat.h>
+
+#include <fstream>
+#include <regex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "common/subprocess.h"
+#include "tests/support/test_domain.h"
+
+namespace lamem {
+namespace {
+
+std::string Checkpoint() {
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  return std::string(src && *src ? src : ".") + "/checkpoints/tiny-untrained";
+}
+
+std::vector<std::string> LaunchArgs(const std::string& run_dir, int steps) {
+  return {"lamem-launch", "--checkpoint", Checkpoint(), "--episodes", "1", "--steps", std::to_string(steps),
+          "--domain", std::to_string(testing::ClaimTestDomain()), "--run-dir", run_dir};
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f);
+}
+
+TEST(Launch, RunsTheSimAndStopsEveryServiceCleanly) {
+  const std::string dir = MakeTempDir("lamem-launch");
+  ChildProcess launch(LaunchArgs(dir + "/run", 4), dir + "/launch.out");
+  ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
+  const std::string out = launch.ReadLog();
+  EXPECT_NE(out.find("UNTRAINED"), std::string::npos);
+  EXPECT_NE(out.find("0 of 1 episodes incomplete"), std::string::npos) << out;
+  auto report = ReadJson(dir + "/run/launch.json");
+  EXPECT_EQ(report["sim_exit_status"], 0);
+  ASSERT_EQ(report["services"].size(), 4u);
+  for (const auto& s : report["services"]) {
+    EXPECT_EQ(s["restarts"], 0) << s;
+    EXPECT_EQ(s["stop_status"], 0) << s;  // exited by itself on SIGTERM
+  }
+  auto results = ReadJson(dir + "/run/results.json");
+  ASSERT_EQ(results["episodes"].size(), 1u);
+  EXPECT_EQ(results["episodes"][0]["steps"].size(), 4u);
+  for (const char* log : {"encoder", "memory", "reasoner", "action-expert", "sim"}) {
+    struct stat st;
+    EXPECT_EQ(::stat((dir + "/run/" + log + ".log").c_str(), &st), 0) << log;
+  }
+}
+
+TEST(Launch, RestartsAServiceKilledWithSigkill) {
+  const std::string dir = MakeTempDir("lamem-launch");
+  ChildProcess launch(LaunchArgs(dir + "/run", 4), dir + "/launch.out");
+  // Kill the first memory process as soon as it is ready; the sim waits for
+  // the pipeline, so the run can only finish if the launcher restarts it.
+  const std::string log = dir + "/run/memory.log";
+  pid_t pid = -1;
+  for (int i = 0; i < 1200 && pid < 0; ++i) {
+    std::ifstream f(log);
+    std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    std::smatch m;
+    if (text.find("event=ready") != std::string::npos && std::regex_search(text, m, std::regex("memory\\[(\\d+)\\]"))) {
+      pid = std::stoi(m[1]);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_GT(pid, 0) << "memory never became ready";
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
+  EXPECT_NE(launch.ReadLog().find("memory killed by signal 9"), std::string::npos) << launch.ReadLog();
+  auto report = ReadJson(dir + "/run/launch.json");
+  for (const auto& s : report["services"]) EXPECT_EQ(s["restarts"], s["name"] == "memory" ? 1 : 0) << s;
+}
+
+TEST(Launch, GivesUpOnAServiceThatCannotStart) {
+  const std::string dir = MakeTempDir("lamem-launch");
+  ::mkdir((dir + "/data").c_str(), 0755);
+  std::ofstream(dir + "/data/vaults-shard0of1.db") << "not a vault store, not even a database, only text....";
+  auto args = LaunchArgs(dir + "/run", 4);
+  args.insert(args.end(), {"--data-dir", dir + "/data", "--max-restarts", "1"});
+  ChildProcess launch(args, dir + "/launch.out");
+  EXPECT_EQ(launch.Wait(std::chrono::seconds(120)), 1);
+  const std::string out = launch.ReadLog();
+  EXPECT_NE(out.find("memory keeps failing"), std::string::npos) << out;
+  EXPECT_NE(out.find("CORRUPT_DATA"), std::string::npos) << out;
+  EXPECT_EQ(ReadJson(dir + "/run/launch.json")["services"][1]["restarts"], 1);
+}
+
+TEST(Launch, RejectsBadArgumentsBeforeStartingAnything) {
+  const std::string dir = MakeTempDir("lamem-launch");
+  auto args = LaunchArgs(dir + "/run", 4);
+  args[2] = dir + "/no-such-checkpoint";
+  ChildProcess bad_ckpt(args, dir + "/a.out");
+  EXPECT_EQ(bad_ckpt.Wait(std::chrono::seconds(30)), 2);
+  EXPECT_NE(bad_ckpt.ReadLog().find("config.json not found"), std::string::npos) << bad_ckpt.ReadLog();
+  auto args2 = LaunchArgs(dir + "/run", 4);
+  args2.insert(args2.end(), {"--vendor-of", "encoder=zeromq"});
+  ChildProcess bad_vendor(args2, dir + "/b.out");
+  EXPECT_EQ(bad_vendor.Wait(std::chrono::seconds(30)), 2);
+  EXPECT_NE(bad_vendor.ReadLog().find("--vendor-of"), std::string::npos) << bad_vendor.ReadLog();
+}
+
+}  // namespace
+}  // namespace lamem

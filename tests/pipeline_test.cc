@@ -148,6 +148,15 @@ TEST_F(Pipeline, EightRobotsAtOnceNoCrossTalk) {
   }
 }
 
+TEST_F(Pipeline, StatelessStagesRunAsSeveralInstances) {
+  // Two encoders and two action experts answer every request; the results are
+  // identical, so the duplicates are harmless and the actions unchanged.
+  procs_->Start({{"encoder", "cyclone", {}}, {"encoder:2", "fastdds", {}}, {"memory", "cyclone", {}},
+                 {"reasoner", "cyclone", {}}, {"action_expert", "cyclone", {}}, {"action_expert:2", "fastdds", {}}});
+  auto client = Client("cyclone");
+  EXPECT_TRUE(SameChunks(client->RunEpisode(105, 11, 11, 8), Reference(105, 11, 8))) << procs_->Logs();
+}
+
 TEST_F(Pipeline, TwoMemoryShardsServeEachEpisodeOnce) {
   procs_->Start({{"encoder", "cyclone", {}}, {"memory:0", "cyclone", {"--shard", "0/2"}},
                  {"memory:1", "cyclone", {"--shard", "1/2"}}, {"reasoner", "cyclone", {}},

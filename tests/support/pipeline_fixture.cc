@@ -28,7 +28,9 @@ void PipelineProcesses::Start(const std::vector<ServiceSpec>& services) {
 
 void PipelineProcesses::Start(const ServiceSpec& s) {
   specs_[s.name] = s;
-  std::string exe = s.name == "action_expert" ? "lamem-action-expert" : "lamem-" + s.name.substr(0, s.name.find(':'));
+  // "memory:1", "encoder:2": a second instance of the same service.
+  const std::string base = s.name.substr(0, s.name.find(':'));
+  std::string exe = base == "action_expert" ? "lamem-action-expert" : "lamem-" + base;
   std::vector<std::string> argv = {exe, "--checkpoint", checkpoint_, "--vendor", s.vendor, "--domain",
                                    std::to_string(domain_)};
   if (exe == "lamem-memory") {

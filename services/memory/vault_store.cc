@@ -90,9 +90,8 @@ Status VaultStore::Open(const std::string& path, bool full_sync, std::unique_ptr
   }
   std::unique_ptr<VaultStore> s(new VaultStore(db));
   sqlite3_busy_timeout(db, 2000);
-  // Reading the schema is the first access: a foreign or corrupt file fails here.
-  LAMEM_RETURN_IF_ERROR(s->Exec("PRAGMA journal_mode=WAL"));
-  LAMEM_RETURN_IF_ERROR(s->Exec(full_sync ? "PRAGMA synchronous=FULL" : "PRAGMA synchronous=NORMAL"));
+  // Reading the schema is the first access: a foreign or corrupt file fails
+  // here, before anything (the WAL switch included) writes to it.
   {
     Stmt q(db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name NOT IN "
                "('meta','episodes','units','replies')");
@@ -101,6 +100,8 @@ Status VaultStore::Open(const std::string& path, bool full_sync, std::unique_ptr
       return {ErrorCode::kCorruptData, "vault store: " + path + " is not a lamem vault store (foreign tables)"};
     }
   }
+  LAMEM_RETURN_IF_ERROR(s->Exec("PRAGMA journal_mode=WAL"));
+  LAMEM_RETURN_IF_ERROR(s->Exec(full_sync ? "PRAGMA synchronous=FULL" : "PRAGMA synchronous=NORMAL"));
   LAMEM_RETURN_IF_ERROR(s->Exec(
       "CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
       "CREATE TABLE IF NOT EXISTS episodes(episode_id INTEGER PRIMARY KEY, record BLOB NOT NULL);"

@@ -132,10 +132,15 @@ TEST(VaultStore, RefusesForeignAndCorruptFiles) {
     sqlite3_open((dir + "/foreign.db").c_str(), &db);
     sqlite3_exec(db, "CREATE TABLE customers(id INTEGER, name TEXT)", nullptr, nullptr, nullptr);
     sqlite3_close(db);
+    std::ifstream before_f(dir + "/foreign.db", std::ios::binary);
+    std::string before((std::istreambuf_iterator<char>(before_f)), std::istreambuf_iterator<char>());
     std::unique_ptr<VaultStore> st;
     Status s = VaultStore::Open(dir + "/foreign.db", false, &st);
     EXPECT_EQ(s.code(), ErrorCode::kCorruptData) << s.ToString();
     EXPECT_NE(s.message().find("not a lamem vault store"), std::string::npos);
+    std::ifstream after_f(dir + "/foreign.db", std::ios::binary);
+    std::string after((std::istreambuf_iterator<char>(after_f)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(before, after) << "refusing a foreign file must not modify it";
   }
   {  // our schema, another format version
     sqlite3* db;

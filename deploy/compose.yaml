@@ -12,7 +12,7 @@
 # are meaningless until a trained checkpoint ships.
 x-lamem: &lamem
   image: localhost/lamem:latest
-  environment: &lamem-env
+  environment:
     LAMEM_DDS_VENDOR: "${LAMEM_DDS_VENDOR:-cyclone}"
     LAMEM_DDS_DOMAIN: "${LAMEM_DDS_DOMAIN:-0}"
     LAMEM_DDS_NETWORK: any

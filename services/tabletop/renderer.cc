@@ -13,8 +13,8 @@ using V3 = cv::Vec3f;
 
 // The camera: at kEye, looking at kTarget, z up (a fixed third-person view
 // from the front and above, like a tabletop robot's shoulder camera).
-const V3 kEye{0.f, -0.6f, 0.5f}, kTarget{0.f, 0.04f, 0.f};
-constexpr float kFocal = 1.35f;  // focal length in image widths
+const V3 kEye{0.f, -0.5f, 0.62f}, kTarget{0.f, 0.03f, 0.f};
+constexpr float kFocal = 1.5f;  // focal length in image widths
 constexpr int kSides = 14;       // polygon sides of round objects
 
 struct Camera {
@@ -204,7 +204,7 @@ void AddGripper(const Gripper& g, Painter* p) {
   p->Box(g.x - gap, g.y, g.z, 0.008f, 0.018f, kFinger, pad);
   p->Box(g.x + gap, g.y, g.z, 0.008f, 0.018f, kFinger, pad);
   p->Box(g.x, g.y, g.z + kFinger, 2 * gap + 0.012f, 0.022f, kPalm, metal);
-  p->Box(g.x, g.y, g.z + kFinger + kPalm, 0.018f, 0.018f, 0.25f, metal);  // wrist / arm link
+  p->Box(g.x, g.y, g.z + kFinger + kPalm, 0.014f, 0.014f, 0.12f, metal);  // wrist / arm link
 }
 
 }  // namespace

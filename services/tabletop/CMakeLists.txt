@@ -20,3 +20,20 @@ target_include_directories(lamem_tabletop PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_
 target_link_libraries(lamem_tabletop PUBLIC lamem_robot ${OpenCV_LIBS})
 
 lamem_add_test(tabletop_expert_test SOURCES test/expert_test.cc LIBS lamem_tabletop)
+
+add_executable(lamem-bench-tabletop bench_main.cc)
+target_link_libraries(lamem-bench-tabletop PRIVATE lamem_tabletop CLI11::CLI11)
+
+# Demonstrations (demo.proto) and their statistics.
+protobuf_generate_cpp(DEMO_PB_SRCS DEMO_PB_HDRS demo.proto)
+add_library(lamem_tabletop_data STATIC recorder.cc dataset_stats.cc ${DEMO_PB_SRCS})
+target_include_directories(lamem_tabletop_data PUBLIC ${CMAKE_BINARY_DIR})
+target_link_libraries(lamem_tabletop_data PUBLIC lamem_tabletop protobuf::libprotobuf nlohmann_json::nlohmann_json)
+add_executable(lamem-record record_main.cc)
+target_link_libraries(lamem-record PRIVATE lamem_tabletop_data CLI11::CLI11)
+
+# The evaluator: policies through RunEpisode, the pipeline over DDS.
+add_library(lamem_tabletop_eval STATIC expert_policy.cc contact_sheet.cc eval_stats.cc memory_free.cc)
+target_link_libraries(lamem_tabletop_eval PUBLIC lamem_tabletop nlohmann_json::nlohmann_json)
+add_executable(lamem-eval eval_main.cc)
+target_link_libraries(lamem-eval PRIVATE lamem_tabletop_eval lamem_pipeline lamem_service)

@@ -1,0 +1,45 @@
+#include "services/tabletop/expert_policy.h"
+
+#include <cmath>
+
+namespace lamem::tabletop {
+
+void ExpertPolicy::Reset(const TabletopEnv* env, uint64_t expert_seed) {
+  env_ = env;
+  expert_ = Expert({.seed = expert_seed});
+}
+
+void ExpertPolicy::SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
+                               const std::string& instruction) {
+  if (through_) through_->SendControl(episode_id, command, seed, instruction);
+}
+
+bool ExpertPolicy::Query(const msg::Observation& obs, robot::StepRecord* out, std::vector<msg::ServiceError>* errors) {
+  if (!env_) return false;
+  out->step = obs.step;
+  if (through_) {
+    if (!through_->Query(obs, out, errors)) return false;
+    const Tensor& a = out->chunk.actions;
+    bool ok = a.dtype == DType::kF32 && a.shape.size() == 2 && a.shape[1] == 7 && a.ConsistentSize();
+    for (size_t i = 0; ok && i < a.NumElements(); ++i) ok = std::isfinite(a.f32()[i]);
+    if (!ok) {
+      msg::ServiceError e;
+      e.episode_id = obs.episode_id;
+      e.step = obs.step;
+      e.stage = "expert_replay";
+      e.code = static_cast<int32_t>(ErrorCode::kInvalidArgument);
+      e.message = "pipeline chunk is not a finite [H x 7] float32: " + a.ShapeString();
+      if (errors) errors->push_back(e);
+      return false;
+    }
+  } else {
+    out->chunk.episode_id = obs.episode_id;
+    out->chunk.step = obs.step;
+    out->chunk.stamp_ns = obs.stamp_ns;
+  }
+  const auto plan = expert_.Plan(*env_, horizon_);
+  out->chunk.actions = Tensor::F32({static_cast<uint32_t>(plan.size()), 7u}, plan.front().data());
+  return true;
+}
+
+}  // namespace lamem::tabletop

@@ -1,0 +1,41 @@
+// ExpertPolicy: a robot::Policy whose chunks are the scripted expert's plan
+// (Expert::Plan, 16 x 7) for the environment's true state at each query.
+//
+// Two uses:
+//  - alone: the evaluator's ceiling (the same RunEpisode, ensembling and
+//    execution as any model, so the bound is comparable);
+//  - `through` a real policy (RobotClient over DDS, or InProcessPolicy): each
+//    Observation is first sent through it, so every service encodes,
+//    remembers, reasons and denoises that step and must answer; the
+//    pipeline's chunk (checked to be [H x 7] float32 and finite) is then
+//    replaced by the expert's plan. This is the "replay the expert's actions
+//    through the pipeline" check: the outcome must equal the expert's own,
+//    which shows the evaluator's observation/chunk/execute plumbing adds
+//    nothing and drops nothing. It does not test the model's actions.
+// Not thread-safe; one episode at a time (Reset before each).
+#pragma once
+
+#include "services/robot/robot_client.h"
+#include "services/tabletop/env.h"
+#include "services/tabletop/expert.h"
+
+namespace lamem::tabletop {
+
+class ExpertPolicy : public robot::Policy {
+ public:
+  explicit ExpertPolicy(int horizon = 16, robot::Policy* through = nullptr) : horizon_(horizon), through_(through) {}
+  // The environment the next episode runs on, and the expert's noise seed.
+  void Reset(const TabletopEnv* env, uint64_t expert_seed);
+
+  bool Query(const msg::Observation& obs, robot::StepRecord* out, std::vector<msg::ServiceError>* errors) override;
+  void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
+                   const std::string& instruction) override;
+
+ private:
+  int horizon_;
+  robot::Policy* through_;
+  const TabletopEnv* env_ = nullptr;
+  Expert expert_;
+};
+
+}  // namespace lamem::tabletop

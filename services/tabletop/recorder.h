@@ -1,0 +1,59 @@
+// Recorder: writes scripted-expert demonstrations in lamem's on-disk format
+// (demo.proto, docs/DATA.md): "LMDEMO1\n", then per episode a little-endian
+// uint32 length and a serialized pb::Episode with every step's image, the
+// executed 7-DoF action, the 16-step chunk of actions that followed, episode
+// boundaries, task and seed. DemoReader reads the same files back.
+// Not thread-safe; one writer per file.
+#pragma once
+
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/status.h"
+#include "services/robot/ensembler.h"
+#include "services/tabletop/env.h"
+
+namespace lamem::tabletop {
+
+inline constexpr char kDemoMagic[9] = "LMDEMO1\n";
+
+struct DemoStep {
+  cv::Mat rgb;  // RGB8
+  robot::Action action{};
+  std::vector<robot::Action> chunk;  // horizon rows
+  bool in_intro = false;
+};
+
+struct DemoEpisode {
+  std::string task, instruction;
+  uint64_t seed = 0, expert_seed = 0;
+  int image_size = 0, horizon = 16;
+  bool success = false;
+  std::vector<DemoStep> steps;
+};
+
+// Runs the expert closed loop (one action per step) on `env`, rendering
+// every observation at image_size; chunk[k] of step t is the action of step
+// t + k (a resting action past the end).
+DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon);
+
+class DemoWriter {
+ public:
+  static Status Open(const std::string& path, bool png, std::unique_ptr<DemoWriter>* out);
+  ~DemoWriter();
+  Status Write(const DemoEpisode& e);
+  Status Close();
+
+ private:
+  DemoWriter() = default;
+  std::FILE* f_ = nullptr;
+  bool png_ = true;
+  std::string path_;
+};
+
+// Reads every episode of a file (images decoded to RGB8).
+Status ReadDemos(const std::string& path, std::vector<DemoEpisode>* out);
+
+}  // namespace lamem::tabletop

@@ -155,6 +155,7 @@ EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_
     if (Status s = env.Apply(act.data()); !s.ok()) {
       log::Event(spdlog::level::warn, episode_id, t, "bad_action", "{}", s.message());
       result.errors.push_back(RobotError(episode_id, t, s.code(), "action rejected: " + s.message()));
+      return;
     }
     ++result.env_steps;
   };

@@ -37,3 +37,6 @@ add_library(lamem_tabletop_eval STATIC expert_policy.cc contact_sheet.cc eval_st
 target_link_libraries(lamem_tabletop_eval PUBLIC lamem_tabletop nlohmann_json::nlohmann_json)
 add_executable(lamem-eval eval_main.cc)
 target_link_libraries(lamem-eval PRIVATE lamem_tabletop_eval lamem_pipeline lamem_service)
+
+lamem_add_test(tabletop_env_test SOURCES test/env_test.cc LIBS lamem_tabletop)
+lamem_add_test(tabletop_memory_bound_test SOURCES test/memory_bound_test.cc LIBS lamem_tabletop)

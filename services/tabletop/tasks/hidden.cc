@@ -3,7 +3,9 @@
 // From then on the cups look alike and the ball is invisible: lift the cup
 // that hides it. The arm is frozen during the intro, so at the first step
 // the policy controls, the frame is the same whichever cup hides the ball.
-// Success: the right cup held and lifted 5 cm. Failure: another cup lifted.
+// Success: the right cup held and lifted 5 cm. Failure: another cup lifted
+// 5 mm, before it would show what is under it (1 cm, kinematics rule 6):
+// no peeking.
 #include <cmath>
 
 #include "services/tabletop/task.h"
@@ -65,7 +67,7 @@ class Hidden : public Task {
 
   Outcome Update(const World& w, const StepEvents& ev) override {
     const int held = w.gripper.held;
-    if (held >= 0 && held < 3 && w.objects[held].z >= 0.03f) {
+    if (held >= 0 && held < 3 && w.objects[held].z >= 0.005f) {
       if (held != cup_) return Outcome::kFailure;
       if (w.objects[held].z >= 0.05f) return Outcome::kSuccess;
     }

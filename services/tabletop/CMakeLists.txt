@@ -40,3 +40,6 @@ target_link_libraries(lamem-eval PRIVATE lamem_tabletop_eval lamem_pipeline lame
 
 lamem_add_test(tabletop_env_test SOURCES test/env_test.cc LIBS lamem_tabletop)
 lamem_add_test(tabletop_memory_bound_test SOURCES test/memory_bound_test.cc LIBS lamem_tabletop)
+lamem_add_test(tabletop_replay_test SOURCES test/replay_test.cc ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc
+               LIBS lamem_tabletop_eval lamem_pipeline TIMEOUT 600)
+add_dependencies(tabletop_replay_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)

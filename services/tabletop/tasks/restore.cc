@@ -34,9 +34,9 @@ class Restore : public Task {
     start_x_ = b.x;
     start_y_ = b.y;
     Rng wording(layout.Next(), kWordingStream);
-    instruction_ = Fill(Pick(wording, {"put the {b} block on the {p} plate, then put it back where it started",
-                                       "move the {b} block to the {p} plate and then return it to its original spot",
-                                       "place the {b} block on the {p} plate, then put it back where it was"}),
+    instruction_ = Fill(Pick(wording, {"put the {b} block on the {p} plate, then put it back",
+                                       "move the {b} block to the {p} plate, then return it",
+                                       "place the {b} block on the {p} plate, then back where it was"}),
                         {{"b", colours[0].name}, {"p", colours[1].name}});
     return true;
   }

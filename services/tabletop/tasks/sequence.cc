@@ -26,9 +26,8 @@ class Sequence : public Task {
     AddDistractors(layout, layout.Int(3), used, w);
     order_ = {0, 1, 0, 2};
     Rng wording(answer.Next(), kWordingStream);
-    instruction_ = Fill(Pick(wording, {"press the {a} button, then the {b} button, then the {a} button again, then the {c} button",
-                                       "push the buttons in this order: {a}, {b}, {a}, {c}",
-                                       "press {a}, {b}, {a} and {c}, in that order"}),
+    instruction_ = Fill(Pick(wording, {"press {a}, {b}, {a}, then {c}", "push the buttons in order: {a}, {b}, {a}, {c}",
+                                       "press the {a}, {b}, {a} and {c} buttons in order"}),
                         {{"a", colours[0].name}, {"b", colours[1].name}, {"c", colours[2].name}});
     return true;
   }

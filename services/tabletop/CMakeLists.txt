@@ -43,3 +43,4 @@ lamem_add_test(tabletop_memory_bound_test SOURCES test/memory_bound_test.cc LIBS
 lamem_add_test(tabletop_replay_test SOURCES test/replay_test.cc ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc
                LIBS lamem_tabletop_eval lamem_pipeline TIMEOUT 600)
 add_dependencies(tabletop_replay_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
+lamem_add_test(tabletop_recorder_test SOURCES test/recorder_test.cc LIBS lamem_tabletop_data)

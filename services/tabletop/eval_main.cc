@@ -70,6 +70,8 @@ int main(int argc, char** argv) {
   int episodes = 10, wait_s = 180, deadline_ms = 10000, open_loop = 0, sheet_episodes = 1, image_size = 112;
   int64_t seed_base = 1000000000, first_episode = 1;
   bool launch = false, inprocess = false;
+  app.add_option("--checkpoint", flags.checkpoint, "checkpoint the services load (--launch, --inprocess)")
+      ->envname("LAMEM_CHECKPOINT");
   app.add_option("--policies", policies_arg, "expert, model, no-memory, expert-replay (comma separated)");
   app.add_option("--tasks", tasks_arg, "tasks (comma separated; default all)");
   app.add_option("--episodes", episodes, "episodes per task")->check(CLI::Range(1, 100000));

@@ -1,0 +1,100 @@
+// Demonstrations round-trip through the on-disk format (C++ writer and
+// reader, and training/lamem_data.py where /usr/bin/python3 exists), chunks
+// are the actions that followed, and the statistics have the checkpoint
+// format with q01 <= q99 and the gripper unmasked.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+
+#include "common/subprocess.h"
+#include "services/tabletop/dataset_stats.h"
+#include "services/tabletop/recorder.h"
+
+namespace lamem::tabletop {
+namespace {
+
+std::vector<DemoEpisode> Record(int per_task) {
+  std::vector<DemoEpisode> out;
+  for (const auto& task : {std::string("hidden"), std::string("count")}) {
+    for (int i = 0; i < per_task; ++i) {
+      std::unique_ptr<TabletopEnv> env;
+      EXPECT_TRUE(TabletopEnv::Create(task, 50 + i, {}, &env).ok());
+      out.push_back(RecordExpert(*env, 50 + i, 112, 16));
+    }
+  }
+  return out;
+}
+
+TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
+  const auto eps = Record(2);
+  const std::string dir = MakeTempDir("lamem-demo");
+  for (bool png : {true, false}) {
+    const std::string path = dir + (png ? "/png.lmdemo" : "/raw.lmdemo");
+    std::unique_ptr<DemoWriter> w;
+    ASSERT_TRUE(DemoWriter::Open(path, png, &w).ok());
+    for (const auto& e : eps) ASSERT_TRUE(w->Write(e).ok());
+    ASSERT_TRUE(w->Close().ok());
+    std::vector<DemoEpisode> back;
+    Status s = ReadDemos(path, &back);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    ASSERT_EQ(back.size(), eps.size());
+    for (size_t i = 0; i < eps.size(); ++i) {
+      EXPECT_EQ(back[i].task, eps[i].task);
+      EXPECT_EQ(back[i].instruction, eps[i].instruction);
+      EXPECT_TRUE(back[i].success);
+      ASSERT_EQ(back[i].steps.size(), eps[i].steps.size());
+      const size_t n = eps[i].steps.size();
+      for (size_t t = 0; t < n; ++t) {
+        EXPECT_EQ(back[i].steps[t].action, eps[i].steps[t].action);
+        EXPECT_EQ(cv::norm(back[i].steps[t].rgb, eps[i].steps[t].rgb, cv::NORM_INF), 0) << "lossless images";
+        for (size_t k = 0; k < 16; ++k) {
+          if (t + k < n) EXPECT_EQ(back[i].steps[t].chunk[k], eps[i].steps[t + k].action);
+        }
+      }
+    }
+  }
+  // Truncation is detected.
+  {
+    std::ifstream in(dir + "/raw.lmdemo", std::ios::binary);
+    std::string all((std::istreambuf_iterator<char>(in)), {});
+    std::ofstream(dir + "/cut.lmdemo", std::ios::binary) << all.substr(0, all.size() - 100);
+    std::vector<DemoEpisode> back;
+    EXPECT_EQ(ReadDemos(dir + "/cut.lmdemo", &back).code(), ErrorCode::kCorruptData);
+    std::ofstream(dir + "/bad.lmdemo", std::ios::binary) << "NOTADEMO";
+    EXPECT_EQ(ReadDemos(dir + "/bad.lmdemo", &back).code(), ErrorCode::kCorruptData);
+  }
+  // The Python reader agrees (episodes, steps, tasks).
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  if (src && std::ifstream("/usr/bin/python3")) {
+    const std::string log = dir + "/py.log";
+    ChildProcess py({"/usr/bin/python3", std::string(src) + "/training/lamem_data.py", dir + "/png.lmdemo"}, log);
+    ASSERT_EQ(py.Wait(std::chrono::seconds(60)), 0) << py.ReadLog();
+    size_t steps = 0;
+    for (const auto& e : eps) steps += e.steps.size();
+    EXPECT_NE(py.ReadLog().find("episodes 4 steps " + std::to_string(steps) + " tasks count=2 hidden=2"),
+              std::string::npos)
+        << py.ReadLog();
+  }
+}
+
+TEST(DatasetStats, QuantilesInTheCheckpointFormat) {
+  const auto eps = Record(3);
+  auto j = DatasetStatistics(eps, "lamem_tabletop");
+  const auto& a = j.at("lamem_tabletop").at("action");
+  auto q01 = a.at("q01").get<std::vector<float>>(), q99 = a.at("q99").get<std::vector<float>>();
+  auto mask = a.at("mask").get<std::vector<bool>>();
+  ASSERT_EQ(q01.size(), 7u);
+  for (int i = 0; i < 7; ++i) EXPECT_LE(q01[i], q99[i]);
+  EXPECT_FALSE(mask[6]);
+  EXPECT_TRUE(mask[0]);
+  EXPECT_FLOAT_EQ(q01[6], 0.f);  // hidden demos close the gripper on a cup
+  EXPECT_FLOAT_EQ(q99[6], 1.f);
+  EXPECT_GT(q99[0], 0.02f) << "the expert moves at up to 3 cm per step";
+  EXPECT_FLOAT_EQ(Quantile({1, 2, 3, 4, 5}, 0.5), 3.f);
+  EXPECT_FLOAT_EQ(Quantile({0, 10}, 0.01), 0.1f);
+}
+
+}  // namespace
+}  // namespace lamem::tabletop

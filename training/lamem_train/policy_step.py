@@ -1,0 +1,54 @@
+"""One training-time policy step t of an episode, in the order the C++
+pipeline runs it (MODEL.md "One step"), but differentiable end to end:
+
+  X_t = projector(ViTs(o_t))                              (encoder)
+  I   = embed_tokens(prompt ids)                          (encoder)
+  Q_t = B([X_t; I; Q_init]),  q_t = mean(Q_t)             (seeker, eq. 6)
+  Z_v = top-K(q_t, short vault), Z_c = top-K(q_t, long)   (eq. 7; selection not differentiated)
+  M_short = F_v([Q_t; Z_v; T_v]), M_long = F_c(...)       (condenser, eq. 8)
+  Z_action = LLaMA(S_t)[-N_a:]                            (weaver, eq. 9)
+  write C_s(X_t) -> short vault, Z_action -> long vault   (curator, eq. 3-5)
+
+The vaults are GradVaults: values written at earlier steps of the current
+window still carry their graph, so the loss at step t reaches C_s and the
+whole step-t' < t forward through the memory read.
+
+Ablations (lamem_ref/ablations.py): the VLM sees no memory tokens;
+policy_side hands [M_short; M_long] and raw_retrieval hands [Z_v; Z_c] to
+the action expert as extra tokens.
+"""
+
+import torch
+
+from lamem_ref import memory as mem
+from lamem_ref.vision import encode_image
+
+
+def step(model, cfg, mode, short, long_, t, image, ids):
+    """Returns (Z_action [N_a, C], extra DiT tokens [n, hidden] or None)."""
+    m = cfg.memory
+    x = encode_image(model.vision, model.projector, image)
+    ids_t = torch.as_tensor(ids, dtype=torch.long)
+    outs = {"short": None, "long": None}
+    if m.use_short or m.use_long:
+        instr = model.llm.embed_tokens(ids_t)
+        q_t = model.seeker(x, instr)
+        q = mem.row_mean(q_t.detach())
+        empty = x.new_zeros(0, x.shape[1])
+        for name, use, vault in (("short", m.use_short, short), ("long", m.use_long, long_)):
+            if not use:
+                continue
+            idx, _, _ = mem.top_k(q, vault, m.top_k)
+            z = torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty
+            outs[name] = z if mode == "raw_retrieval" else getattr(model.condenser, name)(q_t, z)
+    if mode is None:
+        z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"])
+        extra = None
+    else:
+        z_action = model.weaver(model.llm, ids, x, None, None)
+        extra = model.policy_memory.tokens(outs["short"], outs["long"])
+    if m.use_short:
+        short.append_mean_key(t, model.curator(x))
+    if m.use_long:
+        long_.append_mean_key(t, z_action)
+    return z_action, extra

@@ -1,0 +1,126 @@
+"""Truncated backpropagation through an episode (docs/TRAINING.md, "Unroll").
+
+A Stream walks one episode at a time from step 0, so its vaults are built
+from the model's own outputs exactly as at inference. An iteration takes
+the next window of W consecutive steps of each of B streams:
+
+  for each stream: run W steps (policy_step.step), each adding the repeated
+  diffusion loss of its chunk; backward the window's mean loss (/ B);
+  detach the vaults (their contents become leaves: history is cut at the
+  window boundary, the memory itself carries on into the next window).
+  then one optimizer step.
+
+Inside the window a value written at step t and read at step t' > t is
+part of the graph, so the loss at t' trains C_s (curator.*) and, through
+H_action in the long vault, the step-t VLM. Top-K selection is not
+differentiated. A window stops at the end of an episode; the stream then
+starts the next episode from the data order with empty vaults.
+
+Not thread-safe.
+"""
+
+import random
+
+import torch
+
+from .diffusion_loss import diffusion_loss
+from .grad_vault import GradVault
+from . import policy_step
+
+
+class EpisodeOrder:
+    """Deterministic endless order: a seeded shuffle of all episodes per epoch."""
+
+    def __init__(self, n, seed):
+        self.n, self.seed = n, seed
+        self.epoch, self.pos = 0, 0
+        self._perm = self._make()
+
+    def _make(self):
+        p = list(range(self.n))
+        random.Random(self.seed * 7919 + self.epoch).shuffle(p)
+        return p
+
+    def next(self):
+        if self.pos == self.n:
+            self.epoch, self.pos = self.epoch + 1, 0
+            self._perm = self._make()
+        i = self._perm[self.pos]
+        self.pos += 1
+        return i
+
+    def state(self):
+        return dict(epoch=self.epoch, pos=self.pos)
+
+    def load(self, s):
+        self.epoch, self.pos = s["epoch"], s["pos"]
+        self._perm = self._make()
+
+
+class Stream:
+    def __init__(self, capacity):
+        self.capacity = capacity
+        self.episode, self.t = None, 0
+        self.short, self.long = GradVault(capacity), GradVault(capacity)
+
+    def start(self, episode_index):
+        self.episode, self.t = episode_index, 0
+        self.short, self.long = GradVault(self.capacity), GradVault(self.capacity)
+
+    def state(self):
+        return dict(episode=self.episode, t=self.t, short=self.short.state(), long=self.long.state())
+
+    def load(self, s):
+        self.episode, self.t = s["episode"], s["t"]
+        self.short, self.long = GradVault.from_state(s["short"]), GradVault.from_state(s["long"])
+
+
+class Trainer:
+    """Holds what an iteration needs; train.py owns the loop around it."""
+
+    def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed):
+        self.model, self.cfg, self.mode = model, cfg, mode
+        self.episodes, self.prompts, self.targets = episodes, prompts, targets
+        self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
+        self.order = EpisodeOrder(len(episodes), seed)
+        self.streams = [Stream(cfg.memory.capacity) for _ in range(streams)]
+        self.seed = seed
+
+    def _window(self, s, gen):
+        if s.episode is None or s.t >= len(self.episodes[s.episode]):
+            s.start(self.order.next())
+        ep = self.episodes[s.episode]
+        losses = []
+        while len(losses) < self.window and s.t < len(ep):
+            z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
+                                        self.prompts[s.episode])
+            losses.append(diffusion_loss(self.model.action_expert, self.abar, self.targets[s.episode][s.t], z,
+                                         extra, gen, self.repeats, self.p_uncond))
+            s.t += 1
+        return torch.stack(losses).mean(), len(losses)
+
+    def iteration(self, it):
+        """Forward + backward of one window per stream (gradients accumulate
+        in .grad; the caller clips and steps). Returns (mean loss, steps).
+        Randomness comes from a generator seeded by (seed, it), so a resumed
+        run draws exactly what an uninterrupted one would."""
+        gen = torch.Generator().manual_seed(self.seed * 1000003 + it)
+        total, steps = 0.0, 0
+        for s in self.streams:
+            loss, n = self._window(s, gen)
+            (loss / len(self.streams)).backward()
+            s.short.detach_()
+            s.long.detach_()
+            total += float(loss) / len(self.streams)
+            steps += n
+        return total, steps
+
+    def state(self):
+        return dict(order=self.order.state(), streams=[s.state() for s in self.streams])
+
+    def load(self, st):
+        self.order.load(st["order"])
+        if len(st["streams"]) != len(self.streams):
+            raise ValueError(f"resume: state has {len(st['streams'])} streams, run asks for {len(self.streams)}")
+        for s, ss in zip(self.streams, st["streams"]):
+            s.load(ss)

@@ -1,0 +1,235 @@
+#!/usr/bin/python3
+"""Trains LaMem-VLA end to end on expert demonstrations, on CPU, and exports
+a checkpoint directory the C++ engine loads (docs/TRAINING.md).
+
+  /usr/bin/python3 training/train.py --data <demos file|dir|synthetic:N> \\
+      --variant full --steps 600 --minutes 45 --out runs/full [--resume]
+
+One iteration = one window of --window consecutive steps of each of
+--streams episodes (truncated BPTT through the vaults, lamem_train/unroll.py),
+--repeats diffusion draws per step (CogACT), AdamW, then one optimizer step.
+The run stops at --steps iterations or --minutes of training (summed over
+sittings), whichever comes first; --resume continues from <out>/state.pt
+(same data, variant and loop settings; a budget may be raised). SIGINT or
+SIGTERM stops at the next iteration boundary with the state saved.
+
+Writes <out>/state.pt (resumable), loss.csv, loss.png, run.json and
+<out>/checkpoint/ (config.json or, for the PyTorch-only ablations,
+config.pytorch.json; model.safetensors; tokenizer.model;
+dataset_statistics.json).
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lamem_train import runtime_env  # noqa: E402
+
+if __name__ == "__main__":
+    runtime_env.ensure()  # re-executes once, before torch is imported
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import signal  # noqa: E402
+import time  # noqa: E402
+
+import torch  # noqa: E402
+
+from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
+from lamem_ref.config import load_config  # noqa: E402
+from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
+from lamem_train import curves, data, export  # noqa: E402
+from lamem_train.build_model import build  # noqa: E402
+from lamem_train.progress import Progress  # noqa: E402
+from lamem_train.unroll import Trainer  # noqa: E402
+from lamem_train.variants import VARIANTS, apply_variant  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# Settings a resumed run must share with the run it continues.
+FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
+         "weight_decay", "clip", "schedule_steps")
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", required=True, help="demonstration file or directory (docs/DATA.md), or synthetic:N")
+    ap.add_argument("--variant", default="full", choices=list(VARIANTS))
+    ap.add_argument("--out", required=True, help="run directory")
+    ap.add_argument("--resume", action="store_true", help="continue from <out>/state.pt")
+    ap.add_argument("--steps", type=int, default=0, help="stop after this many iterations (0: no limit)")
+    ap.add_argument("--minutes", type=float, default=0.0, help="stop after this much training time (0: no limit)")
+    ap.add_argument("--config", default=os.path.join(ROOT, "configs/tiny.json"))
+    ap.add_argument("--tokenizer", default=os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model"))
+    ap.add_argument("--stats", default="", help="dataset_statistics.json to normalise with (default: "
+                    "<data dir>/dataset_statistics.json if present, else computed from the data)")
+    ap.add_argument("--window", type=int, default=8, help="W: steps per unrolled window")
+    ap.add_argument("--streams", type=int, default=2, help="B: episodes (windows) per iteration")
+    ap.add_argument("--repeats", type=int, default=4, help="diffusion draws per chunk (CogACT)")
+    ap.add_argument("--p-uncond", type=float, default=0.1, help="probability of the null condition (CFG)")
+    ap.add_argument("--lr", type=float, default=3e-4)
+    ap.add_argument("--warmup", type=int, default=50, help="linear warmup iterations")
+    ap.add_argument("--schedule-steps", type=int, default=0,
+                    help="cosine decay to 10%% over this many iterations (default: --steps; 0 = constant)")
+    ap.add_argument("--weight-decay", type=float, default=0.01)
+    ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch threads (1 is fastest when the 2 cores are shared; docs/TRAINING.md)")
+    ap.add_argument("--save-every-s", type=float, default=120.0)
+    ap.add_argument("--export-dtype", default="F16", choices=["F32", "F16", "BF16"])
+    ap.add_argument("--no-export", action="store_true")
+    args = ap.parse_args(argv)
+    if args.schedule_steps == 0:
+        args.schedule_steps = args.steps
+    for k in ("window", "streams", "repeats"):
+        if getattr(args, k) < 1:
+            ap.error(f"--{k} must be >= 1")
+    if args.steps < 0 or args.minutes < 0:
+        ap.error("--steps and --minutes must be >= 0")
+    if args.steps == 0 and args.minutes == 0:
+        ap.error("give a budget: --steps and/or --minutes")
+    return args
+
+
+def learning_rate(args, it):
+    """Linear warmup, then cosine from lr to 0.1 lr over schedule_steps (eq.-free: a standard choice)."""
+    if it < args.warmup:
+        return args.lr * (it + 1) / args.warmup
+    if not args.schedule_steps:
+        return args.lr
+    p = min(1.0, (it - args.warmup) / max(1, args.schedule_steps - args.warmup))
+    return args.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * p)))
+
+
+def dataset_name(spec):
+    if spec.startswith("synthetic:"):
+        return "synthetic_smoke"
+    base = os.path.basename(os.path.normpath(spec))
+    return os.path.splitext(base)[0] or "demos"
+
+
+def choose_stats(args, episodes):
+    if args.stats:
+        return data.load_statistics(args.stats)
+    if not args.data.startswith("synthetic:"):
+        d = args.data if os.path.isdir(args.data) else os.path.dirname(args.data)
+        p = os.path.join(d, "dataset_statistics.json")
+        if os.path.exists(p):
+            return data.load_statistics(p)
+    return data.statistics(episodes, dataset_name(args.data))
+
+
+def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args):
+    tmp = path + ".tmp"
+    torch.save(dict(model=model.state_dict(), opt=opt.state_dict(), trainer=trainer.state(), iteration=it,
+                    elapsed_s=elapsed, rows=rows, stats=stats, args=vars(args)), tmp)
+    os.replace(tmp, path)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    torch.set_num_threads(args.threads)
+    os.makedirs(args.out, exist_ok=True)
+    state_path = os.path.join(args.out, "state.pt")
+    state = None
+    if args.resume:
+        if not os.path.exists(state_path):
+            sys.exit(f"train.py: --resume: no {state_path}")
+        state = torch.load(state_path)
+        for k in FIXED:
+            if state["args"][k] != getattr(args, k):
+                sys.exit(f"train.py: --resume: {k} was {state['args'][k]!r}, now {getattr(args, k)!r}")
+    elif os.path.exists(state_path):
+        sys.exit(f"train.py: {state_path} exists: pass --resume or use a new --out")
+
+    cfg, mode = apply_variant(load_config(args.config), args.variant)
+    episodes = data.load_episodes(args.data, cfg.image_size, seed=args.seed)
+    stats = state["stats"] if state else choose_stats(args, episodes)
+    norm = data.Normalizer(stats)
+    tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens)
+    prompts = [tok.encode(e.instruction) for e in episodes]
+    targets = [norm(e.chunks) for e in episodes]
+    model = build(cfg, mode, args.seed)
+    abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
+    trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
+                      args.repeats, args.p_uncond, args.seed)
+    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
+    it, elapsed0, rows = 0, 0.0, []
+    if state:
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["opt"])
+        trainer.load(state["trainer"])
+        it, elapsed0, rows = state["iteration"], state["elapsed_s"], state["rows"]
+    n_params = sum(p.numel() for p in model.parameters())
+    n_steps = sum(len(e) for e in episodes)
+    print(f"train.py: variant {args.variant}, {n_params} parameters, {len(episodes)} episodes / {n_steps} steps, "
+          f"W={args.window} B={args.streams} R={args.repeats}, from iteration {it}", file=sys.stderr, flush=True)
+
+    stop = {"signal": None}
+
+    def on_signal(sig, frame):
+        stop["signal"] = sig
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    t_start = time.time()
+    last_save = t_start
+    bar = Progress(args.steps, args.minutes * 60, it, elapsed0)
+    elapsed = elapsed0
+    while stop["signal"] is None:
+        elapsed = elapsed0 + time.time() - t_start
+        if (args.steps and it >= args.steps) or (args.minutes and elapsed >= args.minutes * 60):
+            break
+        lr = learning_rate(args, it)
+        for g in opt.param_groups:
+            g["lr"] = lr
+        opt.zero_grad(set_to_none=True)
+        loss, n = trainer.iteration(it)
+        if not math.isfinite(loss):
+            sys.exit(f"train.py: loss is {loss} at iteration {it}")
+        torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
+        opt.step()
+        it += 1
+        elapsed = elapsed0 + time.time() - t_start
+        rows.append((it, round(elapsed, 2), loss, n, lr))
+        bar.update(it, curves.ema([r[2] for r in rows[-200:]])[-1], elapsed)
+        if time.time() - last_save >= args.save_every_s:
+            save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args)
+            last_save = time.time()
+    bar.update(it, curves.ema([r[2] for r in rows[-200:]])[-1] if rows else float("nan"), elapsed, force=True)
+    bar.close()
+    for s, h in old.items():
+        signal.signal(s, h)
+    save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args)
+    curves.write_csv(os.path.join(args.out, "loss.csv"), rows)
+    if rows:
+        curves.plot([(args.variant, rows)], os.path.join(args.out, "loss.png"),
+                    title=f"{args.variant}: diffusion eps-MSE ({args.data})")
+    run = dict(args=vars(args), iterations=it, elapsed_s=round(elapsed, 1), parameters=n_params,
+               s_per_iteration=round(elapsed / it, 3) if it else None,
+               final_loss_ema=curves.ema([r[2] for r in rows])[-1] if rows else None,
+               interrupted=stop["signal"] is not None)
+    if not args.no_export and it:
+        ckpt = os.path.join(args.out, "checkpoint")
+        note = (f"TRAINED variant {args.variant}: {it} iterations (W={args.window}, B={args.streams}, "
+                f"R={args.repeats}), {elapsed / 60:.1f} min on CPU, on {args.data} "
+                f"({len(episodes)} episodes); final loss EMA {run['final_loss_ema']:.4f}")
+        export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
+                      dict(iterations=it, data=args.data))
+        loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))
+        e0 = episodes[0]
+        probe = lambda m: m.action_expert(targets[0][0], 50, m.weaver(m.llm, prompts[0],
+                                          m.projector(torch.cat([v(e0.images[0]) for v in m.vision], -1))))
+        run["export"] = dict(dir=ckpt, dtype=args.export_dtype,
+                             probe_max_abs_error=export.half_precision_error(model, loaded, probe))
+        print(f"train.py: exported {ckpt} ({args.export_dtype}; probe eps max |err| vs fp32 "
+              f"{run['export']['probe_max_abs_error']:.2e})", file=sys.stderr)
+    with open(os.path.join(args.out, "run.json"), "w") as f:
+        json.dump(run, f, indent=2)
+    print(f"train.py: {it} iterations, {elapsed / 60:.1f} min, "
+          f"{run['s_per_iteration']} s/it, loss EMA {run['final_loss_ema']}", file=sys.stderr)
+    return 130 if stop["signal"] is not None else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

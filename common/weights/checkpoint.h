@@ -19,6 +19,8 @@ struct Checkpoint {
   std::unique_ptr<SafeTensors> weights;
   std::string tokenizer_path;   // dir/tokenizer.model
   std::string statistics_path;  // dir/dataset_statistics.json
+  // The name every service reports in its Heartbeat (config name, e.g. "tiny-untrained").
+  std::string model_id() const { return config.name.empty() ? dir : config.name; }
 };
 
 nn::Status OpenCheckpoint(const std::string& dir, Checkpoint* out);

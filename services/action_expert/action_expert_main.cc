@@ -1,7 +1,7 @@
 // lamem-action-expert: ActionTokens -> ActionChunk (DiT, DDIM).
 //   lamem-action-expert --checkpoint DIR [--vendor ...]
 // Stateless: several instances may run (identical results for one request).
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/action_expert/action_expert_stage.h"
@@ -14,14 +14,14 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   log::Init("action_expert", flags.log_level);
 
-  std::unique_ptr<service::Checkpoint> ckpt;
+  auto ckpt = std::make_unique<weights::Checkpoint>();
   std::unique_ptr<action_expert::ActionExpertStage> stage;
-  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
+  if (Status s = weights::OpenCheckpoint(flags.checkpoint, ckpt.get()); !s.ok()) return service::StartupFailed(s.ToString());
   if (Status s = action_expert::ActionExpertStage::Create(*ckpt, &stage); !s.ok()) return service::StartupFailed(s.ToString());
   // Warm up before any subscription exists: the stage is not thread-safe.
   if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
   try {
-    service::Runtime rt({"action_expert", ckpt->model_id, flags.TransportOptions("lamem-action-expert")});
+    service::Runtime rt({"action_expert", ckpt->model_id(), flags.TransportOptions("lamem-action-expert")});
     auto out = rt.participant().CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);
     service::WorkQueue queue;
     auto in = service::Subscribe<msg::ActionTokens>(rt, queue, topics::kActionTokens, [&](msg::ActionTokens&& a) {

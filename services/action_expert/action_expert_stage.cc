@@ -5,11 +5,11 @@
 
 namespace lamem::action_expert {
 
-Status ActionExpertStage::Create(const service::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out) {
+Status ActionExpertStage::Create(const weights::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out) {
   auto s = std::unique_ptr<ActionExpertStage>(new ActionExpertStage());
   s->config_ = ckpt.config;
   LAMEM_RETURN_IF_ERROR(s->expert_.Load(*ckpt.weights, ckpt.config));
-  LAMEM_RETURN_IF_ERROR(LoadActionStats(ckpt.Path("dataset_statistics.json"), "", ckpt.config.action_expert.action_dim,
+  LAMEM_RETURN_IF_ERROR(LoadActionStats(ckpt.statistics_path, "", ckpt.config.action_expert.action_dim,
                                         &s->stats_));
   *out = std::move(s);
   return Status::Ok();

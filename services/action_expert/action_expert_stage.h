@@ -11,7 +11,7 @@
 #include <memory>
 
 #include "common/messages.h"
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/action_expert/action_expert.h"
@@ -21,7 +21,7 @@ namespace lamem::action_expert {
 
 class ActionExpertStage {
  public:
-  static Status Create(const service::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out);
+  static Status Create(const weights::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out);
   Status Process(const msg::ActionTokens& tokens, msg::ActionChunk* out);
   void EndEpisode(int64_t episode_id) { replies_.Erase(episode_id); }
   Status Warmup();  // one untimed DDIM sample (see EncoderStage::Warmup)

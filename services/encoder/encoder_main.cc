@@ -2,7 +2,7 @@
 //   lamem-encoder --checkpoint DIR [--vendor fastdds|cyclone] [--domain N]
 // Stateless apart from per-episode caches: several instances may run; each
 // answers every observation (identical results, so duplicates are harmless).
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/encoder/encoder_stage.h"
@@ -15,14 +15,14 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   log::Init("encoder", flags.log_level);
 
-  std::unique_ptr<service::Checkpoint> ckpt;
+  auto ckpt = std::make_unique<weights::Checkpoint>();
   std::unique_ptr<encoder::EncoderStage> stage;
-  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
+  if (Status s = weights::OpenCheckpoint(flags.checkpoint, ckpt.get()); !s.ok()) return service::StartupFailed(s.ToString());
   if (Status s = encoder::EncoderStage::Create(*ckpt, &stage); !s.ok()) return service::StartupFailed(s.ToString());
   // Warm up before any subscription exists: the stage is not thread-safe.
   if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
   try {
-    service::Runtime rt({"encoder", ckpt->model_id, flags.TransportOptions("lamem-encoder")});
+    service::Runtime rt({"encoder", ckpt->model_id(), flags.TransportOptions("lamem-encoder")});
     auto out = rt.participant().CreateWriter<msg::EncodedObservation>(topics::kEncodedObservation.name,
                                                                       topics::kEncodedObservation.qos);
     service::WorkQueue queue;

@@ -8,10 +8,10 @@
 
 namespace lamem::encoder {
 
-Status EncoderStage::Create(const service::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out) {
+Status EncoderStage::Create(const weights::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out) {
   auto s = std::unique_ptr<EncoderStage>(new EncoderStage());
   s->config_ = ckpt.config;
-  LAMEM_RETURN_IF_ERROR(s->encoder_.Load(*ckpt.weights, ckpt.config, ckpt.Path("tokenizer.model")));
+  LAMEM_RETURN_IF_ERROR(s->encoder_.Load(*ckpt.weights, ckpt.config, ckpt.tokenizer_path));
   *out = std::move(s);
   return Status::Ok();
 }

@@ -13,7 +13,7 @@
 #include <string>
 
 #include "common/messages.h"
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/encoder/encoder.h"
@@ -22,7 +22,7 @@ namespace lamem::encoder {
 
 class EncoderStage {
  public:
-  static Status Create(const service::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out);
+  static Status Create(const weights::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out);
   Status Process(const msg::Observation& obs, msg::EncodedObservation* out);
   // One untimed forward so the first real step does not pay for oneDNN
   // primitive creation and first-touch page faults.

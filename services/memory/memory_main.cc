@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "common/log.h"
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/runtime.h"
 #include "common/service/host.h"
@@ -76,8 +76,8 @@ int main(int argc, char** argv) {
   options.order_timeout = std::chrono::milliseconds(order_timeout_ms);
   log::Init("memory" + (options.num_shards > 1 ? "-" + std::to_string(options.shard) : std::string()), flags.log_level);
 
-  std::unique_ptr<service::Checkpoint> ckpt;
-  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) {
+  auto ckpt = std::make_unique<weights::Checkpoint>();
+  if (Status s = weights::OpenCheckpoint(flags.checkpoint, ckpt.get()); !s.ok()) {
     log::Get()->critical("event=startup_failed what=\"{}\"", s.ToString());
     return 1;
   }
@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    service::Runtime rt({"memory", ckpt->model_id, flags.TransportOptions("lamem-memory")});
+    service::Runtime rt({"memory", ckpt->model_id(), flags.TransportOptions("lamem-memory")});
     TransportOutbox outbox(rt);
     std::unique_ptr<memory::MemoryService> svc;
     if (Status s = memory::MemoryService::Create(ckpt->config, std::move(model), std::move(store), options, &outbox,

@@ -11,7 +11,8 @@ double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::durati
 Status InProcessPolicy::Create(const std::string& checkpoint_dir, const std::string& store_path,
                                std::unique_ptr<InProcessPolicy>* out) {
   std::unique_ptr<InProcessPolicy> p(new InProcessPolicy());
-  LAMEM_RETURN_IF_ERROR(service::Checkpoint::Open(checkpoint_dir, &p->ckpt_));
+  p->ckpt_ = std::make_unique<weights::Checkpoint>();
+  LAMEM_RETURN_IF_ERROR(weights::OpenCheckpoint(checkpoint_dir, p->ckpt_.get()));
   LAMEM_RETURN_IF_ERROR(encoder::EncoderStage::Create(*p->ckpt_, &p->encoder_));
   memory::MemoryDims dims;
   LAMEM_RETURN_IF_ERROR(memory::MemoryDims::FromConfig(p->ckpt_->config, &dims));

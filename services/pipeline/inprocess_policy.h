@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "services/action_expert/action_expert_stage.h"
 #include "services/encoder/encoder_stage.h"
 #include "services/memory/memory_service.h"
@@ -38,7 +38,7 @@ class InProcessPolicy : public robot::Policy, private memory::MemoryOutbox {
   void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
                    const std::string& instruction) override;
   const StageTimes& last_times() const { return times_; }
-  const std::string& model_id() const { return ckpt_->model_id; }
+  const std::string& model_id() const { return ckpt_->config.name; }
 
  private:
   InProcessPolicy() = default;
@@ -46,7 +46,7 @@ class InProcessPolicy : public robot::Policy, private memory::MemoryOutbox {
   void PublishVaultState(const msg::VaultState&) override {}
   void ReportError(int64_t episode, int32_t step, const Status& s) override;
 
-  std::unique_ptr<service::Checkpoint> ckpt_;
+  std::unique_ptr<weights::Checkpoint> ckpt_;
   std::unique_ptr<encoder::EncoderStage> encoder_;
   std::unique_ptr<memory::MemoryService> memory_;
   std::unique_ptr<reasoner::ReasonerStage> reasoner_;

@@ -1,6 +1,6 @@
 // lamem-reasoner: EncodedObservation(t) + MemoryTokens(t) -> ActionTokens(t).
 //   lamem-reasoner --checkpoint DIR [--join-timeout-ms 3000] [--vendor ...]
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/reasoner/reasoner_stage.h"
@@ -15,10 +15,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   log::Init("reasoner", flags.log_level);
 
-  std::unique_ptr<service::Checkpoint> ckpt;
-  if (Status s = service::Checkpoint::Open(flags.checkpoint, &ckpt); !s.ok()) return service::StartupFailed(s.ToString());
+  auto ckpt = std::make_unique<weights::Checkpoint>();
+  if (Status s = weights::OpenCheckpoint(flags.checkpoint, ckpt.get()); !s.ok()) return service::StartupFailed(s.ToString());
   try {
-    service::Runtime rt({"reasoner", ckpt->model_id, flags.TransportOptions("lamem-reasoner")});
+    service::Runtime rt({"reasoner", ckpt->model_id(), flags.TransportOptions("lamem-reasoner")});
     auto out = rt.participant().CreateWriter<msg::ActionTokens>(topics::kActionTokens.name, topics::kActionTokens.qos);
     std::unique_ptr<reasoner::ReasonerStage> stage;
     Status s = reasoner::ReasonerStage::Create(

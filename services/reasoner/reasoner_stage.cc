@@ -5,7 +5,7 @@
 
 namespace lamem::reasoner {
 
-Status ReasonerStage::Create(const service::Checkpoint& ckpt, std::chrono::milliseconds join_timeout, Emit emit,
+Status ReasonerStage::Create(const weights::Checkpoint& ckpt, std::chrono::milliseconds join_timeout, Emit emit,
                              Fail fail, std::unique_ptr<ReasonerStage>* out) {
   auto s = std::unique_ptr<ReasonerStage>(new ReasonerStage());
   s->config_ = ckpt.config;

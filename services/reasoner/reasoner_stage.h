@@ -17,7 +17,7 @@
 #include <optional>
 
 #include "common/messages.h"
-#include "common/service/checkpoint.h"
+#include "common/weights/checkpoint.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/reasoner/weaver.h"
@@ -30,7 +30,7 @@ class ReasonerStage {
   using Emit = std::function<void(const msg::ActionTokens&)>;
   using Fail = std::function<void(int64_t episode, int32_t step, const Status&)>;
 
-  static Status Create(const service::Checkpoint& ckpt, std::chrono::milliseconds join_timeout, Emit emit,
+  static Status Create(const weights::Checkpoint& ckpt, std::chrono::milliseconds join_timeout, Emit emit,
                        Fail fail, std::unique_ptr<ReasonerStage>* out);
 
   void OnEncoded(msg::EncodedObservation&& e, Clock::time_point now = Clock::now());

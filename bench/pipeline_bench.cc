@@ -15,6 +15,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/service/openmp_env.h"
 #include "common/log.h"
 #include "common/subprocess.h"
 #include "services/pipeline/inprocess_policy.h"
@@ -33,6 +34,7 @@ double Pct(std::vector<double> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  lamem::service::EnsurePassiveOpenMP(argv);
   CLI::App app{"lamem pipeline benchmark: distributed vs in-process step latency"};
   std::string checkpoint = "checkpoints/tiny-untrained", vendor = "cyclone";
   int episodes = 4, steps = 20, warmup = 3;

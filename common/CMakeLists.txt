@@ -42,5 +42,5 @@ lamem_add_test(config_test SOURCES test/config_test.cc LIBS lamem_nn)
 
 # lamem_service: what every service process shares (runtime, queue, step cache).
 add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc service/tensor_mat.cc
-  service/cli.cc)
+  service/cli.cc service/openmp_env.cc)
 target_link_libraries(lamem_service PUBLIC lamem_transport lamem_nn CLI11::CLI11)

@@ -1,6 +1,7 @@
 // lamem-action-expert: ActionTokens -> ActionChunk (DiT, DDIM).
 //   lamem-action-expert --checkpoint DIR [--vendor ...]
 // Stateless: several instances may run (identical results for one request).
+#include "common/service/openmp_env.h"
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
@@ -8,6 +9,7 @@
 
 int main(int argc, char** argv) {
   using namespace lamem;
+  service::EnsurePassiveOpenMP(argv);
   CLI::App app{"lamem-action-expert: diffusion action head as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);

@@ -2,6 +2,7 @@
 //   lamem-encoder --checkpoint DIR [--vendor fastdds|cyclone] [--domain N]
 // Stateless apart from per-episode caches: several instances may run; each
 // answers every observation (identical results, so duplicates are harmless).
+#include "common/service/openmp_env.h"
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
@@ -9,6 +10,7 @@
 
 int main(int argc, char** argv) {
   using namespace lamem;
+  service::EnsurePassiveOpenMP(argv);
   CLI::App app{"lamem-encoder: vision encoder + instruction tokenizer as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <thread>
 
+#include "common/service/openmp_env.h"
 #include "common/log.h"
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
@@ -56,6 +57,7 @@ bool ParseShard(const std::string& s, int* i, int* n) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  service::EnsurePassiveOpenMP(argv);
   CLI::App app{"lamem-memory: curator, vaults, seeker and condenser as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);

@@ -1,5 +1,6 @@
 // lamem-reasoner: EncodedObservation(t) + MemoryTokens(t) -> ActionTokens(t).
 //   lamem-reasoner --checkpoint DIR [--join-timeout-ms 3000] [--vendor ...]
+#include "common/service/openmp_env.h"
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
@@ -7,6 +8,7 @@
 
 int main(int argc, char** argv) {
   using namespace lamem;
+  service::EnsurePassiveOpenMP(argv);
   CLI::App app{"lamem-reasoner: the memory weaver + LLaMA reasoner as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);

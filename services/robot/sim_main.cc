@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/service/openmp_env.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/pipeline/inprocess_policy.h"
@@ -45,6 +46,7 @@ nlohmann::json ToJson(const robot::EpisodeResult& r) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  service::EnsurePassiveOpenMP(argv);
   CLI::App app{"lamem-sim: the synthetic robot driving the LaMem-VLA pipeline"};
   service::CommonFlags flags;
   flags.Add(app, false);

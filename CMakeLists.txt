@@ -49,4 +49,5 @@ add_subdirectory(common)
 add_subdirectory(services)
 add_subdirectory(tools)
 add_subdirectory(bench)
+add_subdirectory(training)  # Python smoke test; needs the lamem-sim target
 lamem_add_integration_tests()

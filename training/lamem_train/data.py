@@ -65,20 +65,23 @@ def _load_recorded(path):
         raise RuntimeError(f"reading recorded demonstrations needs training/lamem_data.py ({e})") from e
     out = []
     for f in _recorded_files(path):
-        for ep in lamem_data.read_episodes(f):
+        for ep in lamem_data.read_episodes(f):  # noqa: F821 (imported above)
             out.append(from_record(ep))
     return out
 
 
 def from_record(ep):
-    """A lamem_data episode (fields as in demo.proto) -> Episode."""
-    steps = ep.steps
-    h, d = ep.horizon, ep.action_dim
-    return Episode(task=ep.task, instruction=ep.instruction,
-                   images=torch.stack([torch.as_tensor(np.asarray(s.image), dtype=torch.uint8) for s in steps]),
-                   chunks=torch.tensor(np.array([np.asarray(s.chunk, np.float32).reshape(h, d) for s in steps])),
-                   actions=torch.tensor(np.array([np.asarray(s.action, np.float32) for s in steps])),
-                   in_intro=torch.tensor([bool(s.in_intro) for s in steps]), seed=int(ep.seed))
+    """A lamem_data.read_episodes dict (fields as in demo.proto) -> Episode."""
+    import lamem_data
+    steps = ep["steps"]
+    if not steps:
+        raise ValueError(f"episode {ep['task']}/{ep['seed']} has no steps")
+    return Episode(task=ep["task"], instruction=ep["instruction"],
+                   images=torch.stack([torch.from_numpy(np.array(lamem_data.decode_image(s, ep), dtype=np.uint8))
+                                       for s in steps]),
+                   chunks=torch.tensor(np.array([s["chunk"] for s in steps], dtype=np.float32)),
+                   actions=torch.tensor(np.array([s["action"] for s in steps], dtype=np.float32)),
+                   in_intro=torch.tensor([bool(s["in_intro"]) for s in steps]), seed=int(ep["seed"]))
 
 
 def load_episodes(spec, image_size, seed=0):

@@ -1,0 +1,10 @@
+# Training pipeline (Python, Debian python3-torch; docs/TRAINING.md). Nothing
+# here is built: the smoke test runs training/train.py for 2 iterations and
+# loads the exported checkpoint in the C++ engine (lamem-sim --inprocess).
+# Skipped (code 77) where /usr/bin/python3 lacks torch.
+if(EXISTS /usr/bin/python3 AND TARGET lamem-sim)
+  add_test(NAME train_smoke_test
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test/train_smoke_test.py
+                   --sim $<TARGET_FILE:lamem-sim>)
+  set_tests_properties(train_smoke_test PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77)
+endif()

@@ -1,0 +1,179 @@
+#!/usr/bin/python3
+"""Smoke test of the training pipeline (docs/TRAINING.md):
+
+  * gradients reach curator.* (C_s) only through the unrolled vaults: with a
+    window of 3 steps every curator parameter gets a non-zero gradient; with
+    a window of 1 (vaults detached after every step) none does;
+  * GradVault merges average values, so both merged units get half the
+    gradient;
+  * a 2-iteration CLI training run writes loss.csv / loss.png / run.json and
+    a checkpoint directory that the C++ engine loads and runs
+    (lamem-sim --inprocess --checkpoint <exported> --episodes 1 --steps 3);
+  * resuming (1 iteration, then --resume to 2) gives bit-identical weights
+    to an uninterrupted 2-iteration run;
+  * the Table-4 ablations export config.pytorch.json, which lamem-sim refuses.
+
+Usage: train_smoke_test.py [--sim build/bin/lamem-sim]   (exit 77 = skipped: no torch)
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TRAINING = os.path.dirname(HERE)
+ROOT = os.path.dirname(TRAINING)
+sys.path.insert(0, TRAINING)
+SIM = None
+
+from lamem_train import runtime_env  # noqa: E402
+
+if __name__ == "__main__":
+    runtime_env.ensure()  # OpenBLAS + malloc settings, as train.py (re-executes once)
+
+try:
+    import torch
+except ImportError:
+    print("skipped: /usr/bin/python3 has no torch")
+    sys.exit(77)
+
+from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
+from lamem_ref.config import load_config  # noqa: E402
+from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
+from lamem_train import data  # noqa: E402
+from lamem_train.build_model import build  # noqa: E402
+from lamem_train.grad_vault import GradVault  # noqa: E402
+from lamem_train.unroll import Trainer  # noqa: E402
+from lamem_train.variants import apply_variant  # noqa: E402
+
+TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
+
+
+def make_trainer(variant, window, n_episodes=1):
+    cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
+    eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
+    norm = data.Normalizer(data.statistics(eps, "s"))
+    tok = PromptTokenizer(TOKENIZER, cfg.llm.max_instruction_tokens)
+    model = build(cfg, mode, 0)
+    abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
+    tr = Trainer(model, cfg, mode, eps, [tok.encode(e.instruction) for e in eps], [norm(e.chunks) for e in eps],
+                 abar, window, 1, 2, 0.0, 0)
+    return model, tr
+
+
+def grads(model, prefix):
+    return {n: p.grad for n, p in model.named_parameters() if n.startswith(prefix)}
+
+
+class GradientTest(unittest.TestCase):
+    def test_curator_learns_through_the_window(self):
+        model, tr = make_trainer("full", window=3)
+        tr.iteration(0)
+        g = grads(model, "curator.")
+        self.assertEqual(len(g), 8)  # reduce, se_fc1, se_fc2, expand: weight + bias
+        for n, v in g.items():
+            self.assertIsNotNone(v, n)
+            self.assertGreater(float(v.abs().sum()), 0.0, n)
+        for prefix in ("seeker.", "condenser.short.", "condenser.long.", "weaver.b_s", "weaver.b_l"):
+            self.assertTrue(any(v is not None and float(v.abs().sum()) > 0 for v in grads(model, prefix).values()),
+                            prefix)
+
+    def test_curator_gets_nothing_when_every_step_is_detached(self):
+        model, tr = make_trainer("full", window=1)
+        for it in range(3):
+            tr.iteration(it)
+            self.assertTrue(all(v is None or float(v.abs().sum()) == 0 for v in grads(model, "curator.").values()))
+        self.assertGreater(len(tr.streams[0].short.units), 0)
+
+    def test_merge_passes_half_the_gradient_to_each_unit(self):
+        v = GradVault(2)
+        leaves = [torch.tensor([[1.0, 0.0]], requires_grad=True), torch.tensor([[1.0, 0.1]], requires_grad=True),
+                  torch.tensor([[-1.0, 0.0]], requires_grad=True)]
+        for t, x in enumerate(leaves):
+            v.append_mean_key(t, x)
+        self.assertEqual(len(v.units), 2)  # units 0 and 1 (cosine ~1) merged
+        v.units[0]["value"].sum().backward()
+        self.assertTrue(torch.equal(leaves[0].grad, torch.full((1, 2), 0.5)))
+        self.assertTrue(torch.equal(leaves[1].grad, torch.full((1, 2), 0.5)))
+        self.assertIsNone(leaves[2].grad)
+        v.detach_()
+        self.assertFalse(v.units[0]["value"].requires_grad)
+
+
+def train(out, *extra):
+    cmd = [sys.executable, os.path.join(TRAINING, "train.py"), "--data", "synthetic:2", "--window", "2",
+           "--streams", "1", "--repeats", "2", "--out", out] + list(extra)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    if r.returncode != 0:
+        raise AssertionError(f"{' '.join(cmd)} exited {r.returncode}:\n{r.stderr[-3000:]}")
+    return r
+
+
+class CliTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="lamem_train_smoke_")
+        cls.straight = os.path.join(cls.tmp.name, "straight")
+        train(cls.straight, "--steps", "2")
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_outputs(self):
+        for f in ("loss.csv", "loss.png", "run.json", "state.pt", "checkpoint/config.json",
+                  "checkpoint/model.safetensors", "checkpoint/tokenizer.model", "checkpoint/dataset_statistics.json"):
+            self.assertTrue(os.path.exists(os.path.join(self.straight, f)), f)
+        with open(os.path.join(self.straight, "run.json")) as f:
+            run = json.load(f)
+        self.assertEqual(run["iterations"], 2)
+        self.assertLess(run["export"]["probe_max_abs_error"], 1e-2)  # F16 export stays close to fp32
+        with open(os.path.join(self.straight, "loss.csv")) as f:
+            self.assertEqual(len(f.read().strip().splitlines()), 3)  # header + 2 iterations
+
+    def test_cpp_engine_runs_the_exported_checkpoint(self):
+        if not SIM or not os.path.exists(SIM):
+            self.skipTest("no --sim lamem-sim binary given")
+        r = subprocess.run([SIM, "--inprocess", "--checkpoint", os.path.join(self.straight, "checkpoint"),
+                            "--episodes", "1", "--steps", "3"], capture_output=True, text=True, timeout=120)
+        self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
+        self.assertIn("tiny-full", r.stdout + r.stderr)
+        self.assertIn("0 of 1 episodes incomplete", r.stdout + r.stderr)
+
+    def test_resume_is_bit_identical(self):
+        out = os.path.join(self.tmp.name, "resumed")
+        train(out, "--steps", "1", "--schedule-steps", "2", "--no-export")
+        with self.assertRaises(AssertionError):  # an existing run is never overwritten silently
+            train(out, "--steps", "2", "--schedule-steps", "2", "--no-export")
+        train(out, "--steps", "2", "--schedule-steps", "2", "--no-export", "--resume")
+        a = torch.load(os.path.join(self.straight, "state.pt"))
+        b = torch.load(os.path.join(out, "state.pt"))
+        self.assertEqual(b["iteration"], 2)
+        self.assertEqual([r[2] for r in a["rows"]], [r[2] for r in b["rows"]])
+        for k, v in a["model"].items():
+            self.assertTrue(torch.equal(v, b["model"][k]), k)
+
+    def test_ablation_export_is_pytorch_only(self):
+        out = os.path.join(self.tmp.name, "policy_side")
+        train(out, "--steps", "1", "--variant", "policy_side", "--window", "3")
+        ck = os.path.join(out, "checkpoint")
+        self.assertTrue(os.path.exists(os.path.join(ck, "config.pytorch.json")))
+        self.assertFalse(os.path.exists(os.path.join(ck, "config.json")))
+        if SIM and os.path.exists(SIM):
+            r = subprocess.run([SIM, "--inprocess", "--checkpoint", ck, "--episodes", "1", "--steps", "1"],
+                               capture_output=True, text=True, timeout=60)
+            self.assertNotEqual(r.returncode, 0)
+            self.assertIn("config.json", r.stdout + r.stderr)
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sim", default="")
+    args, rest = ap.parse_known_args()
+    SIM = args.sim
+    torch.set_num_threads(1)
+    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)

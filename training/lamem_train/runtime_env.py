@@ -6,7 +6,10 @@ machine (measured, docs/TRAINING.md "Speed"):
     the OS and pays a page fault per 4 KB page on the next allocation (about
     14 us per page in this VM), about 2x on a training step;
   * OpenBLAS (OpenMP build) ahead of the system libblas.so.3, which may be
-    the netlib reference BLAS (about 20x slower GEMMs here).
+    the netlib reference BLAS (about 20x slower GEMMs here);
+  * OMP_WAIT_POLICY=passive: with the 2 cores shared by several processes,
+    spinning OpenMP barriers wait for a descheduled thread (the C++
+    services set the same, common/service).
 
 glibc and the dynamic loader read these only at process start, so
 ensure() re-executes the interpreter once with them set.
@@ -29,6 +32,7 @@ def ensure():
     env[MARK] = "1"
     for k, v in MALLOC.items():
         env.setdefault(k, v)
+    env.setdefault("OMP_WAIT_POLICY", "passive")
     if os.path.isdir(OPENBLAS_DIR):
         env["LD_LIBRARY_PATH"] = OPENBLAS_DIR + (":" + env["LD_LIBRARY_PATH"] if env.get("LD_LIBRARY_PATH") else "")
     sys.stdout.flush()

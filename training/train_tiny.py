@@ -113,12 +113,16 @@ def main():
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--init", default="", help="checkpoint directory to continue training from")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     rng = random.Random(args.seed)
     cfg = load_config(args.config)
     model = LaMemVLA(cfg, with_memory=True)
+    if args.init:
+        from lamem_ref.safetensors_io import load_file
+        model.load_state_dict(load_file(os.path.join(args.init, "model.safetensors")))
     tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens)
     ab = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.0)
@@ -163,7 +167,8 @@ def main():
     minutes = (time.time() - t0) / 60
     os.makedirs(args.out, exist_ok=True)
     raw = dict(cfg.raw)
-    raw["name"] = raw["name"] + "-toy"
+    if not raw["name"].endswith("-toy"):
+        raw["name"] = raw["name"] + "-toy"
     raw["note"] = (f"trained {minutes:.1f} min ({episodes} episodes, final loss {ema:.4f}) on the synthetic "
                    "toy-reach task of training/train_tiny.py; not a real robot policy")
     with open(os.path.join(args.out, "config.json"), "w") as f:

@@ -137,19 +137,25 @@ def main(argv=None):
     if args.resume:
         if not os.path.exists(state_path):
             sys.exit(f"train.py: --resume: no {state_path}")
-        state = torch.load(state_path)
+        try:
+            state = torch.load(state_path)
+        except Exception as e:  # a truncated or foreign file
+            sys.exit(f"train.py: --resume: cannot read {state_path}: {e}")
         for k in FIXED:
             if state["args"][k] != getattr(args, k):
                 sys.exit(f"train.py: --resume: {k} was {state['args'][k]!r}, now {getattr(args, k)!r}")
     elif os.path.exists(state_path):
         sys.exit(f"train.py: {state_path} exists: pass --resume or use a new --out")
 
-    cfg, mode = apply_variant(load_config(args.config), args.variant)
-    episodes = data.load_episodes(args.data, cfg.image_size, seed=args.seed)
-    stats = state["stats"] if state else choose_stats(args, episodes)
-    norm = data.Normalizer(stats)
-    tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens)
-    prompts = [tok.encode(e.instruction) for e in episodes]
+    try:
+        cfg, mode = apply_variant(load_config(args.config), args.variant)
+        episodes = data.load_episodes(args.data, cfg.image_size, seed=args.seed)
+        stats = state["stats"] if state else choose_stats(args, episodes)
+        norm = data.Normalizer(stats)
+        tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens)
+        prompts = [tok.encode(e.instruction) for e in episodes]
+    except (OSError, ValueError, KeyError, RuntimeError) as e:
+        sys.exit(f"train.py: {type(e).__name__}: {e}")
     targets = [norm(e.chunks) for e in episodes]
     model = build(cfg, mode, args.seed)
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)

@@ -117,10 +117,17 @@ def statistics(episodes, name):
 
 
 def load_statistics(path):
-    with open(path) as f:
-        s = json.load(f)
-    if len(s) != 1:
-        raise ValueError(f"{path}: expected one dataset, got {list(s)}")
+    try:
+        with open(path) as f:
+            s = json.load(f)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not JSON ({e})") from e
+    if not isinstance(s, dict) or len(s) != 1:
+        raise ValueError(f"{path}: expected one dataset, got {list(s) if isinstance(s, dict) else type(s).__name__}")
+    a = next(iter(s.values())).get("action", {}) if isinstance(next(iter(s.values())), dict) else {}
+    for k in ("q01", "q99", "mask"):
+        if not isinstance(a.get(k), list) or len(a[k]) != 7:
+            raise ValueError(f"{path}: action.{k} must be a list of 7 values")
     return s
 
 

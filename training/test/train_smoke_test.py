@@ -11,7 +11,9 @@
     (lamem-sim --inprocess --checkpoint <exported> --episodes 1 --steps 3);
   * resuming (1 iteration, then --resume to 2) gives bit-identical weights
     to an uninterrupted 2-iteration run;
-  * the Table-4 ablations export config.pytorch.json, which lamem-sim refuses.
+  * the Table-4 ablations export config.pytorch.json, which lamem-sim refuses;
+  * the open-loop evaluator loads both kinds of export, and its sampler
+    equals the reference DDIM sampler exactly when there are no extra tokens.
 
 Usage: train_smoke_test.py [--sim build/bin/lamem-sim]   (exit 77 = skipped: no torch)
 """
@@ -41,12 +43,13 @@ except ImportError:
     print("skipped: /usr/bin/python3 has no torch")
     sys.exit(77)
 
-from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
+from lamem_ref.action_expert import alphas_cumprod, ddim_sample  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
 from lamem_train import data  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
+from lamem_train.sampling import sample_chunk  # noqa: E402
 from lamem_train.unroll import Trainer  # noqa: E402
 from lamem_train.variants import apply_variant  # noqa: E402
 
@@ -102,6 +105,14 @@ class GradientTest(unittest.TestCase):
         self.assertIsNone(leaves[2].grad)
         v.detach_()
         self.assertFalse(v.units[0]["value"].requires_grad)
+
+
+    def test_sampler_matches_the_reference_ddim(self):
+        model, _ = make_trainer("full", window=1)
+        z = torch.randn(4, 256)
+        for cfg_scale in (1.0, 1.5):
+            a = sample_chunk(model.action_expert, z, None, 42, cfg_scale)
+            self.assertTrue(torch.equal(a, ddim_sample(model.action_expert, z, 42, cfg_scale)))
 
 
 def train(out, *extra):
@@ -168,6 +179,23 @@ class CliTest(unittest.TestCase):
                                capture_output=True, text=True, timeout=60)
             self.assertNotEqual(r.returncode, 0)
             self.assertIn("config.json", r.stdout + r.stderr)
+        self.open_loop(ck, "policy_side")
+
+    def test_open_loop_eval_of_the_cpp_export(self):
+        self.open_loop(os.path.join(self.straight, "checkpoint"), "full")
+
+    def open_loop(self, ck, variant):
+        import eval_open_loop
+        model, cfg, mode, v, stats, tok_path = eval_open_loop.load_checkpoint(ck)
+        self.assertEqual(v, variant)
+        ep = data.load_episodes("synthetic:1", cfg.image_size)[0]
+        n = 3  # a 3-step prefix keeps the test short (10 DDIM steps x CFG per step)
+        ep = data.Episode(ep.task, ep.instruction, ep.images[:n], ep.chunks[:n], ep.actions[:n], ep.in_intro[:n])
+        res = eval_open_loop.evaluate(model, cfg, mode, [ep], data.Normalizer(stats),
+                                      PromptTokenizer(tok_path, cfg.llm.max_instruction_tokens))
+        self.assertEqual(res["all"]["steps"], n)
+        for k in ("chunk_mse", "first_mse", "gripper_agree"):
+            self.assertTrue(0.0 <= res["all"][k] < 10.0, (k, res["all"][k]))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,129 @@
+#!/usr/bin/python3
+"""Open-loop action error of a trained checkpoint on demonstrations, for every
+variant including the two PyTorch-only Table-4 ablations (docs/TRAINING.md,
+"Evaluation"). This is NOT a closed-loop success rate (lamem-eval gives that
+for the four variants the C++ engine runs): the model is driven along the
+expert's own trajectory, its vaults built from its own outputs step by step
+as at inference, and at every step the DDIM chunk (seeded, CFG as in the
+config) is compared with the expert's chunk.
+
+Metrics per task and overall: MSE of the normalised six continuous
+dimensions over the 16-step chunk, the same for the first action only, and
+gripper agreement (binarised at 0.5, as the un-normalisation does).
+
+Usage: /usr/bin/python3 training/eval_open_loop.py --checkpoint runs/full/checkpoint --data data/val \\
+           [--episodes 20] [--out eval.json]
+Record held-out demonstrations with a seed range the training data did not
+use, e.g. lamem-record --out data/val --episodes 5 --seed 100000.
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lamem_train import runtime_env  # noqa: E402
+
+if __name__ == "__main__":
+    runtime_env.ensure()
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+
+import torch  # noqa: E402
+
+from lamem_ref.config import _ns  # noqa: E402
+from lamem_ref.safetensors_io import load_file  # noqa: E402
+from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
+from lamem_train import data, policy_step  # noqa: E402
+from lamem_train.build_model import build  # noqa: E402
+from lamem_train.grad_vault import GradVault  # noqa: E402
+from lamem_train.sampling import sample_chunk  # noqa: E402
+from lamem_train.variants import VARIANTS  # noqa: E402
+
+
+def load_checkpoint(d):
+    """-> (model, cfg, mode, stats, tokenizer path) from an exported directory."""
+    for name in ("config.json", "config.pytorch.json"):
+        p = os.path.join(d, name)
+        if os.path.exists(p):
+            break
+    else:
+        raise FileNotFoundError(f"{d}: no config.json or config.pytorch.json")
+    with open(p) as f:
+        raw = json.load(f)
+    variant = raw.get("training_variant", "full")
+    if variant not in VARIANTS:
+        raise ValueError(f"{p}: unknown training_variant {variant!r}")
+    mode = VARIANTS[variant][2]
+    cfg = _ns(raw)
+    cfg.raw = raw
+    model = build(cfg, mode, 0)
+    sd = load_file(os.path.join(d, "model.safetensors"))
+    missing, unexpected = model.load_state_dict(sd, strict=False)
+    if missing or unexpected:
+        raise ValueError(f"{d}: weights do not match variant {variant}: missing {missing[:4]}, "
+                         f"unexpected {unexpected[:4]}")
+    model.eval()
+    return model, cfg, mode, variant, data.load_statistics(os.path.join(d, "dataset_statistics.json")), \
+        os.path.join(d, "tokenizer.model")
+
+
+@torch.no_grad()
+def evaluate(model, cfg, mode, episodes, norm, tok, seed=1):
+    per_task = {}
+    for ei, ep in enumerate(episodes):
+        ids = tok.encode(ep.instruction)
+        short, long_ = GradVault(cfg.memory.capacity), GradVault(cfg.memory.capacity)
+        target = norm(ep.chunks)
+        acc = per_task.setdefault(ep.task, dict(steps=0, chunk_mse=0.0, first_mse=0.0, gripper_agree=0.0))
+        for t in range(len(ep)):
+            z, extra = policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], ids)
+            x = sample_chunk(model.action_expert, z, extra, seed * 1000003 + ei * 1009 + t,
+                             cfg.action_expert.cfg_scale).clamp(-1, 1)
+            err = (x[:, :6] - target[t][:, :6]) ** 2
+            acc["steps"] += 1
+            acc["chunk_mse"] += float(err.mean())
+            acc["first_mse"] += float(err[0].mean())
+            acc["gripper_agree"] += float(((x[:, 6] >= 0.5) == (target[t][:, 6] >= 0.5)).float().mean())
+    total = dict(steps=0, chunk_mse=0.0, first_mse=0.0, gripper_agree=0.0)
+    for a in per_task.values():
+        for k in total:
+            total[k] += a[k]
+    out = {}
+    for name, a in list(per_task.items()) + [("all", total)]:
+        n = max(1, a["steps"])
+        out[name] = dict(steps=a["steps"], chunk_mse=a["chunk_mse"] / n, first_mse=a["first_mse"] / n,
+                         gripper_agree=a["gripper_agree"] / n)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--checkpoint", required=True)
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--episodes", type=int, default=0, help="first N episodes only (0: all)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", default="")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    try:
+        model, cfg, mode, variant, stats, tok_path = load_checkpoint(args.checkpoint)
+        episodes = data.load_episodes(args.data, cfg.image_size)
+        tok = PromptTokenizer(tok_path, cfg.llm.max_instruction_tokens)
+    except (OSError, ValueError, KeyError, RuntimeError) as e:
+        sys.exit(f"eval_open_loop.py: {type(e).__name__}: {e}")
+    if args.episodes:
+        episodes = episodes[:args.episodes]
+    res = evaluate(model, cfg, mode, episodes, data.Normalizer(stats), tok, args.seed)
+    print(f"{variant} ({args.checkpoint}) on {args.data}: {len(episodes)} episodes")
+    print(f"{'task':<12} {'steps':>6} {'chunk MSE':>10} {'a_t MSE':>10} {'gripper':>8}")
+    for name, r in res.items():
+        print(f"{name:<12} {r['steps']:>6} {r['chunk_mse']:>10.4f} {r['first_mse']:>10.4f} {r['gripper_agree']:>8.3f}")
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(dict(variant=variant, checkpoint=args.checkpoint, data=args.data, results=res), f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

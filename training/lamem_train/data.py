@@ -65,7 +65,7 @@ def _load_recorded(path):
         raise RuntimeError(f"reading recorded demonstrations needs training/lamem_data.py ({e})") from e
     out = []
     for f in _recorded_files(path):
-        for ep in lamem_data.read_episodes(f):  # noqa: F821 (imported above)
+        for ep in lamem_data.read_episodes(f):
             out.append(from_record(ep))
     return out
 

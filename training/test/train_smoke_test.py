@@ -107,6 +107,22 @@ class GradientTest(unittest.TestCase):
         self.assertFalse(v.units[0]["value"].requires_grad)
 
 
+    def test_grad_vault_keeps_the_reference_bookkeeping(self):
+        from lamem_ref.memory import Vault
+        g = torch.Generator().manual_seed(3)
+        ref, gv = Vault(4), GradVault(4)
+        for t in range(20):
+            x = torch.randn(2, 8, generator=g) + (t // 5)  # runs of similar units, so merges vary
+            ref.append_mean_key(t, x)
+            gv.append_mean_key(t, x.clone().requires_grad_())
+        self.assertGreater(ref.merges, 10)
+        self.assertEqual(len(ref.units), len(gv.units))
+        for a, b in zip(ref.units, gv.units):
+            ids = ("id", "first", "last", "count")
+            self.assertEqual([a[k] for k in ids], [b[k] for k in ids])
+            self.assertTrue(torch.equal(a["key"], b["key"]))
+            self.assertTrue(torch.equal(a["value"], b["value"].detach()))
+
     def test_sampler_matches_the_reference_ddim(self):
         model, _ = make_trainer("full", window=1)
         z = torch.randn(4, 256)

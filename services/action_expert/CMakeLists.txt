@@ -11,3 +11,5 @@ add_executable(lamem-action-expert action_expert_main.cc)
 target_link_libraries(lamem-action-expert PRIVATE lamem_action_expert_stage)
 lamem_add_test(engine_step_test SOURCES test/engine_step_test.cc
                LIBS lamem_encoder lamem_reasoner lamem_action_expert)
+lamem_add_test(toy_policy_test SOURCES test/toy_policy_test.cc
+               LIBS lamem_encoder lamem_reasoner lamem_action_expert lamem_memory)

@@ -12,7 +12,7 @@ PKGS=(
   libspdlog-dev libgtest-dev nlohmann-json3-dev libcli11-dev libsqlite3-dev
   libdnnl-dev libsentencepiece-dev sentencepiece
   # training/ and the fixture checks: the PyTorch reference (Debian's torch only)
-  python3 python3-torch python3-numpy python3-matplotlib libopenblas0-openmp
+  python3 python3-torch python3-numpy python3-matplotlib python3-sentencepiece libopenblas0-openmp
 )
 # Extra packages a module needs can be added with LAMEM_EXTRA_PKGS="a b".
 if [ -n "${LAMEM_EXTRA_PKGS:-}" ]; then read -r -a EXTRA <<<"$LAMEM_EXTRA_PKGS"; PKGS+=("${EXTRA[@]}"); fi

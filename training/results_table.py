@@ -1,0 +1,110 @@
+#!/usr/bin/env python3
+"""Closed-loop results as the paper's Tables 3 and 4 (docs/RESULTS.md).
+
+Reads lamem-eval's JSON (--out) for each variant and prints markdown:
+success per task with its 95% Wilson interval, the mean over the memory tasks
+and over the control tasks, and the difference to the full model on the same
+seeds. Every variant must have been evaluated on the same tasks, seeds and
+episode count (checked), so the comparison is paired.
+
+  training/results_table.py expert=runs/eval/expert.json full=runs/eval/full.json \
+      no_memory=runs/eval/no_memory.json ... [--policy model] > table.md
+
+The left side of '=' is the row label (a variant name from
+lamem_train/variants.py gets the paper's name); a JSON holding several
+policies is read at --policy, except the label "expert", read at "expert".
+Standard library only.
+"""
+
+import argparse
+import json
+import math
+import sys
+
+PAPER_NAMES = {
+    "expert": "Scripted expert (ceiling)",
+    "no_memory": "w/o Dual Memory",
+    "no_short": "w/o Short-term Memory",
+    "no_long": "w/o Long-term Memory",
+    "full": "LaMem-VLA (full)",
+    "policy_side": "Policy-side Memory",
+    "raw_retrieval": "Raw Retrieval Conditioning",
+}
+
+
+def wilson(k, n, z=1.959964):
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return (max(0.0, c - h), min(1.0, c + h))
+
+
+def load(label, path, policy):
+    with open(path) as f:
+        j = json.load(f)
+    key = "expert" if label == "expert" else policy
+    if key not in j["policies"]:
+        sys.exit(f"{path}: no policy {key!r} (has {', '.join(j['policies'])})")
+    tasks = j["policies"][key]["tasks"]
+    seeds = {t: [e["seed"] for e in v["episodes_detail"]] for t, v in tasks.items()}
+    return {"tasks": tasks, "seeds": seeds, "seed_base": j["seed_base"], "execution": j["execution"],
+            "checkpoint": j["policies"][key].get("checkpoint", "")}
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("runs", nargs="+", help="LABEL=eval.json")
+    ap.add_argument("--policy", default="model")
+    a = ap.parse_args(argv)
+    rows = []
+    for spec in a.runs:
+        label, _, path = spec.partition("=")
+        if not path:
+            sys.exit(f"expected LABEL=PATH, got {spec!r}")
+        rows.append((label, load(label, path, a.policy)))
+    ref = rows[0][1]
+    tasks = list(ref["tasks"])
+    for label, r in rows[1:]:
+        if list(r["tasks"]) != tasks or r["seeds"] != ref["seeds"] or r["execution"] != ref["execution"]:
+            sys.exit(f"{label}: tasks, seeds or execution differ from {rows[0][0]}: not a paired comparison")
+    memory = [t for t in tasks if ref["tasks"][t]["memory_task"]]
+    control = [t for t in tasks if not ref["tasks"][t]["memory_task"]]
+    full = dict(rows).get("full")
+
+    def group(r, ts):
+        k = sum(r["tasks"][t]["successes"] for t in ts)
+        n = sum(r["tasks"][t]["episodes"] for t in ts)
+        return k, n
+
+    head = ["variant"] + [f"{t}{' (M)' if t in memory else ''}" for t in tasks] + ["memory avg", "control avg"]
+    if full:
+        head += ["memory vs full", "control vs full"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for label, r in rows:
+        cells = [PAPER_NAMES.get(label, label)]
+        for t in tasks:
+            v = r["tasks"][t]
+            lo, hi = v["ci95"]
+            cells.append(f"{100 * v['rate']:.0f} [{100 * lo:.0f}, {100 * hi:.0f}]")
+        for ts in (memory, control):
+            k, n = group(r, ts)
+            lo, hi = wilson(k, n)
+            cells.append(f"**{100 * k / n:.1f}** [{100 * lo:.0f}, {100 * hi:.0f}]" if n else "-")
+        if full:
+            for ts in (memory, control):
+                k, n = group(r, ts)
+                kf, nf = group(full, ts)
+                cells.append("-" if label == "full" or not n else f"{100 * (k / n - kf / nf):+.1f}")
+        print("| " + " | ".join(cells) + " |")
+    n_ep = ref["tasks"][tasks[0]]["episodes"]
+    print(f"\nSuccess in % over {n_ep} episodes per task (seeds {ref['seed_base']}..{ref['seed_base'] + n_ep - 1}, "
+          f"the same for every row), 95% Wilson interval in brackets; (M) = memory task; "
+          f"execution: {ref['execution']}.")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -28,6 +28,7 @@ add_library(lamem_nn STATIC
   weights/safetensors.cc
   weights/checkpoint.cc
   config.cc
+  memory_conditioning.cc
 )
 target_include_directories(lamem_nn PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_nn PUBLIC lamem_common Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)

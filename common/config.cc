@@ -55,7 +55,32 @@ Status Positive(const char* field, long long v) {
   return Status::Ok();
 }
 
+constexpr struct {
+  MemoryConsumer value;
+  const char* name;
+} kConsumers[] = {{MemoryConsumer::kWeaver, "weaver"},
+                  {MemoryConsumer::kPolicySide, "policy_side"},
+                  {MemoryConsumer::kRawRetrieval, "raw_retrieval"}};
+
+Status ParseConsumer(const json& m, MemoryConsumer* out) {
+  std::string name = "weaver";
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "consumer", &name, true));
+  for (const auto& c : kConsumers)
+    if (name == c.name) {
+      *out = c.value;
+      return Status::Ok();
+    }
+  return InvalidArgumentError("config: memory.consumer must be \"weaver\", \"policy_side\" or \"raw_retrieval\", got \"" +
+                              name + "\"");
+}
+
 }  // namespace
+
+const char* MemoryConsumerName(MemoryConsumer c) {
+  for (const auto& k : kConsumers)
+    if (k.value == c) return k.name;
+  return "unknown";
+}
 
 int ModelConfig::VisionFeatureDim() const {
   int f = 0;
@@ -64,7 +89,28 @@ int ModelConfig::VisionFeatureDim() const {
 }
 
 int ModelConfig::NumMemoryTokens() const {
+  if (memory.consumer != MemoryConsumer::kWeaver) return 0;
   return (memory.use_short ? memory.n_short_latents : 0) + (memory.use_long ? memory.n_long_latents : 0);
+}
+
+bool ModelConfig::MemoryToActionExpert() const {
+  return memory.consumer != MemoryConsumer::kWeaver && (memory.use_short || memory.use_long);
+}
+
+// policy_side: the condensers' L_s / L_l outputs (eq. 8); raw_retrieval: the
+// top-k units of eq. 7, N_s rows per short unit and N_a per long unit.
+ConditioningRows ModelConfig::PolicyMemoryShortRows() const {
+  ConditioningRows r;
+  if (memory.consumer == MemoryConsumer::kWeaver || !memory.use_short) return r;
+  if (memory.consumer == MemoryConsumer::kPolicySide) return {memory.n_short_latents, memory.n_short_latents, 1};
+  return {0, memory.top_k * memory.n_short_tokens, memory.n_short_tokens};
+}
+
+ConditioningRows ModelConfig::PolicyMemoryLongRows() const {
+  ConditioningRows r;
+  if (memory.consumer == MemoryConsumer::kWeaver || !memory.use_long) return r;
+  if (memory.consumer == MemoryConsumer::kPolicySide) return {memory.n_long_latents, memory.n_long_latents, 1};
+  return {0, memory.top_k * llm.n_action_queries, llm.n_action_queries};
 }
 
 int ModelConfig::SequenceLength(int n_prompt) const {
@@ -118,6 +164,7 @@ Status ParseConfig(const std::string& text, ModelConfig* out) {
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "blocks", &c.memory.blocks));
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "use_short", &c.memory.use_short));
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "use_long", &c.memory.use_long));
+  LAMEM_RETURN_IF_ERROR(ParseConsumer(m, &c.memory.consumer));
   const json& a = j["action_expert"];
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "hidden", &c.action_expert.hidden));
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "depth", &c.action_expert.depth));
@@ -214,7 +261,8 @@ std::string ConfigToJson(const ModelConfig& c) {
   j["memory"] = {{"n_short_tokens", m.n_short_tokens}, {"capacity", m.capacity}, {"top_k", m.top_k},
                  {"n_query_slots", m.n_query_slots}, {"n_short_latents", m.n_short_latents},
                  {"n_long_latents", m.n_long_latents}, {"heads", m.heads}, {"mlp_ratio", m.mlp_ratio},
-                 {"blocks", m.blocks}, {"use_short", m.use_short}, {"use_long", m.use_long}};
+                 {"blocks", m.blocks}, {"use_short", m.use_short}, {"use_long", m.use_long},
+                 {"consumer", MemoryConsumerName(m.consumer)}};
   const auto& a = c.action_expert;
   j["action_expert"] = {{"hidden", a.hidden}, {"depth", a.depth}, {"heads", a.heads}, {"horizon", a.horizon},
                         {"action_dim", a.action_dim}, {"train_steps", a.train_steps},
@@ -249,9 +297,11 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
   // the two agree): seeker and each condenser are `blocks` pre-LN blocks at
   // width C plus a final LayerNorm; the seeker has K_q query slots; each
   // condenser has its latent slots and an output Linear(C, C); the curator
-  // C_s is an SE bottleneck C -> C/4 (squeeze C/16) -> C.
+  // C_s is an SE bottleneck C -> C/4 (squeeze C/16) -> C. raw_retrieval has
+  // no condensers (training/lamem_train/build_model.py).
   {
     const auto& m = c.memory;
+    const bool condensers = m.consumer != MemoryConsumer::kRawRetrieval;
     if (m.use_short || m.use_long) {
       nn::BlockOptions o;
       o.dim = static_cast<int>(C);
@@ -260,9 +310,9 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
       const long long per_stack = m.blocks * nn::BlockParameterCount(o) + 2 * C;
       const long long R = C / 4, S = C / 16 > 0 ? C / 16 : 1;
       p.memory = per_stack + m.n_query_slots * C;
-      if (m.use_short)
-        p.memory += (C * R + R) + (R * S + S) + (S * R + R) + (R * C + C) + per_stack + m.n_short_latents * C + C * C + C;
-      if (m.use_long) p.memory += per_stack + m.n_long_latents * C + C * C + C;
+      if (m.use_short) p.memory += (C * R + R) + (R * S + S) + (S * R + R) + (R * C + C);
+      if (m.use_short && condensers) p.memory += per_stack + m.n_short_latents * C + C * C + C;
+      if (m.use_long && condensers) p.memory += per_stack + m.n_long_latents * C + C * C + C;
     }
   }
   {
@@ -281,8 +331,10 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
     n += a.depth * nn::BlockParameterCount(o);
     n += H * a.action_dim + a.action_dim;                    // final_layer.linear
     p.action_expert = n;
+    // Table-4 ablations: policy_memory.embed Linear(C, H) and one position per slot.
+    if (c.memory.consumer != MemoryConsumer::kWeaver) p.policy_memory = C * H + H + c.PolicyMemorySlots() * H;
   }
-  p.total = p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert;
+  p.total = p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert + p.policy_memory;
   return p;
 }
 

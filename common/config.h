@@ -6,7 +6,7 @@
 //  "vision": [{patch, width, depth, heads, mlp, class_token, registers, layerscale, mean[3], std[3]}],
 //  "llm": {vocab, hidden, layers, heads, ffn, rope_theta, rms_eps, n_action_queries, max_instruction_tokens},
 //  "memory": {n_short_tokens, capacity, top_k, n_query_slots, n_short_latents, n_long_latents,
-//             heads, mlp_ratio, blocks, use_short, use_long},
+//             heads, mlp_ratio, blocks, use_short, use_long, consumer?},
 //  "action_expert": {hidden, depth, heads, horizon, action_dim, train_steps, inference_steps, cfg_scale}}
 // Plain values: thread-compatible.
 #pragma once
@@ -44,6 +44,24 @@ struct LlmConfig {
   int max_instruction_tokens = 0;
 };
 
+// Who consumes the memory read (docs/MODEL.md "Memory consumers"):
+//   kWeaver       M_short / M_long woven into the VLM sequence S_t (eq. 9; the paper's model)
+//   kPolicySide   Table 4 "Policy-side Memory": M_short / M_long go to the action expert as
+//                 extra DiT conditioning tokens; S_t holds no memory tokens
+//   kRawRetrieval Table 4 "Raw Retrieval Conditioning": no condenser; the retrieved vault
+//                 values Z_v / Z_c (eq. 7) go to the action expert as extra DiT tokens
+// JSON "memory.consumer": "weaver" (default when absent), "policy_side", "raw_retrieval".
+enum class MemoryConsumer { kWeaver, kPolicySide, kRawRetrieval };
+const char* MemoryConsumerName(MemoryConsumer c);
+
+// Rows one memory tensor handed to the action expert may have: a multiple of
+// `unit` in [min, max] (policy_side: exactly L; raw_retrieval: k units of N
+// rows, 0 <= k <= K; a vault switched off: 0).
+struct ConditioningRows {
+  int min = 0, max = 0, unit = 1;
+  bool Accepts(int rows) const { return rows >= min && rows <= max && (unit <= 0 || rows % unit == 0); }
+};
+
 struct MemoryConfig {
   int n_short_tokens = 0;   // N_s: tokens per short-term unit (eq. 2)
   int capacity = 0;         // L
@@ -56,6 +74,7 @@ struct MemoryConfig {
   int blocks = 2;
   bool use_short = true;
   bool use_long = true;
+  MemoryConsumer consumer = MemoryConsumer::kWeaver;
 };
 
 struct ActionExpertConfig {
@@ -81,8 +100,18 @@ struct ModelConfig {
   int GridSize() const { return vision.empty() ? 0 : image_size / vision[0].patch; }
   int NumPatches() const { return GridSize() * GridSize(); }  // N_i
   int VisionFeatureDim() const;                               // F = sum of widths
-  // Memory tokens the weaver places after BOS (0 for a vault switched off).
+  // Memory tokens the weaver places after BOS (0 for a vault switched off,
+  // and 0 when memory.consumer is not the weaver).
   int NumMemoryTokens() const;
+  // memory.consumer != weaver and a vault is on: the action expert takes
+  // extra conditioning tokens (training/lamem_ref/ablations.py).
+  bool MemoryToActionExpert() const;
+  // Rows of ActionTokens.memory_short / memory_long (both max 0 for the weaver).
+  ConditioningRows PolicyMemoryShortRows() const;
+  ConditioningRows PolicyMemoryLongRows() const;
+  // Learned slot positions policy_memory.pos (ablations.n_slots): short
+  // rows use slots [0, short max), long rows start at the short max.
+  int PolicyMemorySlots() const { return PolicyMemoryShortRows().max + PolicyMemoryLongRows().max; }
   // Length of S_t for a prompt of n_prompt tokens (BOS included), eq. 9.
   int SequenceLength(int n_prompt) const;
 };
@@ -102,6 +131,7 @@ struct ParameterBreakdown {
   long long weaver = 0;         // b_s, b_l, action queries
   long long memory = 0;         // curator/seeker/condenser (see config.cc for the assumed layout)
   long long action_expert = 0;
+  long long policy_memory = 0;  // policy_memory.embed + .pos (memory.consumer != weaver)
   long long total = 0;
 };
 ParameterBreakdown ParameterCount(const ModelConfig& c);

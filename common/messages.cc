@@ -29,8 +29,8 @@ bool operator==(const MemoryTokens& a, const MemoryTokens& b) {
          std::tie(b.episode_id, b.step, b.stamp_ns, b.memory_short, b.memory_long, b.trace);
 }
 bool operator==(const ActionTokens& a, const ActionTokens& b) {
-  return std::tie(a.episode_id, a.step, a.stamp_ns, a.seed, a.action_tokens) ==
-         std::tie(b.episode_id, b.step, b.stamp_ns, b.seed, b.action_tokens);
+  return std::tie(a.episode_id, a.step, a.stamp_ns, a.seed, a.action_tokens, a.memory_short, a.memory_long) ==
+         std::tie(b.episode_id, b.step, b.stamp_ns, b.seed, b.action_tokens, b.memory_short, b.memory_long);
 }
 bool operator==(const ActionChunk& a, const ActionChunk& b) {
   return std::tie(a.episode_id, a.step, a.stamp_ns, a.actions) ==

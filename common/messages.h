@@ -48,8 +48,8 @@ struct MemoryTokens {
   int64_t episode_id = 0;
   int32_t step = 0;
   int64_t stamp_ns = 0;
-  Tensor memory_short;  // M_short [L_s x C]
-  Tensor memory_long;   // M_long  [L_l x C]
+  Tensor memory_short;  // M_short [L_s x C] (raw_retrieval: Z_v [k N_s x C])
+  Tensor memory_long;   // M_long  [L_l x C] (raw_retrieval: Z_c [k N_a x C])
   RetrievalTrace trace;
 };
 
@@ -59,6 +59,11 @@ struct ActionTokens {
   int64_t stamp_ns = 0;
   int64_t seed = 0;
   Tensor action_tokens;  // Z_action [N_a x C]
+  // Policy-side memory conditioning (memory.consumer != weaver, docs/MODEL.md):
+  // policy_side M_short [L_s x C] / M_long [L_l x C], raw_retrieval Z_v / Z_c;
+  // empty [0 x C] for the weaver.
+  Tensor memory_short;
+  Tensor memory_long;
 };
 
 struct ActionChunk {

@@ -160,6 +160,11 @@ TEST_F(BadInput, EveryServiceRejectsAndTheGoodEpisodeIsUnaffected) {
   act_->Write(a);
   EXPECT_TRUE(ExpectError(905, "action_expert", ErrorCode::kNonFinite, "action_tokens"));
   EXPECT_TRUE(ExpectError(905, "memory", ErrorCode::kNonFinite, "action_tokens"));
+  // Action expert: policy-side memory rows for a weaver checkpoint (memory.consumer weaver).
+  a = Tokens(909, 0);  // an episode the memory service never saw: it only reports UNKNOWN_EPISODE
+  a.memory_short = testing::MakeTensor(9, 4, static_cast<uint32_t>(cfg_.llm.hidden));
+  act_->Write(a);
+  EXPECT_TRUE(ExpectError(909, "action_expert", ErrorCode::kInvalidArgument, "memory_short"));
 
   // Reasoner: mis-shaped memory tokens.
   msg::MemoryTokens m;

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <filesystem>
 #include <sys/stat.h>
 #include <thread>
 
@@ -91,6 +92,58 @@ TEST_F(Pipeline, DistributedEqualsInProcess) {
   EpisodeResult got = client->RunEpisode(101, 7, 7, kSteps);
   EXPECT_TRUE(SameChunks(got, Reference(101, 7))) << procs_->Logs();
   EXPECT_TRUE(got.errors.empty());
+}
+
+// Table-4 ablations (memory.consumer policy_side / raw_retrieval; docs/MODEL.md
+// "Memory consumers"): the memory rows cross the wire in ActionTokens
+// (reasoner -> action expert), and the distributed pipeline still equals the
+// in-process path; the memory tokens change the actions.
+void AblationEqualsInProcess(MemoryConsumer mode, uint32_t domain, const std::vector<testing::ServiceSpec>& specs,
+                             const std::string& client_vendor, int64_t episode) {
+  const std::string dir = MakeTempDir(std::string("lamem-pipeline-") + MemoryConsumerName(mode));
+  const std::string ck = dir + "/checkpoint";
+  Status s = testing::MakeAblationCheckpoint(mode, ck);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  std::unique_ptr<pipeline::InProcessPolicy> p;
+  s = pipeline::InProcessPolicy::Create(ck, ":memory:", &p);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EpisodeResult want = robot::RunEpisode(*p, ClientConfig(), episode, 12, 12, kSteps);
+  ASSERT_TRUE(want.completed);
+  EXPECT_FALSE(SameChunks(want, Reference(episode, 12))) << "the weaver checkpoint gave the same actions";
+  {
+    testing::PipelineProcesses procs(domain, ck, dir);
+    procs.Start(specs);
+    transport::Options o;
+    o.vendor = transport::ParseVendor(client_vendor);
+    o.domain_id = domain;
+    auto participant = transport::Participant::Create(o);
+    robot::RobotClient client(*participant, ClientConfig());
+    ASSERT_TRUE(client.WaitForPipeline(90s)) << procs.Logs();
+    EpisodeResult got = client.RunEpisode(episode, 12, 12, kSteps);
+    EXPECT_TRUE(SameChunks(got, want)) << procs.Logs();
+    // Mixed vendors may lose the first samples after matching (docs/ARCHITECTURE.md): a step-0
+    // DEADLINE_EXCEEDED that the robot's retry bridges is not a failure there.
+    bool one_vendor = true;
+    for (const auto& sp : specs) one_vendor &= sp.vendor == client_vendor;
+    if (one_vendor) {
+      EXPECT_TRUE(got.errors.empty()) << procs.Logs();
+    }
+  }
+  if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir);  // the 23 MB checkpoint; kept on failure
+}
+
+TEST_F(Pipeline, PolicySideMemoryDistributedEqualsInProcess) {
+  AblationEqualsInProcess(MemoryConsumer::kPolicySide, domain_, testing::PipelineProcesses::AllOn("cyclone"),
+                          "cyclone", 106);
+}
+
+TEST_F(Pipeline, RawRetrievalDistributedEqualsInProcessAcrossVendors) {
+  // Vaults fill up over the first K steps: ActionTokens.memory_* grow from 0 rows; reasoner (Fast DDS) ->
+  // action expert (Cyclone DDS) carries them.
+  AblationEqualsInProcess(MemoryConsumer::kRawRetrieval, domain_,
+                          {{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "fastdds", {}},
+                           {"action_expert", "cyclone", {}}},
+                          "fastdds", 107);
 }
 
 TEST_F(Pipeline, MixedVendorsGiveTheSameActions) {

@@ -258,7 +258,8 @@ std::string FormatLine(const msg::MemoryTokens& m) {
 
 std::string FormatLine(const msg::ActionTokens& m) {
   return Head("ActionTokens", m.episode_id, m.step) + " seed=" + std::to_string(m.seed) +
-         " action_tokens=" + SummarizeTensor(m.action_tokens);
+         " action_tokens=" + SummarizeTensor(m.action_tokens) + " memory_short=" + SummarizeTensor(m.memory_short) +
+         " memory_long=" + SummarizeTensor(m.memory_long);
 }
 
 std::string FormatLine(const msg::ActionChunk& m) {
@@ -321,7 +322,8 @@ Json ToJson(const msg::MemoryTokens& m, bool full) {
 
 Json ToJson(const msg::ActionTokens& m, bool full) {
   return {{"type", "ActionTokens"}, {"episode_id", m.episode_id}, {"step", m.step}, {"stamp_ns", m.stamp_ns},
-          {"seed", m.seed}, {"action_tokens", TensorJson(m.action_tokens, full)}};
+          {"seed", m.seed}, {"action_tokens", TensorJson(m.action_tokens, full)},
+          {"memory_short", TensorJson(m.memory_short, full)}, {"memory_long", TensorJson(m.memory_long, full)}};
 }
 
 Json ToJson(const msg::ActionChunk& m, bool full) {

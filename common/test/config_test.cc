@@ -60,6 +60,53 @@ TEST(Config, BadFieldsAreNamed) {
   EXPECT_EQ(LoadConfig("/nonexistent/config.json", &out).code(), ErrorCode::kNotFound);
 }
 
+TEST(Config, MemoryConsumer) {
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(ConfigPath("tiny"), &c).ok());
+  EXPECT_EQ(c.memory.consumer, MemoryConsumer::kWeaver);  // absent: the weaver
+  EXPECT_FALSE(c.MemoryToActionExpert());
+  EXPECT_EQ(c.PolicyMemorySlots(), 0);
+  std::string j = ConfigToJson(c);
+  EXPECT_NE(j.find("\"consumer\": \"weaver\""), std::string::npos);
+  const std::pair<const char*, MemoryConsumer> modes[] = {{"policy_side", MemoryConsumer::kPolicySide},
+                                                           {"raw_retrieval", MemoryConsumer::kRawRetrieval}};
+  for (const auto& [name, mode] : modes) {
+    std::string s = j;
+    s.replace(s.find("\"weaver\""), 8, std::string("\"") + name + "\"");
+    ModelConfig a;
+    Status st = ParseConfig(s, &a);
+    ASSERT_TRUE(st.ok()) << st.ToString();
+    EXPECT_EQ(a.memory.consumer, mode);
+    EXPECT_EQ(ConfigToJson(a), s);  // round trip
+    EXPECT_EQ(a.NumMemoryTokens(), 0);  // S_t holds no memory tokens
+    EXPECT_EQ(a.SequenceLength(20), 20 + 64 + 4);
+    EXPECT_TRUE(a.MemoryToActionExpert());
+  }
+  // Slots per training/lamem_ref/ablations.py n_slots (tiny: L_s 8, L_l 4, K 4, N_s 4, N_a 4).
+  c.memory.consumer = MemoryConsumer::kPolicySide;
+  EXPECT_EQ(c.PolicyMemorySlots(), 12);
+  EXPECT_EQ(c.PolicyMemoryShortRows().max, 8);
+  EXPECT_FALSE(c.PolicyMemoryShortRows().Accepts(4));
+  c.memory.consumer = MemoryConsumer::kRawRetrieval;
+  EXPECT_EQ(c.PolicyMemorySlots(), 4 * (4 + 4));
+  EXPECT_TRUE(c.PolicyMemoryLongRows().Accepts(8));
+  EXPECT_FALSE(c.PolicyMemoryLongRows().Accepts(6));
+  EXPECT_FALSE(c.PolicyMemoryLongRows().Accepts(20));
+  c.memory.use_long = false;
+  EXPECT_EQ(c.PolicyMemorySlots(), 16);
+  // Unknown values are refused, naming the field.
+  std::string bad = j;
+  bad.replace(bad.find("\"weaver\""), 8, "\"vlm\"");
+  ModelConfig out;
+  Status st = ParseConfig(bad, &out);
+  EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("memory.consumer"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("vlm"), std::string::npos) << st.message();
+  bad = j;
+  bad.replace(bad.find("\"weaver\""), 8, "3");
+  EXPECT_FALSE(ParseConfig(bad, &out).ok());
+}
+
 TEST(Config, PaperParameterCount) {
   ModelConfig c;
   ASSERT_TRUE(LoadConfig(ConfigPath("paper"), &c).ok());

@@ -2,6 +2,9 @@
 // DDIM-samples the DiT from request-seeded noise (prng.h), with optional
 // classifier-free guidance eps = eps_null + s (eps_cond - eps_null), then
 // un-normalises with the dataset statistics (paper Sec. 3.5, eq. 10).
+// With memory.consumer policy_side / raw_retrieval (Table 4) the memory rows
+// become extra DiT tokens (policy_memory.h) in the conditional branch; the
+// null branch of the guidance has none (training/lamem_train/sampling.py).
 // Not thread-safe: one instance per serving thread.
 #pragma once
 
@@ -12,6 +15,7 @@
 #include "services/action_expert/action_stats.h"
 #include "services/action_expert/ddim.h"
 #include "services/action_expert/dit.h"
+#include "services/action_expert/policy_memory.h"
 
 namespace lamem::action_expert {
 
@@ -22,14 +26,20 @@ class ActionExpert {
   // Normalised actions [horizon x action_dim]; z_action is [N_a x C].
   // cfg_scale < 0 uses the config's value; 1 disables guidance.
   nn::Status Sample(const nn::Mat& z_action, uint64_t seed, nn::Mat* actions, float cfg_scale = -1.f);
+  // The same with the policy-side memory rows m_short / m_long ([n x C],
+  // either may have 0 rows; common/memory_conditioning.h says how many).
+  // Under the weaver both must have 0 rows.
+  nn::Status Sample(const nn::Mat& z_action, const nn::Mat& m_short, const nn::Mat& m_long, uint64_t seed,
+                    nn::Mat* actions, float cfg_scale = -1.f);
   DiT& dit() { return dit_; }
   const DdimSchedule& schedule() const { return ddim_; }
 
  private:
   ModelConfig cfg_;
   DiT dit_;
+  PolicyMemory policy_memory_;  // loaded only when cfg_.MemoryToActionExpert()
   DdimSchedule ddim_;
-  nn::Mat cond_, eps_;
+  nn::Mat cond_, eps_, extra_, no_rows_;
 };
 
 }  // namespace lamem::action_expert

@@ -1,8 +1,10 @@
 // ActionExpertStage: the action expert service's logic, shared by the
 // lamem-action-expert executable and the in-process policy.
 //
-// ActionTokens (Z_action, seed) -> ActionChunk [H x 7]: validates the tokens,
-// DDIM-samples from noise seeded by the request's seed, un-normalises with
+// ActionTokens (Z_action, seed, and for memory.consumer policy_side /
+// raw_retrieval the memory rows memory_short / memory_long) -> ActionChunk
+// [H x 7]: validates the tokens (common/memory_conditioning.h for the memory
+// rows), DDIM-samples from noise seeded by the request's seed, un-normalises with
 // the checkpoint's dataset statistics. Stateless apart from a cache that
 // answers a repeated (episode, step) with the first chunk.
 // Thread-safety: none; one worker thread per instance.
@@ -31,7 +33,7 @@ class ActionExpertStage {
   ActionExpert expert_;
   ActionStats stats_;
   service::StepCache<msg::ActionChunk> replies_{4};
-  nn::Mat z_, actions_;
+  nn::Mat z_, m_short_, m_long_, actions_;
 };
 
 }  // namespace lamem::action_expert

@@ -85,39 +85,53 @@ void DiT::Assemble(const Mat& cond, int row0) {
   }
 }
 
-void DiT::PredictNoise(const Mat& x, int t, const Mat& cond, Mat* eps) {
+void DiT::AssembleExtra(const Mat& extra) {
+  const int H = hidden_;
+  for (int r = 0; r < extra.rows(); ++r) {
+    float* s = seq_.row(r);
+    const float* e = extra.row(r);
+    for (int i = 0; i < H; ++i) s[i] = e[i] + t_emb_.data()[i];
+  }
+}
+
+void DiT::PredictNoise(const Mat& x, int t, const Mat& cond, Mat* eps, const Mat* extra) {
+  const int E = extra ? extra->rows() : 0;
   TimestepEmbedding(t);
   x_embed_.Forward(x, &xe_);
-  seq_.Resize(n_cond_ + horizon_, hidden_);
-  Assemble(cond, 0);
+  seq_.Resize(E + n_cond_ + horizon_, hidden_);
+  if (E) AssembleExtra(*extra);
+  Assemble(cond, E);
   for (auto& b : blocks_) b.Forward(&seq_, nn::AttnMask::None());
   final_norm_.Forward(seq_, &seq_);
   eps->Resize(horizon_, action_dim_);
-  final_.Forward(seq_.row(n_cond_), horizon_, eps->data());
+  final_.Forward(seq_.row(E + n_cond_), horizon_, eps->data());
 }
 
-void DiT::PredictNoiseGuided(const Mat& x, int t, const Mat& cond, float scale, Mat* eps) {
-  const int T = n_cond_ + horizon_;
-  if (pair_mask_.empty()) {
-    pair_mask_.assign(static_cast<size_t>(4) * T * T, 0);
-    for (int i = 0; i < 2 * T; ++i)
-      for (int j = 0; j < 2 * T; ++j) pair_mask_[static_cast<size_t>(i) * 2 * T + j] = (i / T) == (j / T);
+void DiT::PredictNoiseGuided(const Mat& x, int t, const Mat& cond, float scale, Mat* eps, const Mat* extra) {
+  const int T = n_cond_ + horizon_, E = extra ? extra->rows() : 0, N = E + 2 * T;
+  if (mask_extra_ != E) {
+    // Rows [0, E + T): the conditional sequence; [E + T, N): the null one.
+    pair_mask_.assign(static_cast<size_t>(N) * N, 0);
+    for (int i = 0; i < N; ++i)
+      for (int j = 0; j < N; ++j) pair_mask_[static_cast<size_t>(i) * N + j] = (i < E + T) == (j < E + T);
+    mask_extra_ = E;
   }
   TimestepEmbedding(t);
   x_embed_.Forward(x, &xe_);
-  seq_.Resize(2 * T, hidden_);
-  Assemble(cond, 0);
-  Assemble(null_cond_, T);
+  seq_.Resize(N, hidden_);
+  if (E) AssembleExtra(*extra);
+  Assemble(cond, E);
+  Assemble(null_cond_, E + T);
   const nn::AttnMask mask = nn::AttnMask::Dense(pair_mask_.data());
   for (auto& b : blocks_) b.Forward(&seq_, mask);
   final_norm_.Forward(seq_, &seq_);
-  // Output rows: cond noise at [n_cond, T), null noise at [T + n_cond, 2T).
-  eps2_.Resize(2 * T, action_dim_);
+  // Output rows: cond noise at [E + n_cond, E + T), null noise at [E + T + n_cond, N).
+  eps2_.Resize(N, action_dim_);
   final_.Forward(seq_, &eps2_);
   eps->Resize(horizon_, action_dim_);
   for (int r = 0; r < horizon_; ++r)
     for (int k = 0; k < action_dim_; ++k) {
-      const float c = eps2_.at(n_cond_ + r, k), u = eps2_.at(T + n_cond_ + r, k);
+      const float c = eps2_.at(E + n_cond_ + r, k), u = eps2_.at(E + T + n_cond_ + r, k);
       eps->at(r, k) = u + scale * (c - u);
     }
 }

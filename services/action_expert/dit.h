@@ -9,6 +9,13 @@
 // z_embedder.linear, z_embedder.uncondition [N_a, C] (the learned null
 // condition for classifier-free guidance), positional_embedding
 // [N_a + horizon, H], blocks.N.*, final_layer.linear.
+// Extra conditioning tokens (Table-4 ablations, memory.consumer != weaver;
+// training/lamem_ref/ablations.py dit_forward): E rows [E x H] from
+// PolicyMemory, each + t_emb, placed BEFORE the Z_action tokens:
+//   S = [extra + t_emb ; (z_embedder.linear(Z_action) + t_emb ; x_embedder.linear(a_n)) + positional_embedding]
+// (the positional embedding covers only [Z_action; a_n]). With no extra rows
+// this is exactly the plain DiT. The null condition of classifier-free
+// guidance never has extra tokens (lamem_train/sampling.py).
 // Not thread-safe (owns scratch buffers).
 #pragma once
 
@@ -32,12 +39,15 @@ class DiT {
   void EmbedCondition(const nn::Mat& z_action, nn::Mat* cond);
   // The embedded null condition (CFG), computed at Load.
   const nn::Mat& null_condition() const { return null_cond_; }
-  // eps [horizon x action_dim] for noisy actions x at timestep t.
-  void PredictNoise(const nn::Mat& x, int t, const nn::Mat& cond, nn::Mat* eps);
-  // Classifier-free guidance in one batched pass: the conditional and the
-  // null-condition sequences are stacked (a block-diagonal attention mask
-  // keeps them apart), eps = eps_null + scale (eps_cond - eps_null).
-  void PredictNoiseGuided(const nn::Mat& x, int t, const nn::Mat& cond, float scale, nn::Mat* eps);
+  // eps [horizon x action_dim] for noisy actions x at timestep t; `extra`
+  // (null or [E x hidden], E may be 0) are extra conditioning tokens.
+  void PredictNoise(const nn::Mat& x, int t, const nn::Mat& cond, nn::Mat* eps, const nn::Mat* extra = nullptr);
+  // Classifier-free guidance in one batched pass: the conditional sequence
+  // (E + N_a + H rows) and the null-condition one (N_a + H rows, no extra
+  // tokens) are stacked, a block-diagonal attention mask keeps them apart;
+  // eps = eps_null + scale (eps_cond - eps_null).
+  void PredictNoiseGuided(const nn::Mat& x, int t, const nn::Mat& cond, float scale, nn::Mat* eps,
+                          const nn::Mat* extra = nullptr);
 
   int horizon() const { return horizon_; }
   int action_dim() const { return action_dim_; }
@@ -51,9 +61,14 @@ class DiT {
   nn::Mat pos_, null_cond_;
   // Fills rows [row0, row0 + n_cond + horizon) of seq_ for one sequence.
   void Assemble(const nn::Mat& cond, int row0);
+  // Fills rows [0, E) of seq_ with extra + t_emb.
+  void AssembleExtra(const nn::Mat& extra);
   void TimestepEmbedding(int t);
 
-  std::vector<uint8_t> pair_mask_;  // block-diagonal [2T x 2T] for the guided pass
+  // Block-diagonal [(E + 2T) x (E + 2T)] mask for the guided pass, built for
+  // mask_extra_ = E extra rows (rebuilt when E changes).
+  std::vector<uint8_t> pair_mask_;
+  int mask_extra_ = -1;
   nn::Mat freq_, t_hidden_, t_emb_, seq_, xe_, out_, eps2_;
 };
 

@@ -61,11 +61,11 @@ Status MemoryDims::Validate() const {
     if (gs > gi)
       return Bad("memory.n_short_tokens grid (" + std::to_string(gs) + ") exceeds the patch grid (" +
                  std::to_string(gi) + ")");
-    if (m.n_short_latents < 1) return Bad("memory.n_short_latents must be >= 1");
+    if (m.n_short_latents < 1 && condenses()) return Bad("memory.n_short_latents must be >= 1");
   }
   if (m.use_long) {
     if (n_action_tokens < 1) return Bad("llm.n_action_queries must be >= 1 for the long-term vault");
-    if (m.n_long_latents < 1) return Bad("memory.n_long_latents must be >= 1");
+    if (m.n_long_latents < 1 && condenses()) return Bad("memory.n_long_latents must be >= 1");
   }
   return Status::Ok();
 }
@@ -75,11 +75,9 @@ long long MemoryParameterCount(const MemoryDims& d) {
   const long long C = d.hidden, R = d.reduce_width(), S = d.se_hidden();
   const long long per_stack = d.m.blocks * nn::BlockParameterCount(MemoryBlockOptions(d)) + 2 * C;  // + final LN
   long long n = per_stack + d.m.n_query_slots * C;                                   // seeker
-  if (d.m.use_short) {
-    n += (C * R + R) + (R * S + S) + (S * R + R) + (R * C + C);                       // curator
-    n += per_stack + d.m.n_short_latents * C + C * C + C;                            // condenser.short
-  }
-  if (d.m.use_long) n += per_stack + d.m.n_long_latents * C + C * C + C;              // condenser.long
+  if (d.m.use_short) n += (C * R + R) + (R * S + S) + (S * R + R) + (R * C + C);     // curator
+  if (d.m.use_short && d.condenses()) n += per_stack + d.m.n_short_latents * C + C * C + C;  // condenser.short
+  if (d.m.use_long && d.condenses()) n += per_stack + d.m.n_long_latents * C + C * C + C;    // condenser.long
   return n;
 }
 

@@ -1,5 +1,6 @@
 #include "services/memory/memory_module.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -26,9 +27,11 @@ Status MemoryModel::Load(const MemoryDims& d, const weights::SafeTensors& st,
   m->dims_ = d;
   if (d.m.use_short) LAMEM_RETURN_IF_ERROR(m->curator_.Load(st, d));
   if (d.any()) LAMEM_RETURN_IF_ERROR(m->seeker_.Load(st, d));
-  if (d.m.use_short)
+  // raw_retrieval exports no condenser.* (build_model.py drops it).
+  if (d.m.use_short && d.condenses())
     LAMEM_RETURN_IF_ERROR(m->short_.Load(st, d, d.m.n_short_latents, "condenser.short"));
-  if (d.m.use_long) LAMEM_RETURN_IF_ERROR(m->long_.Load(st, d, d.m.n_long_latents, "condenser.long"));
+  if (d.m.use_long && d.condenses())
+    LAMEM_RETURN_IF_ERROR(m->long_.Load(st, d, d.m.n_long_latents, "condenser.long"));
   *out = std::move(m);
   return Status::Ok();
 }
@@ -94,6 +97,13 @@ Status MemoryModule::Read(int32_t step, const nn::Mat& x, const nn::Mat& instr, 
       scores->push_back(static_cast<float>(ret_.score[i]));
     }
     *size = static_cast<uint32_t>(vault.size());
+    if (!d_.condenses()) {  // raw_retrieval: Z = the retrieved values, in temporal order (eq. 7)
+      const int rows = static_cast<int>(vault.rows());
+      m->Resize(rows * static_cast<int>(unit_ptrs_.size()), d_.hidden);
+      for (size_t i = 0; i < unit_ptrs_.size(); ++i)
+        std::copy(unit_ptrs_[i], unit_ptrs_[i] + static_cast<size_t>(rows) * d_.hidden, m->row(rows * static_cast<int>(i)));
+      return;
+    }
     former.Forward(out->q_t, unit_ptrs_.data(), static_cast<int>(unit_ptrs_.size()),
                    static_cast<int>(vault.rows()), m);  // eq. 8
   };

@@ -3,8 +3,10 @@
 // ReasonerStage, ActionExpertStage), called in the pipeline's order:
 //   encode -> memory read -> weave/reason -> memory write -> DDIM.
 // With the same checkpoint, inputs and seeds it gives the same ActionChunks
-// as the distributed pipeline (tests/pipeline_test.cc checks that), and it is
-// the baseline of the pipeline-overhead benchmark.
+// as the distributed pipeline (tests/pipeline_test.cc checks that, for the
+// Table-4 memory consumers policy_side / raw_retrieval too: their memory rows
+// ride in ActionTokens.memory_short / memory_long exactly as on the wire),
+// and it is the baseline of the pipeline-overhead benchmark.
 // Vaults live in a VaultStore at `store_path` (":memory:" by default).
 // Thread-safety: none; one caller thread.
 #pragma once

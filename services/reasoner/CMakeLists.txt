@@ -9,3 +9,5 @@ add_library(lamem_reasoner_stage STATIC reasoner_stage.cc)
 target_link_libraries(lamem_reasoner_stage PUBLIC lamem_reasoner lamem_service)
 add_executable(lamem-reasoner reasoner_main.cc)
 target_link_libraries(lamem-reasoner PRIVATE lamem_reasoner_stage)
+# Table-4 ablations: S_t without memory, the memory rows forwarded to the action expert.
+lamem_add_test(reasoner_ablation_test SOURCES test/reasoner_ablation_test.cc LIBS lamem_reasoner_stage)

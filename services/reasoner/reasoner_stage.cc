@@ -1,5 +1,6 @@
 #include "services/reasoner/reasoner_stage.h"
 
+#include "common/memory_conditioning.h"
 #include "common/service/tensor_mat.h"
 #include "common/validate.h"
 
@@ -33,6 +34,10 @@ Status ReasonerStage::ValidateEncoded(const msg::EncodedObservation& e) const {
 
 Status ReasonerStage::ValidateMemory(const msg::MemoryTokens& m) const {
   LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(m.episode_id, m.step));
+  if (config_.MemoryToActionExpert()) {  // Table-4 ablations: rows for the action expert
+    LAMEM_RETURN_IF_ERROR(ValidateMemoryConditioning(config_, m.memory_short, false, "memory_short"));
+    return ValidateMemoryConditioning(config_, m.memory_long, true, "memory_long");
+  }
   TensorSpec s;
   s.dims = {config_.memory.use_short ? config_.memory.n_short_latents : 0, config_.llm.hidden};
   LAMEM_RETURN_IF_ERROR(ValidateTensor(m.memory_short, s, "memory_short"));
@@ -70,7 +75,7 @@ void ReasonerStage::TryRun(const Key& key) {
   service::TensorToMat(p.encoded->instruction_tokens, &prompt_);
   const nn::Mat* ms = nullptr;
   const nn::Mat* ml = nullptr;
-  if (uses_memory_) {
+  if (uses_memory_ && !config_.MemoryToActionExpert()) {  // eq. 9: memory woven into S_t
     if (config_.memory.use_short) {
       service::TensorToMat(p.memory->memory_short, &m_short_);
       ms = &m_short_;
@@ -85,6 +90,15 @@ void ReasonerStage::TryRun(const Key& key) {
   out.step = key.second;
   out.stamp_ns = p.encoded->stamp_ns;
   out.seed = p.encoded->seed;
+  if (config_.MemoryToActionExpert()) {
+    // Table-4 ablations: S_t holds no memory; the memory service's rows go on
+    // to the action expert unchanged (validated in OnMemory).
+    out.memory_short = std::move(p.memory->memory_short);
+    out.memory_long = std::move(p.memory->memory_long);
+  } else {
+    out.memory_short = Tensor::Zeros(DType::kF32, {0, static_cast<uint32_t>(config_.llm.hidden)});
+    out.memory_long = out.memory_short;
+  }
   pending_.erase(it);
   if (Status s = weaver_.Forward(prompt_, x_, ms, ml, &z_); !s.ok()) return fail_(key.first, key.second, s);
   out.action_tokens = service::MatToTensor(z_);
@@ -110,8 +124,9 @@ Status ReasonerStage::Warmup() {
   const int c = config_.llm.hidden;
   nn::Mat prompt(12, c), x(config_.NumPatches(), c), ms(config_.memory.n_short_latents, c),
       ml(config_.memory.n_long_latents, c);
-  return weaver_.Forward(prompt, x, config_.memory.use_short ? &ms : nullptr, config_.memory.use_long ? &ml : nullptr,
-                         &z_);
+  const bool woven = !config_.MemoryToActionExpert();
+  return weaver_.Forward(prompt, x, woven && config_.memory.use_short ? &ms : nullptr,
+                         woven && config_.memory.use_long ? &ml : nullptr, &z_);
 }
 
 void ReasonerStage::EndEpisode(int64_t episode_id) {

@@ -7,6 +7,10 @@
 // than `join_timeout` for its partner is dropped with DEADLINE_EXCEEDED
 // naming what is missing. When the checkpoint switches both vaults off, no
 // MemoryTokens are awaited. A repeated (e, t) is answered from a cache.
+// memory.consumer policy_side / raw_retrieval (Table 4): S_t is woven without
+// memory tokens and the received MemoryTokens' tensors (validated:
+// common/memory_conditioning.h) travel on in ActionTokens.memory_short /
+// memory_long to the action expert; under the weaver those are [0 x C].
 // Thread-safety: none; one worker thread.
 #pragma once
 

@@ -1,13 +1,61 @@
 #include "tests/support/pipeline_fixture.h"
 
+#include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
 #include <stdexcept>
+
+#include "common/weights/safetensors.h"
 
 namespace lamem::testing {
 
 std::string TinyCheckpoint() {
   const char* src = std::getenv("LAMEM_SOURCE_DIR");
   return std::string(src && *src ? src : ".") + "/checkpoints/tiny-untrained";
+}
+
+Status MakeAblationCheckpoint(MemoryConsumer mode, const std::string& dst_dir) {
+  namespace fs = std::filesystem;
+  const std::string src = TinyCheckpoint();
+  ModelConfig c;
+  LAMEM_RETURN_IF_ERROR(LoadConfig(src + "/config.json", &c));
+  c.memory.consumer = mode;
+  c.name += std::string("-") + MemoryConsumerName(mode);
+  std::unique_ptr<weights::SafeTensors> st;
+  LAMEM_RETURN_IF_ERROR(weights::SafeTensors::Open(src + "/model.safetensors", &st));
+  std::vector<weights::NamedTensor> ts;
+  for (const auto& n : st->Names()) {
+    if (mode == MemoryConsumer::kRawRetrieval && n.rfind("condenser.", 0) == 0) continue;
+    const auto* e = st->Find(n);
+    weights::NamedTensor t{n, e->shape, std::vector<float>(e->NumElements())};
+    LAMEM_RETURN_IF_ERROR(st->ReadF32(n, e->shape, t.values.data()));
+    ts.push_back(std::move(t));
+  }
+  const int C = c.llm.hidden, H = c.action_expert.hidden;
+  std::mt19937_64 g(static_cast<uint64_t>(mode) * 7919 + 17);
+  std::normal_distribution<float> n01(0.f, 1.f);
+  auto gauss = [&](std::vector<int64_t> shape, float scale) {
+    size_t k = 1;
+    for (int64_t d : shape) k *= static_cast<size_t>(d);
+    std::vector<float> v(k);
+    for (auto& x : v) x = scale * n01(g);
+    return v;
+  };
+  ts.push_back({"policy_memory.embed.weight", {H, C}, gauss({H, C}, 1.f / std::sqrt(static_cast<float>(C)))});
+  ts.push_back({"policy_memory.embed.bias", {H}, gauss({H}, 0.02f)});
+  ts.push_back({"policy_memory.pos", {c.PolicyMemorySlots(), H}, gauss({c.PolicyMemorySlots(), H}, 0.5f)});
+  std::error_code ec;
+  fs::create_directories(dst_dir, ec);
+  LAMEM_RETURN_IF_ERROR(weights::WriteSafeTensors(dst_dir + "/model.safetensors", ts, weights::StDType::kF16));
+  std::ofstream(dst_dir + "/config.json") << ConfigToJson(c) << "\n";
+  for (const char* f : {"tokenizer.model", "dataset_statistics.json"}) {
+    fs::remove(dst_dir + "/" + f, ec);
+    fs::create_symlink(fs::absolute(src + "/" + f), dst_dir + "/" + f, ec);
+    if (ec) return {ErrorCode::kInternal, dst_dir + "/" + f + ": " + ec.message()};
+  }
+  return Status::Ok();
 }
 
 PipelineProcesses::PipelineProcesses(uint32_t domain, std::string checkpoint, std::string dir)

@@ -93,6 +93,8 @@ msg::ActionTokens MakeSample(uint64_t seed, size_t n) {
   a.stamp_ns = static_cast<int64_t>(Mix(seed) >> 5);
   a.seed = static_cast<int64_t>(Mix(seed));
   a.action_tokens = SizedTensor(seed, n);
+  a.memory_short = MakeTensor(seed + 5, 6, 8);  // policy-side conditioning (Table-4 ablations)
+  a.memory_long = MakeTensor(seed + 6, 0, 8);   // an empty vault: [0 x C]
   return a;
 }
 

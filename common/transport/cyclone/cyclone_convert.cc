@@ -97,7 +97,9 @@ size_t SerializedSizeBound(const msg::MemoryTokens& m) {
   return kFixedBound + TensorBound(m.memory_short) + TensorBound(m.memory_long) + Seq(m.trace.short_unit_ids) +
          Seq(m.trace.short_scores) + Seq(m.trace.long_unit_ids) + Seq(m.trace.long_scores);
 }
-size_t SerializedSizeBound(const msg::ActionTokens& m) { return kFixedBound + TensorBound(m.action_tokens); }
+size_t SerializedSizeBound(const msg::ActionTokens& m) {
+  return kFixedBound + TensorBound(m.action_tokens) + TensorBound(m.memory_short) + TensorBound(m.memory_long);
+}
 size_t SerializedSizeBound(const msg::ActionChunk& m) { return kFixedBound + TensorBound(m.actions); }
 size_t SerializedSizeBound(const msg::EpisodeControl& m) { return kFixedBound + Str(m.instruction) + Str(m.task); }
 size_t SerializedSizeBound(const msg::ServiceError& m) { return kFixedBound + Str(m.stage) + Str(m.message); }
@@ -174,6 +176,8 @@ void ToWire(const msg::ActionTokens& m, lamem_wire_ActionTokens* w) {
   w->stamp_ns = m.stamp_ns;
   w->seed = m.seed;
   TensorToWire(m.action_tokens, &w->action_tokens);
+  TensorToWire(m.memory_short, &w->memory_short);
+  TensorToWire(m.memory_long, &w->memory_long);
 }
 
 void FromWire(const lamem_wire_ActionTokens& w, msg::ActionTokens* m) {
@@ -182,6 +186,8 @@ void FromWire(const lamem_wire_ActionTokens& w, msg::ActionTokens* m) {
   m->stamp_ns = w.stamp_ns;
   m->seed = w.seed;
   TensorFromWire(w.action_tokens, &m->action_tokens);
+  TensorFromWire(w.memory_short, &m->memory_short);
+  TensorFromWire(w.memory_long, &m->memory_long);
 }
 
 void ToWire(const msg::ActionChunk& m, lamem_wire_ActionChunk* w) {

@@ -97,6 +97,8 @@ void ToWire(const msg::ActionTokens& m, wire::ActionTokens* w) {
   w->stamp_ns(m.stamp_ns);
   w->seed(m.seed);
   ToWire(m.action_tokens, &w->action_tokens());
+  ToWire(m.memory_short, &w->memory_short());
+  ToWire(m.memory_long, &w->memory_long());
 }
 void FromWire(wire::ActionTokens&& w, msg::ActionTokens* m) {
   m->episode_id = w.episode_id();
@@ -104,6 +106,8 @@ void FromWire(wire::ActionTokens&& w, msg::ActionTokens* m) {
   m->stamp_ns = w.stamp_ns();
   m->seed = w.seed();
   FromWire(std::move(w.action_tokens()), &m->action_tokens);
+  FromWire(std::move(w.memory_short()), &m->memory_short);
+  FromWire(std::move(w.memory_long()), &m->memory_long);
 }
 
 void ToWire(const msg::ActionChunk& m, wire::ActionChunk* w) {

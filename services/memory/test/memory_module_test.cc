@@ -1,7 +1,9 @@
 // MemoryModule: input validation and step ordering, empty vaults, vaults
 // switched off, snapshot restore, VaultState, and no heap allocation per
 // step in steady state.
+#include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -153,6 +155,65 @@ TEST_F(MemoryModuleTest, SwitchedOffVaultGivesEmptyOutputAndLeavesTheOtherUnchan
   EXPECT_TRUE(a.short_vault().empty());
   EXPECT_TRUE(b.long_vault().empty());
   EXPECT_EQ(a.long_vault().size(), full.long_vault().size());
+}
+
+// raw_retrieval (Table 4): no condenser weights are needed; Read returns the
+// retrieved values themselves, Z_v [k N_s x C] and Z_c [k N_a x C] in the
+// trace's temporal order, k = min(K, vault size); the seeker selects exactly
+// as under the weaver.
+TEST_F(MemoryModuleTest, RawRetrievalReturnsTheRetrievedValuesWithoutACondenser) {
+  std::vector<weights::NamedTensor> kept;
+  long long numel = 0;
+  for (const auto& n : st_->Names()) {
+    if (n.rfind("condenser.", 0) == 0) continue;
+    const auto* e = st_->Find(n);
+    weights::NamedTensor t{n, e->shape, std::vector<float>(e->NumElements())};
+    ASSERT_TRUE(st_->ReadF32(n, e->shape, t.values.data()).ok());
+    numel += static_cast<long long>(t.values.size());
+    kept.push_back(std::move(t));
+  }
+  const std::string path = ::testing::TempDir() + "/no_condenser.safetensors";
+  ASSERT_TRUE(weights::WriteSafeTensors(path, kept).ok());
+  std::unique_ptr<weights::SafeTensors> st;
+  ASSERT_TRUE(weights::SafeTensors::Open(path, &st).ok());
+  MemoryDims raw = dims_;
+  raw.m.consumer = MemoryConsumer::kRawRetrieval;
+  EXPECT_EQ(MemoryParameterCount(raw), numel);
+  std::unique_ptr<MemoryModel> raw_model, full_model;
+  EXPECT_EQ(MemoryModel::Load(dims_, *st, &full_model).code(), ErrorCode::kNotFound);  // the weaver needs F_v, F_c
+  Status s = MemoryModel::Load(raw, *st, &raw_model);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  MemoryModule a(raw_model.get()), b(model_.get());
+  MemoryReadout ra, rb;
+  const int C = dims_.hidden;
+  bool saw_partial = false, saw_full = false;
+  for (int t = 0; t < xs_.rows(); ++t) {
+    ASSERT_TRUE(a.Read(t, X(t), instr_, &ra).ok());
+    ASSERT_TRUE(b.Read(t, X(t), instr_, &rb).ok());
+    EXPECT_EQ(nn::MaxAbsDiff(ra.q_t, rb.q_t), 0.0f);
+    EXPECT_TRUE(ra.trace == rb.trace) << "step " << t;
+    struct Part { const nn::Mat& z; const Vault& v; const std::vector<int32_t>& ids; int rows; };
+    for (const Part& p : {Part{ra.m_short, a.short_vault(), ra.trace.short_unit_ids, dims_.m.n_short_tokens},
+                          Part{ra.m_long, a.long_vault(), ra.trace.long_unit_ids, dims_.n_action_tokens}}) {
+      const int k = static_cast<int>(std::min<size_t>(dims_.m.top_k, p.v.size()));
+      ASSERT_EQ(static_cast<int>(p.ids.size()), k);
+      ASSERT_EQ(p.z.rows(), k * p.rows) << "step " << t;
+      ASSERT_EQ(p.z.cols(), C);
+      saw_partial |= k > 0 && k < dims_.m.top_k;
+      saw_full |= k == dims_.m.top_k;
+      for (int i = 0; i < k; ++i) {
+        const VaultUnit* u = nullptr;
+        for (size_t j = 0; j < p.v.size(); ++j)
+          if (p.v.unit(j).unit_id == p.ids[i]) u = &p.v.unit(j);
+        ASSERT_NE(u, nullptr);
+        for (int r = 0; r < p.rows * C; ++r) ASSERT_EQ(p.z.row(i * p.rows)[r], u->value[r]) << "step " << t;
+      }
+    }
+    ASSERT_TRUE(a.Write(t, X(t), H(t)).ok());
+    ASSERT_TRUE(b.Write(t, X(t), H(t)).ok());
+  }
+  EXPECT_TRUE(saw_partial && saw_full);
+  std::remove(path.c_str());
 }
 
 TEST_F(MemoryModuleTest, MissingWeightsAreReportedByName) {

@@ -1,0 +1,27 @@
+// What the memory tensors handed to the action expert must look like
+// (ActionTokens.memory_short / memory_long; for the Table-4 ablations also
+// MemoryTokens.memory_short / memory_long as the reasoner receives them),
+// per the checkpoint's memory.consumer (common/config.h, docs/MODEL.md):
+//   weaver         no rows: both tensors empty (nothing reaches the DiT)
+//   policy_side    M_short exactly [L_s x C], M_long exactly [L_l x C] (eq. 8)
+//   raw_retrieval  Z_v [k N_s x C], Z_c [k N_a x C], 0 <= k <= K (eq. 7;
+//                  k grows while a vault fills up)
+// A vault switched off (use_short / use_long false) has no rows.
+// Stateless and thread-safe.
+#pragma once
+
+#include <string>
+
+#include "common/config.h"
+#include "common/status.h"
+#include "common/tensor.h"
+
+namespace lamem {
+
+// Checks one tensor: dtype, rank 2, C columns, rows as above, payload size,
+// finite values. `field` names it in the error ("memory_short.shape[0]: ...").
+// Under the weaver (or with the vault off) an empty tensor of any shape,
+// including a default-constructed one, is accepted.
+Status ValidateMemoryConditioning(const ModelConfig& c, const Tensor& t, bool long_term, const std::string& field);
+
+}  // namespace lamem

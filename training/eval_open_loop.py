@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Open-loop action error of a trained checkpoint on demonstrations, for every
-variant including the two PyTorch-only Table-4 ablations (docs/TRAINING.md,
-"Evaluation"). This is NOT a closed-loop success rate (lamem-eval gives that
-for the four variants the C++ engine runs): the model is driven along the
+variant including the two Table-4 ablations (docs/TRAINING.md,
+"Evaluation"). This is NOT a closed-loop success rate (lamem-eval gives that,
+through the C++ engine, for all six variants): the model is driven along the
 expert's own trajectory, its vaults built from its own outputs step by step
 as at inference, and at every step the DDIM chunk (seeded, CFG as in the
 config) is compared with the expert's chunk.
@@ -43,18 +43,16 @@ from lamem_train.variants import VARIANTS  # noqa: E402
 
 def load_checkpoint(d):
     """-> (model, cfg, mode, stats, tokenizer path) from an exported directory."""
-    for name in ("config.json", "config.pytorch.json"):
-        p = os.path.join(d, name)
-        if os.path.exists(p):
-            break
-    else:
-        raise FileNotFoundError(f"{d}: no config.json or config.pytorch.json")
+    p = os.path.join(d, "config.json")
     with open(p) as f:
         raw = json.load(f)
-    variant = raw.get("training_variant", "full")
+    consumer = raw["memory"].get("consumer", "weaver")  # as the C++ loader reads it (common/config.h)
+    mode = None if consumer == "weaver" else consumer
+    variant = raw.get("training_variant", "full" if mode is None else mode)
     if variant not in VARIANTS:
         raise ValueError(f"{p}: unknown training_variant {variant!r}")
-    mode = VARIANTS[variant][2]
+    if VARIANTS[variant][2] != mode:
+        raise ValueError(f"{p}: training_variant {variant} does not match memory.consumer {consumer}")
     cfg = _ns(raw)
     cfg.raw = raw
     model = build(cfg, mode, 0)

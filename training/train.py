@@ -14,9 +14,11 @@ sittings), whichever comes first; --resume continues from <out>/state.pt
 SIGTERM stops at the next iteration boundary with the state saved.
 
 Writes <out>/state.pt (resumable), loss.csv, loss.png, run.json and
-<out>/checkpoint/ (config.json or, for the PyTorch-only ablations,
-config.pytorch.json; model.safetensors; tokenizer.model;
-dataset_statistics.json).
+<out>/checkpoint/ (config.json with memory.consumer = weaver, policy_side or
+raw_retrieval; model.safetensors; tokenizer.model; dataset_statistics.json).
+--resume of a run that already reached its budget trains nothing and
+re-exports the checkpoint with the current code (training/export_run.py does
+the same from state.pt alone, without the data).
 """
 
 import os

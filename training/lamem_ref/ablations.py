@@ -1,6 +1,6 @@
-"""The two memory-consumption ablations of the paper's Table 4, which the C++
-engine does NOT implement (they are trained here and can only be evaluated by
-a PyTorch closed-loop evaluator; docs/TRAINING.md):
+"""The two memory-consumption ablations of the paper's Table 4 (config
+memory.consumer "policy_side" / "raw_retrieval"; the C++ engine runs both:
+services/action_expert/policy_memory.h, docs/MODEL.md "Memory consumers"):
 
   * policy_side: the condensed memory tokens [M_short; M_long] (eq. 8) are not
     woven into the VLM sequence (eq. 9 sees no memory); they are given to the

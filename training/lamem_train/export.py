@@ -8,11 +8,13 @@
   tokenizer.model           copied
   dataset_statistics.json   from the training data
 
-The two Table-4 ablations (policy_side, raw_retrieval) have weights the C++
-engine does not know (policy_memory.*) and a different dataflow, so their
-directory gets config.pytorch.json instead of config.json: the C++ loader
-then refuses it with a clear "missing config.json" error instead of silently
-running it as the full model.
+Every variant gets config.json with memory.consumer set: "weaver" for the
+four Table-3 variants, "policy_side" / "raw_retrieval" for the Table-4
+ablations, whose policy_memory.* weights and dataflow (memory rows as extra
+DiT tokens, lamem_ref/ablations.py) the C++ engine runs from that field
+(docs/MODEL.md "Memory consumers"). A config.pytorch.json left in the
+directory by an older export (when the C++ engine did not run the ablations)
+is removed.
 
 half_precision_error() measures what the F16/BF16 rounding does to the
 output of the policy (parity check before committing a half checkpoint).
@@ -33,11 +35,12 @@ def export(model, cfg, mode, variant, out_dir, tokenizer, stats, dtype, note, me
     raw["name"] = f"{cfg.raw['name']}-{variant}"
     raw["note"] = note
     raw["training_variant"] = variant
-    cfg_name = "config.json" if mode is None else "config.pytorch.json"
-    stale = os.path.join(out_dir, "config.pytorch.json" if mode is None else "config.json")
+    raw["memory"] = dict(raw["memory"], consumer=mode or "weaver")
+    stale = os.path.join(out_dir, "config.pytorch.json")
     if os.path.exists(stale):
         os.remove(stale)
-    with open(os.path.join(out_dir, cfg_name), "w") as f:
+    cfg_path = os.path.join(out_dir, "config.json")
+    with open(cfg_path, "w") as f:
         json.dump(raw, f, indent=2)
     save_file(model.state_dict(), os.path.join(out_dir, "model.safetensors"), dtype=dtype,
               metadata=dict(metadata, name=raw["name"], variant=variant))
@@ -46,7 +49,7 @@ def export(model, cfg, mode, variant, out_dir, tokenizer, stats, dtype, note, me
         shutil.copy(tokenizer, tok_out)
     with open(os.path.join(out_dir, "dataset_statistics.json"), "w") as f:
         json.dump(stats, f, indent=2)
-    return os.path.join(out_dir, cfg_name)
+    return cfg_path
 
 
 def check_roundtrip(model, path):

@@ -8,8 +8,9 @@ and budget:
   policy_side    Table 4: condensed memory tokens go to the action expert, not the VLM
   raw_retrieval  Table 4: retrieved units, uncondensed, go to the action expert
 
-The first four are plain configs the C++ engine runs; the last two need
-lamem_ref/ablations.py and are PyTorch-only.
+The config of each carries memory.consumer ("weaver", or the ablation's
+name), which the C++ engine reads to run all six (docs/MODEL.md); the last
+two also need lamem_ref/ablations.py for training.
 """
 
 import copy
@@ -35,6 +36,7 @@ def apply_variant(cfg, name):
     raw = copy.deepcopy(cfg.raw)
     raw["memory"]["use_short"] = use_short
     raw["memory"]["use_long"] = use_long
+    raw["memory"]["consumer"] = mode or "weaver"
     out = _ns(raw)
     out.raw = raw
     return out, mode

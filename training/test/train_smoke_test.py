@@ -11,7 +11,9 @@
     (lamem-sim --inprocess --checkpoint <exported> --episodes 1 --steps 3);
   * resuming (1 iteration, then --resume to 2) gives bit-identical weights
     to an uninterrupted 2-iteration run;
-  * the Table-4 ablations export config.pytorch.json, which lamem-sim refuses;
+  * the Table-4 ablations export config.json with memory.consumer =
+    policy_side / raw_retrieval, which lamem-sim runs in the C++ engine;
+    export_run.py and `train.py --resume` of a finished run re-export them;
   * the open-loop evaluator loads both kinds of export, and its sampler
     equals the reference DDIM sampler exactly when there are no extra tokens.
 
@@ -163,13 +165,22 @@ class CliTest(unittest.TestCase):
             self.assertEqual(len(f.read().strip().splitlines()), 3)  # header + 2 iterations
 
     def test_cpp_engine_runs_the_exported_checkpoint(self):
+        self.run_sim(os.path.join(self.straight, "checkpoint"), "tiny-full")
+        self.assertEqual(self.config(os.path.join(self.straight, "checkpoint"))["memory"]["consumer"], "weaver")
+
+    def run_sim(self, ck, name):
         if not SIM or not os.path.exists(SIM):
             self.skipTest("no --sim lamem-sim binary given")
-        r = subprocess.run([SIM, "--inprocess", "--checkpoint", os.path.join(self.straight, "checkpoint"),
-                            "--episodes", "1", "--steps", "3"], capture_output=True, text=True, timeout=120)
+        r = subprocess.run([SIM, "--inprocess", "--checkpoint", ck, "--episodes", "1", "--steps", "3"],
+                           capture_output=True, text=True, timeout=120)
         self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
-        self.assertIn("tiny-full", r.stdout + r.stderr)
+        self.assertIn(name, r.stdout + r.stderr)
         self.assertIn("0 of 1 episodes incomplete", r.stdout + r.stderr)
+
+    @staticmethod
+    def config(ck):
+        with open(os.path.join(ck, "config.json")) as f:
+            return json.load(f)
 
     def test_resume_is_bit_identical(self):
         out = os.path.join(self.tmp.name, "resumed")
@@ -184,18 +195,44 @@ class CliTest(unittest.TestCase):
         for k, v in a["model"].items():
             self.assertTrue(torch.equal(v, b["model"][k]), k)
 
-    def test_ablation_export_is_pytorch_only(self):
+    def test_policy_side_export_runs_in_the_cpp_engine(self):
         out = os.path.join(self.tmp.name, "policy_side")
         train(out, "--steps", "1", "--variant", "policy_side", "--window", "3")
         ck = os.path.join(out, "checkpoint")
-        self.assertTrue(os.path.exists(os.path.join(ck, "config.pytorch.json")))
-        self.assertFalse(os.path.exists(os.path.join(ck, "config.json")))
-        if SIM and os.path.exists(SIM):
-            r = subprocess.run([SIM, "--inprocess", "--checkpoint", ck, "--episodes", "1", "--steps", "1"],
-                               capture_output=True, text=True, timeout=60)
-            self.assertNotEqual(r.returncode, 0)
-            self.assertIn("config.json", r.stdout + r.stderr)
+        self.assertEqual(self.config(ck)["memory"]["consumer"], "policy_side")
+        self.assertFalse(os.path.exists(os.path.join(ck, "config.pytorch.json")))
+        self.run_sim(ck, "tiny-policy_side")
         self.open_loop(ck, "policy_side")
+        # An export of the old kind (config.pytorch.json, no config.json) is rewritten by export_run.py
+        # from state.pt alone, with the same weights.
+        with open(os.path.join(ck, "model.safetensors"), "rb") as f:
+            weights = f.read()
+        os.replace(os.path.join(ck, "config.json"), os.path.join(ck, "config.pytorch.json"))
+        r = subprocess.run([sys.executable, os.path.join(TRAINING, "export_run.py"), out],
+                           capture_output=True, text=True, timeout=120)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertEqual(self.config(ck)["memory"]["consumer"], "policy_side")
+        self.assertFalse(os.path.exists(os.path.join(ck, "config.pytorch.json")))
+        with open(os.path.join(ck, "model.safetensors"), "rb") as f:
+            self.assertEqual(f.read(), weights)
+
+    def test_raw_retrieval_export_runs_in_the_cpp_engine(self):
+        out = os.path.join(self.tmp.name, "raw_retrieval")
+        args = ("--steps", "1", "--variant", "raw_retrieval", "--window", "3")
+        train(out, *args)
+        ck = os.path.join(out, "checkpoint")
+        cfg = self.config(ck)
+        self.assertEqual(cfg["memory"]["consumer"], "raw_retrieval")
+        from lamem_ref.safetensors_io import load_file
+        keys = load_file(os.path.join(ck, "model.safetensors")).keys()
+        self.assertFalse(any(k.startswith("condenser.") for k in keys))
+        self.assertIn("policy_memory.pos", keys)
+        self.run_sim(ck, "tiny-raw_retrieval")
+        # --resume of a finished run trains nothing and re-exports with the current code.
+        os.remove(os.path.join(ck, "config.json"))
+        r = train(out, *args, "--resume")
+        self.assertIn("exported", r.stderr)
+        self.assertEqual(self.config(ck)["memory"]["consumer"], "raw_retrieval")
 
     def test_open_loop_eval_of_the_cpp_export(self):
         self.open_loop(os.path.join(self.straight, "checkpoint"), "full")

@@ -6,9 +6,15 @@
 // logging to <run-dir>/<service>.log. Then runs lamem-sim, streams its
 // output, and when it finishes stops every service with SIGTERM and prints
 // the summary: latency, where logs and results are, restarts per service.
-// The exit code is the sim's (1 when the launch itself failed).
+// The exit code is the client's (1 when the launch itself failed).
+//
+// The client is lamem-sim (--client sim: the scene robot, per-step latency)
+// or lamem-eval (--client tabletop: --episodes episodes of each tabletop
+// task on held-out seeds through the launched services, success per task
+// with 95% intervals; docs/TABLETOP.md).
 //
 //   lamem-launch [--checkpoint checkpoints/tiny-untrained] [--episodes 3 --steps 20 --seed 1]
+//                [--client sim|tabletop] [--tasks pick_place,cue]
 //                [--memory-shards N] [--vendor cyclone] [--vendor-of encoder=fastdds ...]
 //                [--domain N] [--run-dir DIR] [--data-dir DIR] [--bin-dir DIR] [-- <extra lamem-sim args>]
 #include <signal.h>
@@ -115,7 +121,7 @@ std::string UntrainedNote(const std::string& checkpoint) {
 int main(int argc, char** argv) {
   CLI::App app{"lamem-launch: runs the LaMem-VLA pipeline (four services + lamem-sim) on this host"};
   std::string checkpoint = "checkpoints/tiny-untrained", run_dir, data_dir, bin_dir = ExeDir();
-  std::string vendor = "cyclone", log_level;
+  std::string vendor = "cyclone", log_level, client = "sim", tasks;
   std::vector<std::string> vendor_of, sim_args;
   int episodes = 3, steps = 20, shards = 1, domain = -1, grace_s = 10;
   launch::RestartPolicy policy;
@@ -124,6 +130,9 @@ int main(int argc, char** argv) {
   app.add_option("--episodes", episodes, "lamem-sim episodes");
   app.add_option("--steps", steps, "lamem-sim steps per episode");
   app.add_option("--seed", seed, "lamem-sim seed of the first episode");
+  app.add_option("--client", client, "what drives the pipeline: sim (lamem-sim, latency) | tabletop (lamem-eval: "
+                                     "--episodes per task, success rates)");
+  app.add_option("--tasks", tasks, "tabletop tasks (comma separated; default all)");
   app.add_option("--memory-shards", shards, "memory service processes (--shard i/N)")->check(CLI::Range(1, 8));
   app.add_option("--vendor", vendor, "DDS vendor of every process: fastdds | cyclone")->envname("LAMEM_DDS_VENDOR");
   app.add_option("--vendor-of", vendor_of, "per-process vendor, e.g. encoder=fastdds (encoder, memory, reasoner, "
@@ -159,10 +168,16 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--vendor: expected fastdds or cyclone, got '%s'\n", vendor.c_str());
     return 2;
   }
-  for (const char* exe : {"lamem-encoder", "lamem-memory", "lamem-reasoner", "lamem-action-expert", "lamem-sim"}) {
+  if (client != "sim" && client != "tabletop") {
+    std::fprintf(stderr, "--client: expected sim or tabletop, got '%s'\n", client.c_str());
+    return 2;
+  }
+  const std::string client_exe = client == "sim" ? "lamem-sim" : "lamem-eval";
+  for (const std::string exe : {"lamem-encoder", "lamem-memory", "lamem-reasoner", "lamem-action-expert",
+                                client_exe.c_str()}) {
     if (::access((bin_dir + "/" + exe).c_str(), X_OK) != 0) {
       std::fprintf(stderr, "lamem-launch: %s/%s is missing or not executable (build it, or pass --bin-dir)\n",
-                   bin_dir.c_str(), exe);
+                   bin_dir.c_str(), exe.c_str());
       return 2;
     }
   }
@@ -216,13 +231,19 @@ int main(int argc, char** argv) {
   add("reasoner", "lamem-reasoner", "reasoner", {});
   add("action-expert", "lamem-action-expert", "action-expert", {});
 
-  std::vector<std::string> sim_argv = {bin_dir + "/lamem-sim", "--episodes", std::to_string(episodes),
-                                       "--steps", std::to_string(steps), "--seed", std::to_string(seed),
-                                       "--out", run_dir + "/results.json"};
+  std::vector<std::string> sim_argv;
+  if (client == "sim") {
+    sim_argv = {bin_dir + "/lamem-sim", "--episodes", std::to_string(episodes), "--steps", std::to_string(steps),
+                "--seed", std::to_string(seed), "--out", run_dir + "/results.json"};
+  } else {
+    sim_argv = {bin_dir + "/lamem-eval", "--policies", "model", "--episodes", std::to_string(episodes),
+                "--out", run_dir + "/results.json"};
+    if (!tasks.empty()) sim_argv.insert(sim_argv.end(), {"--tasks", tasks});
+  }
   auto c = common("sim");
   sim_argv.insert(sim_argv.end(), c.begin(), c.end());
   sim_argv.insert(sim_argv.end(), sim_args.begin(), sim_args.end());
-  const std::string sim_log = run_dir + "/sim.log";
+  const std::string sim_log = run_dir + "/" + (client == "sim" ? "sim" : "eval") + ".log";
 
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
@@ -268,11 +289,19 @@ int main(int argc, char** argv) {
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   // Summary, and the same facts as JSON for tools.
+  // lamem-sim ends with a "model ..." latency line; lamem-eval with a table
+  // whose header starts with "task".
   std::string summary;
   {
     std::ifstream f(sim_log);
+    bool table = false;
     for (std::string l; std::getline(f, l);) {
-      if (l.rfind("model ", 0) == 0) summary = l;
+      if (client == "sim" && l.rfind("model ", 0) == 0) summary = l;
+      if (client == "tabletop") {
+        if (l.rfind("task ", 0) == 0) table = true;
+        if (l.rfind("results:", 0) == 0) table = false;
+        if (table) summary += (summary.empty() ? "" : "\n            ") + l;
+      }
     }
   }
   nlohmann::json report = {{"run_dir", run_dir}, {"domain", domain}, {"checkpoint", checkpoint},
@@ -281,11 +310,12 @@ int main(int argc, char** argv) {
                            {"failure", failure}, {"services", nlohmann::json::array()}};
   std::printf("\n== lamem-launch summary (%.1f s) ==\n", wall_s);
   if (!untrained.empty()) std::printf("checkpoint: %s (UNTRAINED: actions are meaningless)\n", checkpoint.c_str());
-  std::printf("sim:        %s\n", summary.empty() ? "(no summary line; see sim.log)" : summary.c_str());
+  std::printf("%-11s %s\n", (client + ":").c_str(),
+              summary.empty() ? ("(no summary; see " + sim_log + ")").c_str() : summary.c_str());
   std::printf("results:    %s/results.json\n", run_dir.c_str());
   std::printf("logs:       %s/{", run_dir.c_str());
   for (const auto& s : specs) std::printf("%s,", s.name.c_str());
-  std::printf("sim}.log\n");
+  std::printf("%s}.log\n", client == "sim" ? "sim" : "eval");
   std::printf("restarts:  ");
   for (const auto& r : sup.Reports()) {
     std::printf(" %s %d", r.name.c_str(), r.restarts);
@@ -301,6 +331,6 @@ int main(int argc, char** argv) {
     std::printf("FAILED: %s\n", failure.c_str());
     return g_stop ? 130 : 1;
   }
-  std::printf("sim exit status %d\n", sim_status);
+  std::printf("%s exit status %d\n", client_exe.c_str(), sim_status);
   return sim_status;
 }

@@ -56,6 +56,27 @@ TEST(Launch, RunsTheSimAndStopsEveryServiceCleanly) {
   }
 }
 
+// --client tabletop: lamem-eval drives the launched services through one
+// episode of one task and the summary reports that task's success rate.
+TEST(Launch, TabletopClientReportsTaskSuccess) {
+  const std::string dir = MakeTempDir("lamem-launch");
+  std::vector<std::string> args = {"lamem-launch", "--checkpoint", Checkpoint(), "--client", "tabletop",
+                                   "--episodes", "1", "--tasks", "hidden", "--domain",
+                                   std::to_string(testing::ClaimTestDomain()), "--run-dir", dir + "/run"};
+  ChildProcess launch(args, dir + "/launch.out");
+  ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
+  const std::string out = launch.ReadLog();
+  EXPECT_TRUE(std::regex_search(out, std::regex("tabletop: +task +memory +model"))) << out;
+  EXPECT_TRUE(std::regex_search(out, std::regex("hidden +yes +[01]/1 "))) << out;
+  auto results = ReadJson(dir + "/run/results.json");
+  const auto& hidden = results["policies"]["model"]["tasks"]["hidden"];
+  EXPECT_EQ(hidden["episodes"], 1);
+  ASSERT_EQ(hidden["episodes_detail"].size(), 1u);
+  EXPECT_EQ(hidden["episodes_detail"][0]["errors"], 0);
+  EXPECT_GT(hidden["episodes_detail"][0]["env_steps"], 0);
+  EXPECT_EQ(ReadJson(dir + "/run/launch.json")["sim_exit_status"], 0);
+}
+
 TEST(Launch, RestartsAServiceKilledWithSigkill) {
   const std::string dir = MakeTempDir("lamem-launch");
   ChildProcess launch(LaunchArgs(dir + "/run", 4), dir + "/launch.out");

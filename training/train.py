@@ -42,6 +42,7 @@ from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
 from lamem_train import curves, data, export  # noqa: E402
+from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
 from lamem_train.unroll import Trainer  # noqa: E402
@@ -50,7 +51,7 @@ from lamem_train.variants import VARIANTS, apply_variant  # noqa: E402
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
-         "weight_decay", "clip", "schedule_steps")
+         "weight_decay", "clip", "schedule_steps", "aux_weight")
 
 
 def parse_args(argv=None):
@@ -75,6 +76,9 @@ def parse_args(argv=None):
     ap.add_argument("--schedule-steps", type=int, default=0,
                     help="cosine decay to 10%% over this many iterations (default: --steps; 0 = constant)")
     ap.add_argument("--weight-decay", type=float, default=0.01)
+    ap.add_argument("--aux-weight", type=float, default=0.0,
+                    help="weight of the training-only action readout from Z_action (lamem_train/action_readout.py; "
+                         "0 = off, the paper's loss only)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -125,8 +129,9 @@ def choose_stats(args, episodes):
 
 def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args):
     tmp = path + ".tmp"
-    torch.save(dict(model=model.state_dict(), opt=opt.state_dict(), trainer=trainer.state(), iteration=it,
-                    elapsed_s=elapsed, rows=rows, stats=stats, args=vars(args)), tmp)
+    readout = trainer.readout.state_dict() if trainer.readout is not None else None
+    torch.save(dict(model=model.state_dict(), readout=readout, opt=opt.state_dict(), trainer=trainer.state(),
+                    iteration=it, elapsed_s=elapsed, rows=rows, stats=stats, args=vars(args)), tmp)
     os.replace(tmp, path)
 
 
@@ -144,8 +149,9 @@ def main(argv=None):
         except Exception as e:  # a truncated or foreign file
             sys.exit(f"train.py: --resume: cannot read {state_path}: {e}")
         for k in FIXED:
-            if state["args"][k] != getattr(args, k):
-                sys.exit(f"train.py: --resume: {k} was {state['args'][k]!r}, now {getattr(args, k)!r}")
+            was = state["args"].get(k, 0.0 if k == "aux_weight" else None)  # older states: no readout
+            if was != getattr(args, k):
+                sys.exit(f"train.py: --resume: {k} was {was!r}, now {getattr(args, k)!r}")
     elif os.path.exists(state_path):
         sys.exit(f"train.py: {state_path} exists: pass --resume or use a new --out")
 
@@ -161,12 +167,16 @@ def main(argv=None):
     targets = [norm(e.chunks) for e in episodes]
     model = build(cfg, mode, args.seed)
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
+    readout = ActionReadout(cfg) if args.aux_weight > 0 else None
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
-                      args.repeats, args.p_uncond, args.seed)
-    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
+                      args.repeats, args.p_uncond, args.seed, readout, args.aux_weight)
+    params = list(model.parameters()) + (list(readout.parameters()) if readout else [])
+    opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows = 0, 0.0, []
     if state:
         model.load_state_dict(state["model"])
+        if readout is not None:
+            readout.load_state_dict(state["readout"])
         opt.load_state_dict(state["opt"])
         trainer.load(state["trainer"])
         it, elapsed0, rows = state["iteration"], state["elapsed_s"], state["rows"]
@@ -195,7 +205,7 @@ def main(argv=None):
         loss, n = trainer.iteration(it)
         if not math.isfinite(loss):
             sys.exit(f"train.py: loss is {loss} at iteration {it}")
-        torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
+        torch.nn.utils.clip_grad_norm_(params, args.clip)
         opt.step()
         it += 1
         elapsed = elapsed0 + time.time() - t_start

@@ -78,8 +78,10 @@ class Stream:
 class Trainer:
     """Holds what an iteration needs; train.py owns the loop around it."""
 
-    def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed):
+    def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
+                 readout=None, aux_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
+        self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
         self.order = EpisodeOrder(len(episodes), seed)
@@ -94,8 +96,12 @@ class Trainer:
         while len(losses) < self.window and s.t < len(ep):
             z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
                                         self.prompts[s.episode])
-            losses.append(diffusion_loss(self.model.action_expert, self.abar, self.targets[s.episode][s.t], z,
-                                         extra, gen, self.repeats, self.p_uncond))
+            a0 = self.targets[s.episode][s.t]
+            loss_t = diffusion_loss(self.model.action_expert, self.abar, a0, z, extra, gen, self.repeats,
+                                    self.p_uncond)
+            if self.readout is not None and self.aux_weight > 0:
+                loss_t = loss_t + self.aux_weight * self.readout.loss(z, a0)
+            losses.append(loss_t)
             s.t += 1
         return torch.stack(losses).mean(), len(losses)
 

@@ -52,21 +52,23 @@ from lamem_train import data  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from lamem_train.sampling import sample_chunk  # noqa: E402
+from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.unroll import Trainer  # noqa: E402
 from lamem_train.variants import apply_variant  # noqa: E402
 
 TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 
-def make_trainer(variant, window, n_episodes=1):
+def make_trainer(variant, window, n_episodes=1, aux_weight=0.0):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
     eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
     tok = PromptTokenizer(TOKENIZER, cfg.llm.max_instruction_tokens)
     model = build(cfg, mode, 0)
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
+    readout = ActionReadout(cfg) if aux_weight > 0 else None
     tr = Trainer(model, cfg, mode, eps, [tok.encode(e.instruction) for e in eps], [norm(e.chunks) for e in eps],
-                 abar, window, 1, 2, 0.0, 0)
+                 abar, window, 1, 2, 0.0, 0, readout, aux_weight)
     return model, tr
 
 
@@ -86,6 +88,18 @@ class GradientTest(unittest.TestCase):
         for prefix in ("seeker.", "condenser.short.", "condenser.long.", "weaver.b_s", "weaver.b_l"):
             self.assertTrue(any(v is not None and float(v.abs().sum()) > 0 for v in grads(model, prefix).values()),
                             prefix)
+
+    def test_action_readout_adds_a_direct_gradient_and_is_not_part_of_the_model(self):
+        # Zero-initialised head: the first step's loss equals the diffusion
+        # loss plus aux_weight * |a_0|^2, and the head itself gets gradient.
+        model0, tr0 = make_trainer("no_memory", window=2)
+        model1, tr1 = make_trainer("no_memory", window=2, aux_weight=1.0)
+        l0, _ = tr0.iteration(0)
+        l1, _ = tr1.iteration(0)
+        a0 = torch.stack([tr1.targets[0][t] for t in range(2)])
+        self.assertAlmostEqual(l1 - l0, float((a0 ** 2).mean(dim=(1, 2)).mean()), places=5)
+        self.assertGreater(float(tr1.readout.linear.weight.grad.abs().sum()), 0.0)
+        self.assertFalse(any(n.startswith("readout") for n in model1.state_dict()))
 
     def test_curator_gets_nothing_when_every_step_is_detached(self):
         model, tr = make_trainer("full", window=1)

@@ -13,7 +13,7 @@
 // task on held-out seeds through the launched services, success per task
 // with 95% intervals; docs/TABLETOP.md).
 //
-//   lamem-launch [--checkpoint checkpoints/tiny-untrained] [--episodes 3 --steps 20 --seed 1]
+//   lamem-launch [--checkpoint checkpoints/tiny-tabletop] [--episodes 3 --steps 20 --seed 1]
 //                [--client sim|tabletop] [--tasks pick_place,cue]
 //                [--memory-shards N] [--vendor cyclone] [--vendor-of encoder=fastdds ...]
 //                [--domain N] [--run-dir DIR] [--data-dir DIR] [--bin-dir DIR] [-- <extra lamem-sim args>]
@@ -104,13 +104,11 @@ std::streamoff Pump(const std::string& path, std::streamoff from) {
   return from + static_cast<std::streamoff>(chunk.size());
 }
 
-// The checkpoint's config.json "note" when it marks the weights as untrained.
-std::string UntrainedNote(const std::string& checkpoint) {
+// The checkpoint's config.json "note" (what it is, how it was trained), or "".
+std::string CheckpointNote(const std::string& checkpoint) {
   try {
     std::ifstream f(checkpoint + "/config.json");
-    auto j = nlohmann::json::parse(f);
-    std::string note = j.value("note", "");
-    if (note.find("UNTRAINED") != std::string::npos) return note;
+    return nlohmann::json::parse(f).value("note", "");
   } catch (const std::exception&) {
   }
   return "";
@@ -120,7 +118,7 @@ std::string UntrainedNote(const std::string& checkpoint) {
 
 int main(int argc, char** argv) {
   CLI::App app{"lamem-launch: runs the LaMem-VLA pipeline (four services + lamem-sim) on this host"};
-  std::string checkpoint = "checkpoints/tiny-untrained", run_dir, data_dir, bin_dir = ExeDir();
+  std::string checkpoint = "checkpoints/tiny-tabletop", run_dir, data_dir, bin_dir = ExeDir();
   std::string vendor = "cyclone", log_level, client = "sim", tasks;
   std::vector<std::string> vendor_of, sim_args;
   int episodes = 3, steps = 20, shards = 1, domain = -1, grace_s = 10;
@@ -251,7 +249,9 @@ int main(int argc, char** argv) {
   ::sigaction(SIGTERM, &sa, nullptr);
 
   Say("run dir " + run_dir + ", DDS domain " + std::to_string(domain) + ", checkpoint " + checkpoint);
-  const std::string untrained = UntrainedNote(checkpoint);
+  const std::string note = CheckpointNote(checkpoint);
+  const std::string untrained = note.find("UNTRAINED") != std::string::npos ? note : "";
+  if (!note.empty()) Say("checkpoint note: " + note);
   if (!untrained.empty()) {
     Say("WARNING: the checkpoint's config.json marks it UNTRAINED: the pipeline runs, but its actions are meaningless");
   }

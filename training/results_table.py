@@ -32,6 +32,9 @@ PAPER_NAMES = {
 }
 
 
+TASK_ORDER = ["pick_place", "stack", "restore", "sequence", "hidden", "count", "cue"]
+
+
 def wilson(k, n, z=1.959964):
     if n == 0:
         return (0.0, 1.0)
@@ -66,9 +69,10 @@ def main(argv):
             sys.exit(f"expected LABEL=PATH, got {spec!r}")
         rows.append((label, load(label, path, a.policy)))
     ref = rows[0][1]
-    tasks = list(ref["tasks"])
+    # docs/TABLETOP.md's order (control tasks first); JSON objects come sorted by name.
+    tasks = sorted(ref["tasks"], key=lambda t: (TASK_ORDER.index(t) if t in TASK_ORDER else len(TASK_ORDER), t))
     for label, r in rows[1:]:
-        if list(r["tasks"]) != tasks or r["seeds"] != ref["seeds"] or r["execution"] != ref["execution"]:
+        if sorted(r["tasks"]) != sorted(tasks) or r["seeds"] != ref["seeds"] or r["execution"] != ref["execution"]:
             sys.exit(f"{label}: tasks, seeds or execution differ from {rows[0][0]}: not a paired comparison")
     memory = [t for t in tasks if ref["tasks"][t]["memory_task"]]
     control = [t for t in tasks if not ref["tasks"][t]["memory_task"]]

@@ -23,6 +23,12 @@ std::string Checkpoint() {
   return std::string(src && *src ? src : ".") + "/checkpoints/tiny-untrained";
 }
 
+// The README main command's checkpoint (scripts/run.sh): the trained default.
+std::string DefaultCheckpoint() {
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  return std::string(src && *src ? src : ".") + "/checkpoints/tiny-tabletop";
+}
+
 std::vector<std::string> LaunchArgs(const std::string& run_dir, int steps) {
   return {"lamem-launch", "--checkpoint", Checkpoint(), "--episodes", "1", "--steps", std::to_string(steps),
           "--domain", std::to_string(testing::ClaimTestDomain()), "--run-dir", run_dir};
@@ -56,17 +62,19 @@ TEST(Launch, RunsTheSimAndStopsEveryServiceCleanly) {
   }
 }
 
-// --client tabletop: lamem-eval drives the launched services through one
-// episode of one task and the summary reports that task's success rate.
+// --client tabletop on the default checkpoint (what scripts/run.sh runs):
+// lamem-eval drives the launched services through one episode of one task
+// and the summary reports that task's success rate and the checkpoint note.
 TEST(Launch, TabletopClientReportsTaskSuccess) {
   const std::string dir = MakeTempDir("lamem-launch");
-  std::vector<std::string> args = {"lamem-launch", "--checkpoint", Checkpoint(), "--client", "tabletop",
+  std::vector<std::string> args = {"lamem-launch", "--checkpoint", DefaultCheckpoint(), "--client", "tabletop",
                                    "--episodes", "1", "--tasks", "hidden", "--domain",
                                    std::to_string(testing::ClaimTestDomain()), "--run-dir", dir + "/run"};
   ChildProcess launch(args, dir + "/launch.out");
   ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
   const std::string out = launch.ReadLog();
   EXPECT_TRUE(std::regex_search(out, std::regex("tabletop: +task +memory +model"))) << out;
+  EXPECT_NE(out.find("checkpoint note: TRAINED variant full"), std::string::npos) << out;
   EXPECT_TRUE(std::regex_search(out, std::regex("hidden +yes +[01]/1 "))) << out;
   auto results = ReadJson(dir + "/run/results.json");
   const auto& hidden = results["policies"]["model"]["tasks"]["hidden"];

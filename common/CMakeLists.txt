@@ -4,6 +4,7 @@ add_library(lamem_common STATIC
   messages.cc
   log.cc
   status.cc
+  domain_lock.cc
   validate.cc
   subprocess.cc
 )

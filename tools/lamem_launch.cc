@@ -36,7 +36,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/subprocess.h"
-#include "tools/launch/domain_lock.h"
+#include "common/domain_lock.h"
 #include "tools/launch/supervisor.h"
 
 namespace {
@@ -193,7 +193,7 @@ int main(int argc, char** argv) {
   }
   if (domain < 0) {
     std::string error;
-    domain = launch::ClaimFreeDomain("/tmp/lamem-domains", 1, 99, &error);
+    domain = ClaimFreeDomain("/tmp/lamem-domains", 1, 99, &error);
     if (domain < 0) {
       std::fprintf(stderr, "lamem-launch: %s\n", error.c_str());
       return 2;

@@ -29,6 +29,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/domain_lock.h"
 #include "common/log.h"
 #include "common/service/cli.h"
 #include "common/subprocess.h"
@@ -109,7 +110,18 @@ int main(int argc, char** argv) {
   if (run_dir.empty()) run_dir = MakeTempDir("lamem-eval");
   std::filesystem::create_directories(run_dir);
   if (!sheets.empty()) std::filesystem::create_directories(sheets);
-  if (launch && flags.domain == 0) flags.domain = 150 + static_cast<uint32_t>(::getpid() % 80);
+  // --launch without --domain: claim a free id in 1-99 with lamem-launch's
+  // flock (common/domain_lock.h), so evaluations, launches and the tests'
+  // ids (100-230) never share a domain.
+  if (launch && flags.domain == 0) {
+    std::string error;
+    const int d = ClaimFreeDomain("/tmp/lamem-domains", 1, 99, &error);
+    if (d < 0) {
+      std::fprintf(stderr, "lamem-eval: %s\n", error.c_str());
+      return 2;
+    }
+    flags.domain = static_cast<uint32_t>(d);
+  }
 
   robot::RobotClientConfig cfg;
   cfg.image_size = image_size;

@@ -1,4 +1,4 @@
-#include "tools/launch/domain_lock.h"
+#include "common/domain_lock.h"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -8,7 +8,7 @@
 #include <cerrno>
 #include <cstring>
 
-namespace lamem::launch {
+namespace lamem {
 
 int ClaimFreeDomain(const std::string& dir, uint32_t first, uint32_t last, std::string* error) {
   if (::mkdir(dir.c_str(), 0777) != 0 && errno != EEXIST) {
@@ -28,4 +28,4 @@ int ClaimFreeDomain(const std::string& dir, uint32_t first, uint32_t last, std::
   return -1;
 }
 
-}  // namespace lamem::launch
+}  // namespace lamem

@@ -1,4 +1,4 @@
-// ClaimFreeDomain(): picks a DDS domain id no other lamem-launch on this host
+// ClaimFreeDomain(): picks a DDS domain id no other lamem-launch or lamem-eval on this host
 // holds, so two launches (or a launch and a test run) never cross-talk.
 //
 // It takes an exclusive flock on <dir>/<id> for the first free id in
@@ -11,10 +11,10 @@
 #include <cstdint>
 #include <string>
 
-namespace lamem::launch {
+namespace lamem {
 
 // Returns the claimed id, or -1 (with *error set) when every id is taken or
 // the lock directory cannot be used.
 int ClaimFreeDomain(const std::string& dir, uint32_t first, uint32_t last, std::string* error);
 
-}  // namespace lamem::launch
+}  // namespace lamem

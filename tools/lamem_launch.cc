@@ -3,7 +3,7 @@
 // Starts lamem-encoder, N lamem-memory shards, lamem-reasoner and
 // lamem-action-expert as supervised child processes (restarted with backoff
 // when they die, see launch/supervisor.h), all on one DDS domain, each
-// logging to <run-dir>/<service>.log. Then runs lamem-sim, streams its
+// logging to <run-dir>/<service>.log. Then runs the client, streams its
 // output, and when it finishes stops every service with SIGTERM and prints
 // the summary: latency, where logs and results are, restarts per service.
 // The exit code is the client's (1 when the launch itself failed).
@@ -117,7 +117,7 @@ std::string CheckpointNote(const std::string& checkpoint) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"lamem-launch: runs the LaMem-VLA pipeline (four services + lamem-sim) on this host"};
+  CLI::App app{"lamem-launch: runs the LaMem-VLA pipeline (four services + lamem-sim or lamem-eval) on this host"};
   std::string checkpoint = "checkpoints/tiny-tabletop", run_dir, data_dir, bin_dir = ExeDir();
   std::string vendor = "cyclone", log_level, client = "sim", tasks;
   std::vector<std::string> vendor_of, sim_args;

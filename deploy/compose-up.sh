@@ -58,7 +58,7 @@ fi
 CTX=$ROOT/var/deploy/context
 rm -rf "$CTX" && mkdir -p "$CTX/bin" "$CTX/lib" "$CTX/checkpoints"
 cp "$BIN"/lamem-* "$BIN"/liblamem_spm.so "$CTX/bin/"
-cp -r checkpoints/tiny-untrained "$CTX/checkpoints/"
+cp -r checkpoints/tiny-tabletop "$CTX/checkpoints/"
 if timeout 90 podman run --rm "$BASE" apt-get update -qq >/dev/null 2>&1; then
   say "the build container reaches the Debian mirror: runtime libraries come from packages"
 else
@@ -121,7 +121,7 @@ grep -qE ' 0 of [0-9]+ episodes incomplete' "$OUTDIR/sim.log" || { say "incomple
 [ -s "$OUTDIR/results.json" ] || { say "no results.json"; ok=0; }
 [ $clean = 1 ] || { say "a service did not exit cleanly on SIGTERM"; ok=0; }
 say "logs and results.json: $OUTDIR"
-say "NOTE: the image's checkpoint is tiny-untrained (UNTRAINED): the actions are meaningless"
+say "NOTE: the image's checkpoint is tiny-tabletop: trained, but not yet a working policy (docs/RESULTS.md)"
 if [ $ok = 1 ]; then
   say "PASSED in $((SECONDS - START)) s"
   exit 0

@@ -8,15 +8,15 @@
 # loopback-only discovery would see nothing outside each container. See
 # docs/OPERATIONS.md for why this is used rather than network_mode: host.
 #
-# The checkpoint inside the image is tiny-untrained: UNTRAINED, its actions
-# are meaningless until a trained checkpoint ships.
+# The checkpoint inside the image is the default, tiny-tabletop: trained, but
+# not yet a working policy (0 % task success, docs/RESULTS.md).
 x-lamem: &lamem
   image: localhost/lamem:latest
   environment:
     LAMEM_DDS_VENDOR: "${LAMEM_DDS_VENDOR:-cyclone}"
     LAMEM_DDS_DOMAIN: "${LAMEM_DDS_DOMAIN:-0}"
     LAMEM_DDS_NETWORK: any
-    LAMEM_CHECKPOINT: /opt/lamem/checkpoints/tiny-untrained
+    LAMEM_CHECKPOINT: /opt/lamem/checkpoints/tiny-tabletop
     LAMEM_LOG_LEVEL: "${LAMEM_LOG_LEVEL:-info}"
     OMP_WAIT_POLICY: passive
   restart: unless-stopped

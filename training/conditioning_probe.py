@@ -37,8 +37,7 @@ import torch  # noqa: E402
 import eval_open_loop  # noqa: E402
 from lamem_ref.ablations import dit_forward  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
-from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import data, policy_step  # noqa: E402
+from lamem_train import policy_step  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 
 
@@ -83,15 +82,9 @@ def main():
     ap.add_argument("--out", default="")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    try:
-        model, cfg, mode, variant, stats, tok_path = eval_open_loop.load_checkpoint(args.checkpoint)
-        episodes = data.load_episodes(args.data, cfg.image_size)
-        tok = PromptTokenizer(tok_path, cfg.llm.max_instruction_tokens)
-    except (OSError, ValueError, KeyError, RuntimeError) as e:
-        sys.exit(f"conditioning_probe.py: {type(e).__name__}: {e}")
-    if args.episodes:
-        episodes = episodes[:args.episodes]
-    r = probe(model, cfg, mode, episodes, data.Normalizer(stats), tok, args.draws)
+    model, cfg, mode, variant, norm, tok, episodes = eval_open_loop.load_inputs(args.checkpoint, args.data,
+                                                                                args.episodes, "conditioning_probe.py")
+    r = probe(model, cfg, mode, episodes, norm, tok, args.draws)
     print(f"{variant} ({args.checkpoint}) on {args.data}: {r['steps']} steps x {args.draws} draws")
     print(f"  Z_action std over steps {r['z_std_over_steps']:.4f} (mean |Z| {r['z_mean_abs']:.4f})")
     print(f"  eps-MSE with the true condition {r['loss_true']:.4f}, a shuffled one {r['loss_shuffled']:.4f}, "

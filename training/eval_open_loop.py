@@ -66,6 +66,20 @@ def load_checkpoint(d):
         os.path.join(d, "tokenizer.model")
 
 
+def load_inputs(checkpoint, data_path, n_episodes, tool):
+    """-> (model, cfg, mode, variant, Normalizer, tokenizer, episodes) for an
+    evaluation tool; exits with a one-line error naming `tool` on bad input."""
+    try:
+        model, cfg, mode, variant, stats, tok_path = load_checkpoint(checkpoint)
+        episodes = data.load_episodes(data_path, cfg.image_size)
+        tok = PromptTokenizer(tok_path, cfg.llm.max_instruction_tokens)
+    except (OSError, ValueError, KeyError, RuntimeError) as e:
+        sys.exit(f"{tool}: {type(e).__name__}: {e}")
+    if n_episodes:
+        episodes = episodes[:n_episodes]
+    return model, cfg, mode, variant, data.Normalizer(stats), tok, episodes
+
+
 @torch.no_grad()
 def evaluate(model, cfg, mode, episodes, norm, tok, seed=1):
     per_task = {}
@@ -105,15 +119,9 @@ def main():
     ap.add_argument("--out", default="")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    try:
-        model, cfg, mode, variant, stats, tok_path = load_checkpoint(args.checkpoint)
-        episodes = data.load_episodes(args.data, cfg.image_size)
-        tok = PromptTokenizer(tok_path, cfg.llm.max_instruction_tokens)
-    except (OSError, ValueError, KeyError, RuntimeError) as e:
-        sys.exit(f"eval_open_loop.py: {type(e).__name__}: {e}")
-    if args.episodes:
-        episodes = episodes[:args.episodes]
-    res = evaluate(model, cfg, mode, episodes, data.Normalizer(stats), tok, args.seed)
+    model, cfg, mode, variant, norm, tok, episodes = load_inputs(args.checkpoint, args.data, args.episodes,
+                                                                 "eval_open_loop.py")
+    res = evaluate(model, cfg, mode, episodes, norm, tok, args.seed)
     print(f"{variant} ({args.checkpoint}) on {args.data}: {len(episodes)} episodes")
     print(f"{'task':<12} {'steps':>6} {'chunk MSE':>10} {'a_t MSE':>10} {'gripper':>8}")
     for name, r in res.items():

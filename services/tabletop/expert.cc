@@ -63,6 +63,13 @@ Move ForGoal(const World& w, const Goal& goal) {
 
 }  // namespace
 
+Waypoint Expert::Target(const TabletopEnv& env) {
+  const Gripper& g = env.world().gripper;
+  if (env.in_intro()) return {g.x, g.y, g.z, g.open};
+  const Move m = ForGoal(env.world(), env.task().NextGoal(env.world()));
+  return {m.x, m.y, m.z, m.open};
+}
+
 robot::Action Expert::Act(const TabletopEnv& env) const {
   robot::Action a{};
   const World& w = env.world();

@@ -23,6 +23,13 @@ struct ExpertOptions {
   uint64_t seed = 0;
 };
 
+// Where the expert is heading now: the waypoint of Task::NextGoal (after
+// the rise-travel-descend rule) and the gripper command it will give.
+struct Waypoint {
+  float x = 0, y = 0, z = 0;
+  bool open = true;
+};
+
 class Expert {
  public:
   explicit Expert(ExpertOptions options = {}) : o_(options) {}
@@ -32,6 +39,8 @@ class Expert {
   // chunk[k] is what the expert would do k steps from now if every earlier
   // action ran. Steps past the end of the episode repeat a resting action.
   std::vector<robot::Action> Plan(const TabletopEnv& env, int horizon) const;
+  // The waypoint Act moves towards (the fingertip itself while in the intro).
+  static Waypoint Target(const TabletopEnv& env);
 
  private:
   ExpertOptions o_;

@@ -23,6 +23,9 @@ DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size,
     DemoStep s;
     s.rgb = env.Render(image_size);
     s.in_intro = env.in_intro();
+    const Gripper& g = env.world().gripper;
+    const Waypoint w = Expert::Target(env);
+    s.state = {g.x, g.y, g.z, g.open ? 1.f : 0.f, g.held >= 0 ? 1.f : 0.f, w.x, w.y, w.z, w.open ? 1.f : 0.f};
     s.action = expert.Act(env);
     env.Apply(s.action.data());
     e.steps.push_back(std::move(s));
@@ -90,6 +93,7 @@ Status DemoWriter::Write(const DemoEpisode& e) {
     ps->set_is_first(t == 0);
     ps->set_is_last(t + 1 == e.steps.size());
     ps->set_in_intro(s.in_intro);
+    for (float v : s.state) ps->add_state(v);
   }
   std::string bytes;
   if (!p.SerializeToString(&bytes)) return {ErrorCode::kInternal, "serialize failed"};
@@ -149,6 +153,11 @@ Status ReadDemos(const std::string& path, std::vector<DemoEpisode>* out) {
       s.chunk.resize(static_cast<size_t>(p.horizon()));
       for (int k = 0; k < p.horizon(); ++k) for (int i = 0; i < 7; ++i) s.chunk[k][i] = ps.chunk(7 * k + i);
       s.in_intro = ps.in_intro();
+      if (ps.state_size() != 0 && ps.state_size() != kStateDim) {
+        return {ErrorCode::kCorruptData, path + ": record " + std::to_string(record) + ": state has " +
+                                             std::to_string(ps.state_size()) + " values, not " + std::to_string(kStateDim)};
+      }
+      s.state.assign(ps.state().begin(), ps.state().end());
       e.steps.push_back(std::move(s));
     }
     out->push_back(std::move(e));

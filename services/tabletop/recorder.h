@@ -19,8 +19,12 @@ namespace lamem::tabletop {
 
 inline constexpr char kDemoMagic[9] = "LMDEMO1\n";
 
+// Step.state (demo.proto): fingertip xyz, open, held, waypoint xyz, waypoint open.
+inline constexpr int kStateDim = 9;
+
 struct DemoStep {
   cv::Mat rgb;  // RGB8
+  std::vector<float> state;  // kStateDim values, or empty (files recorded before the field)
   robot::Action action{};
   std::vector<robot::Action> chunk;  // horizon rows
   bool in_intro = false;

@@ -4,6 +4,7 @@
 // format with q01 <= q99 and the gripper unmasked.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -49,11 +50,40 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
       for (size_t t = 0; t < n; ++t) {
         EXPECT_EQ(back[i].steps[t].action, eps[i].steps[t].action);
         EXPECT_EQ(cv::norm(back[i].steps[t].rgb, eps[i].steps[t].rgb, cv::NORM_INF), 0) << "lossless images";
+        EXPECT_EQ(back[i].steps[t].state, eps[i].steps[t].state);
         for (size_t k = 0; k < 16; ++k) {
           if (t + k < n) EXPECT_EQ(back[i].steps[t].chunk[k], eps[i].steps[t + k].action);
         }
       }
     }
+  }
+  // The recorded true state is the state behind the observation: the next
+  // step's fingertip is this one's plus the executed (clamped) move, its
+  // gripper follows the command, and outside the intro the action is the
+  // move towards the recorded waypoint (clamped to 3 cm) plus noise.
+  {
+    int checked = 0;
+    for (const auto& e : eps) {
+      for (size_t t = 0; t + 1 < e.steps.size(); ++t) {
+        const auto& s = e.steps[t].state;
+        const auto& next = e.steps[t + 1].state;
+        ASSERT_EQ(s.size(), static_cast<size_t>(kStateDim));
+        if (e.steps[t].in_intro) {
+          EXPECT_EQ(next[0], s[0]);
+          continue;
+        }
+        EXPECT_EQ(next[3], e.steps[t].action[6] > 0.5f ? 1.f : 0.f) << e.task << " t=" << t;
+        for (int k = 0; k < 3; ++k) {
+          const float move = std::clamp(e.steps[t].action[k], -0.05f, 0.05f);
+          if (next[k] > -0.299f && next[k] < 0.299f && next[2] > 0.001f) EXPECT_NEAR(next[k], s[k] + move, 1e-5f);
+          const float towards = std::clamp(s[5 + k] - s[k], -0.03f, 0.03f);
+          EXPECT_NEAR(e.steps[t].action[k], towards, 0.012f) << "5 sigma of the expert's noise";
+        }
+        EXPECT_EQ(e.steps[t].action[6], s[8]);
+        ++checked;
+      }
+    }
+    EXPECT_GT(checked, 50);
   }
   // Truncation is detected.
   {

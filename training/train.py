@@ -41,7 +41,7 @@ import torch  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import curves, data, export  # noqa: E402
+from lamem_train import curves, data, export, perception  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -51,7 +51,8 @@ from lamem_train.variants import VARIANTS, apply_variant  # noqa: E402
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
-         "weight_decay", "clip", "schedule_steps", "aux_weight")
+         "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight")
+OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -79,6 +80,12 @@ def parse_args(argv=None):
     ap.add_argument("--aux-weight", type=float, default=0.0,
                     help="weight of the training-only action readout from Z_action (lamem_train/action_readout.py; "
                          "0 = off, the paper's loss only)")
+    ap.add_argument("--init", default="",
+                    help="start the vision towers and projector from a stage-1 run (training/pretrain.py "
+                         "<run>/state.pt); its state readout seeds the X_t perception head")
+    ap.add_argument("--state-weight", type=float, default=0.0,
+                    help="weight of the training-only perception heads (lamem_train/perception.py): the true "
+                         "state regressed from X_t and from Z_action; needs demos with Step.state (0 = off)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -130,7 +137,9 @@ def choose_stats(args, episodes):
 def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args):
     tmp = path + ".tmp"
     readout = trainer.readout.state_dict() if trainer.readout is not None else None
-    torch.save(dict(model=model.state_dict(), readout=readout, opt=opt.state_dict(), trainer=trainer.state(),
+    heads = trainer.perception_heads.state_dict() if trainer.perception_heads is not None else None
+    torch.save(dict(model=model.state_dict(), readout=readout, perception_heads=heads, opt=opt.state_dict(),
+                    trainer=trainer.state(),
                     iteration=it, elapsed_s=elapsed, rows=rows, stats=stats, args=vars(args)), tmp)
     os.replace(tmp, path)
 
@@ -149,7 +158,7 @@ def main(argv=None):
         except Exception as e:  # a truncated or foreign file
             sys.exit(f"train.py: --resume: cannot read {state_path}: {e}")
         for k in FIXED:
-            was = state["args"].get(k, 0.0 if k == "aux_weight" else None)  # older states: no readout
+            was = state["args"].get(k, OPTIONAL.get(k))
             if was != getattr(args, k):
                 sys.exit(f"train.py: --resume: {k} was {was!r}, now {getattr(args, k)!r}")
     elif os.path.exists(state_path):
@@ -168,15 +177,42 @@ def main(argv=None):
     model = build(cfg, mode, args.seed)
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
     readout = ActionReadout(cfg) if args.aux_weight > 0 else None
+    heads, state_targets = None, None
+    try:
+        if args.init and not state:
+            try:
+                init = torch.load(args.init)
+            except Exception as e:  # a truncated or foreign file
+                raise ValueError(f"--init {args.init}: cannot read: {e}") from e
+            if not isinstance(init, dict) or "model" not in init:
+                raise ValueError(f"--init {args.init}: not a training/pretrain.py state")
+            missing = [k for k in model.state_dict() if k.startswith(("vision.", "projector.")) and k not in init["model"]]
+            if missing:
+                raise ValueError(f"--init {args.init}: no {missing[0]} (not a training/pretrain.py state?)")
+            model.load_state_dict(init["model"], strict=False)
+        if args.state_weight > 0:
+            if any(e.states is None for e in episodes):
+                raise ValueError(f"--state-weight needs demos recorded with Step.state; {args.data} has none")
+            heads = torch.nn.ModuleDict({"x_t": perception.StateReadout(cfg.llm.hidden),
+                                         "z_action": perception.StateReadout(cfg.llm.hidden)})
+            if args.init and not state:
+                heads["x_t"].load_state_dict(init["readout"])
+            state_targets = [perception.targets(e.states) for e in episodes]
+    except (OSError, ValueError, KeyError, RuntimeError) as e:
+        sys.exit(f"train.py: {type(e).__name__}: {e}")
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
-                      args.repeats, args.p_uncond, args.seed, readout, args.aux_weight)
-    params = list(model.parameters()) + (list(readout.parameters()) if readout else [])
+                      args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
+                      args.state_weight)
+    params = (list(model.parameters()) + (list(readout.parameters()) if readout else []) +
+              (list(heads.parameters()) if heads is not None else []))
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows = 0, 0.0, []
     if state:
         model.load_state_dict(state["model"])
         if readout is not None:
             readout.load_state_dict(state["readout"])
+        if heads is not None:
+            heads.load_state_dict(state["perception_heads"])
         opt.load_state_dict(state["opt"])
         trainer.load(state["trainer"])
         it, elapsed0, rows = state["iteration"], state["elapsed_s"], state["rows"]
@@ -231,7 +267,9 @@ def main(argv=None):
         ckpt = os.path.join(args.out, "checkpoint")
         note = (f"TRAINED variant {args.variant}: {it} iterations (W={args.window}, B={args.streams}, "
                 f"R={args.repeats}), {elapsed / 60:.1f} min on CPU, on {args.data} "
-                f"({len(episodes)} episodes); final loss EMA {run['final_loss_ema']:.4f}")
+                f"({len(episodes)} episodes); final loss EMA {run['final_loss_ema']:.4f}" +
+                (f"; vision towers and projector initialised from {args.init}" if args.init else "") +
+                (f"; perception heads weight {args.state_weight}" if args.state_weight else ""))
         export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
                       dict(iterations=it, data=args.data))
         loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))

@@ -32,6 +32,7 @@ class Episode:
     actions: torch.Tensor     # float32 [T, 7], the executed actions
     in_intro: torch.Tensor    # bool [T]
     seed: int = 0
+    states: torch.Tensor = None  # float32 [T, 9]: Step.state (perception.py), None if not recorded
 
     def __len__(self):
         return self.images.shape[0]
@@ -81,7 +82,9 @@ def from_record(ep):
                                        for s in steps]),
                    chunks=torch.tensor(np.array([s["chunk"] for s in steps], dtype=np.float32)),
                    actions=torch.tensor(np.array([s["action"] for s in steps], dtype=np.float32)),
-                   in_intro=torch.tensor([bool(s["in_intro"]) for s in steps]), seed=int(ep["seed"]))
+                   in_intro=torch.tensor([bool(s["in_intro"]) for s in steps]), seed=int(ep["seed"]),
+                   states=(torch.tensor([s["state"] for s in steps], dtype=torch.float32)
+                           if all(len(s.get("state", [])) == 9 for s in steps) else None))
 
 
 def load_episodes(spec, image_size, seed=0):

@@ -24,10 +24,13 @@ from lamem_ref import memory as mem
 from lamem_ref.vision import encode_image
 
 
-def step(model, cfg, mode, short, long_, t, image, ids):
-    """Returns (Z_action [N_a, C], extra DiT tokens [n, hidden] or None)."""
+def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
+    """Returns (Z_action [N_a, C], extra DiT tokens [n, hidden] or None).
+    With a dict as trace, trace["x_t"] is set to X_t (training-only heads)."""
     m = cfg.memory
     x = encode_image(model.vision, model.projector, image)
+    if trace is not None:
+        trace["x_t"] = x
     ids_t = torch.as_tensor(ids, dtype=torch.long)
     outs = {"short": None, "long": None}
     if m.use_short or m.use_long:

@@ -39,9 +39,13 @@ def _render(size, block, marker):
 def make_episode(rng, size, steps=24, cue_steps=3, horizon=16):
     goal = rng.choice(CORNERS)
     block = [rng.uniform(0.35, 0.65), rng.uniform(0.35, 0.65)]
-    images, actions, intro = [], [], []
+    images, actions, intro, states = [], [], [], []
     for t in range(steps):
         in_intro = t < cue_steps
+        # Step.state layout (perception.py); the block stands in for the fingertip.
+        was_open = 1.0 if t == 0 else float(actions[-1][6])
+        states.append(torch.tensor([block[0], block[1], 0.0, was_open, 1.0 - was_open, goal[0], goal[1], 0.0,
+                                    1.0 if in_intro else 0.0]))
         images.append(_render(size, block, goal if in_intro else None))
         a = torch.zeros(7)
         if not in_intro:
@@ -62,7 +66,7 @@ def make_episode(rng, size, steps=24, cue_steps=3, horizon=16):
                           for t in range(steps)])
     return Episode(task="synthetic_corner_cue", instruction="move the red block to the corner you were shown",
                    images=torch.stack(images), chunks=chunks, actions=acts,
-                   in_intro=torch.tensor(intro), seed=0)
+                   in_intro=torch.tensor(intro), seed=0, states=torch.stack(states))
 
 
 def make_episodes(n, size, seed=0, steps=24):

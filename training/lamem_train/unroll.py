@@ -79,9 +79,11 @@ class Trainer:
     """Holds what an iteration needs; train.py owns the loop around it."""
 
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
-                 readout=None, aux_weight=0.0):
+                 readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
+        # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
+        self.perception_heads, self.state_targets, self.state_weight = perception_heads, state_targets, state_weight
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
         self.order = EpisodeOrder(len(episodes), seed)
@@ -94,13 +96,18 @@ class Trainer:
         ep = self.episodes[s.episode]
         losses = []
         while len(losses) < self.window and s.t < len(ep):
+            trace = {}
             z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
-                                        self.prompts[s.episode])
+                                        self.prompts[s.episode], trace)
             a0 = self.targets[s.episode][s.t]
             loss_t = diffusion_loss(self.model.action_expert, self.abar, a0, z, extra, gen, self.repeats,
                                     self.p_uncond)
             if self.readout is not None and self.aux_weight > 0:
                 loss_t = loss_t + self.aux_weight * self.readout.loss(z, a0)
+            if self.perception_heads and self.state_weight > 0:
+                tgt = self.state_targets[s.episode][s.t]
+                loss_t = loss_t + self.state_weight * (self.perception_heads["x_t"].loss(trace["x_t"], tgt) +
+                                                       self.perception_heads["z_action"].loss(z, tgt))
             losses.append(loss_t)
             s.t += 1
         return torch.stack(losses).mean(), len(losses)

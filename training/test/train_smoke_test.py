@@ -14,6 +14,9 @@
   * the Table-4 ablations export config.json with memory.consumer =
     policy_side / raw_retrieval, which lamem-sim runs in the C++ engine;
     export_run.py and `train.py --resume` of a finished run re-export them;
+  * perception pretraining (pretrain.py) writes a state whose towers,
+    projector and readout train.py --init takes over unchanged (lr 0),
+    and the perception heads add exactly their weighted loss;
   * the open-loop evaluator loads both kinds of export, and its sampler
     equals the reference DDIM sampler exactly when there are no extra tokens.
 
@@ -48,7 +51,7 @@ except ImportError:
 from lamem_ref.action_expert import alphas_cumprod, ddim_sample  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import data  # noqa: E402
+from lamem_train import data, perception  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from lamem_train.sampling import sample_chunk  # noqa: E402
@@ -59,7 +62,7 @@ from lamem_train.variants import apply_variant  # noqa: E402
 TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 
-def make_trainer(variant, window, n_episodes=1, aux_weight=0.0):
+def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
     eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
@@ -67,8 +70,11 @@ def make_trainer(variant, window, n_episodes=1, aux_weight=0.0):
     model = build(cfg, mode, 0)
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
     readout = ActionReadout(cfg) if aux_weight > 0 else None
+    heads = (torch.nn.ModuleDict({k: perception.StateReadout(cfg.llm.hidden) for k in ("x_t", "z_action")})
+             if state_weight > 0 else None)
     tr = Trainer(model, cfg, mode, eps, [tok.encode(e.instruction) for e in eps], [norm(e.chunks) for e in eps],
-                 abar, window, 1, 2, 0.0, 0, readout, aux_weight)
+                 abar, window, 1, 2, 0.0, 0, readout, aux_weight, heads,
+                 [perception.targets(e.states) for e in eps], state_weight)
     return model, tr
 
 
@@ -100,6 +106,35 @@ class GradientTest(unittest.TestCase):
         self.assertAlmostEqual(l1 - l0, float((a0 ** 2).mean(dim=(1, 2)).mean()), places=5)
         self.assertGreater(float(tr1.readout.linear.weight.grad.abs().sum()), 0.0)
         self.assertFalse(any(n.startswith("readout") for n in model1.state_dict()))
+
+    def test_perception_heads_reach_the_towers_and_are_not_part_of_the_model(self):
+        # Same draws with and without the heads: the loss differs by exactly
+        # state_weight * (head losses), and the vision towers get a gradient
+        # from the state target alone when the diffusion loss is removed.
+        model0, tr0 = make_trainer("no_memory", window=1)
+        model1, tr1 = make_trainer("no_memory", window=1, state_weight=0.5)
+        l0, _ = tr0.iteration(0)
+        l1, _ = tr1.iteration(0)
+        with torch.no_grad():
+            trace = {}
+            from lamem_train import policy_step
+            ep, ids = tr1.episodes[0], tr1.prompts[0]
+            z, _ = policy_step.step(model1, tr1.cfg, tr1.mode, None, None, 0, ep.images[0], ids, trace)
+            tgt = tr1.state_targets[0][0]
+            heads = tr1.perception_heads
+            expect = 0.5 * (float(heads["x_t"].loss(trace["x_t"], tgt)) + float(heads["z_action"].loss(z, tgt)))
+        self.assertAlmostEqual(l1 - l0, expect, places=4)
+        self.assertGreater(float(heads["x_t"].mlp[2].weight.grad.abs().sum()), 0.0)
+        self.assertFalse(any(n.startswith(("x_t", "z_action", "perception")) for n in model1.state_dict()))
+        model1.zero_grad()
+        heads["x_t"].loss(policy_step.encode_image(model1.vision, model1.projector, ep.images[0]), tgt).backward()
+        self.assertGreater(float(model1.vision[0].patch_embed.proj.weight.grad.abs().sum()), 0.0)
+
+    def test_state_targets_are_normalised_as_documented(self):
+        st = torch.tensor([[0.15, -0.30, 0.075, 1.0, 0.0, 0.25, -0.30, 0.5, 0.0]])
+        t = perception.targets(st)[0].tolist()
+        for got, want in zip(t, [1.0, -2.0, 0.5, 1.0, -1.0, 1.0, 0.0, 2.0, -1.0]):  # offset z clipped to +2
+            self.assertAlmostEqual(got, want, places=5)
 
     def test_curator_gets_nothing_when_every_step_is_detached(self):
         model, tr = make_trainer("full", window=1)
@@ -208,6 +243,35 @@ class CliTest(unittest.TestCase):
         self.assertEqual([r[2] for r in a["rows"]], [r[2] for r in b["rows"]])
         for k, v in a["model"].items():
             self.assertTrue(torch.equal(v, b["model"][k]), k)
+
+    def test_perception_pretraining_seeds_stage_two(self):
+        # Stage 1 (pretrain.py) writes a resumable state with the towers,
+        # projector and readout and a held-out report; stage 2 (train.py
+        # --init, here with lr 0 so nothing moves) starts from exactly those
+        # weights and that readout.
+        pre = os.path.join(self.tmp.name, "perception")
+        cmd = [sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2", "--val", "synthetic:1",
+               "--steps", "3", "--batch", "4", "--threads", "1", "--out", pre]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        self.assertEqual(r.returncode, 0, r.stderr[-3000:])
+        with open(os.path.join(pre, "run.json")) as f:
+            run = json.load(f)
+        self.assertEqual(run["iterations"], 3)
+        self.assertIn("tip_err_cm", run["val"])
+        self.assertIn("tip_err_cm", run["val_constant_predictor"])
+        st1 = torch.load(os.path.join(pre, "state.pt"))
+        self.assertTrue(all(k.startswith(("vision.", "projector.")) for k in st1["model"]))
+        out = os.path.join(self.tmp.name, "from_perception")
+        train(out, "--steps", "1", "--init", os.path.join(pre, "state.pt"), "--state-weight", "1", "--lr", "0",
+              "--no-export")
+        st2 = torch.load(os.path.join(out, "state.pt"))
+        for k, v in st1["model"].items():
+            self.assertTrue(torch.equal(v, st2["model"][k]), k)
+        for k, v in st1["readout"].items():
+            self.assertTrue(torch.equal(v, st2["perception_heads"]["x_t." + k]), k)
+        with self.assertRaises(AssertionError):  # not a stage-1 state
+            train(os.path.join(self.tmp.name, "bad_init"), "--steps", "1", "--no-export",
+                  "--init", os.path.join(self.straight, "loss.csv"))
 
     def test_policy_side_export_runs_in_the_cpp_engine(self):
         out = os.path.join(self.tmp.name, "policy_side")

@@ -44,7 +44,7 @@ from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed")
+FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target")
 PREFIXES = ("vision.", "projector.")  # what stage 2 takes over
 
 
@@ -58,6 +58,9 @@ def parse_args(argv=None):
     ap.add_argument("--steps", type=int, default=0)
     ap.add_argument("--minutes", type=float, default=0.0)
     ap.add_argument("--config", default=os.path.join(ROOT, "configs/tiny.json"))
+    ap.add_argument("--target", default="state", choices=["state", "chunk"],
+                    help="state: the 9 true-state targets (the pretraining); chunk: the first 8 rows of the "
+                         "normalised action chunk (a probe: what the end-to-end loss asks the towers for)")
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--warmup", type=int, default=50)
@@ -73,12 +76,24 @@ def parse_args(argv=None):
     return args
 
 
-def frames(episodes, what):
-    """All steps of episodes with a recorded state -> (images [N,S,S,3], targets [N,9])."""
+CHUNK_ROWS = 8
+
+
+def frames(episodes, what, target, norm):
+    """All steps -> (images [N,S,S,3], targets [N,9] (state) or [N,56] (chunk rows 0-7, normalised))."""
+    images = torch.cat([e.images for e in episodes])
+    if target == "chunk":
+        return images, torch.cat([norm(e.chunks)[:, :CHUNK_ROWS].reshape(len(e), -1) for e in episodes])
     if not all(e.states is not None for e in episodes):
         raise ValueError(f"{what}: some episodes have no Step.state: re-record them with this lamem-record")
-    return (torch.cat([e.images for e in episodes]),
-            perception.targets(torch.cat([e.states for e in episodes])))
+    return images, perception.targets(torch.cat([e.states for e in episodes]))
+
+
+def scores(pred, target):
+    if target.shape[1] == perception.STATE_DIM:
+        return perception.report(pred, target)
+    e = ((pred - target) ** 2).reshape(len(pred), CHUNK_ROWS, -1)
+    return dict(mse=float(e.mean()), translation_mse=float(e[..., :3].mean()), gripper_mse=float(e[..., 6].mean()))
 
 
 def main(argv=None):
@@ -98,12 +113,15 @@ def main(argv=None):
         sys.exit(f"pretrain.py: {state_path} exists: pass --resume or use a new --out")
     try:
         cfg = load_config(args.config)
-        images, target = frames(data.load_episodes(args.data, cfg.image_size), args.data)
-        val = frames(data.load_episodes(args.val, cfg.image_size), args.val) if args.val else None
+        train_eps = data.load_episodes(args.data, cfg.image_size)
+        norm = data.Normalizer(data.statistics(train_eps, "pretrain")) if args.target == "chunk" else None
+        images, target = frames(train_eps, args.data, args.target, norm)
+        val = (frames(data.load_episodes(args.val, cfg.image_size), args.val, args.target, norm)
+               if args.val else None)
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"pretrain.py: {type(e).__name__}: {e}")
     model = build(cfg, None, args.seed)
-    readout = perception.StateReadout(cfg.llm.hidden)
+    readout = perception.StateReadout(cfg.llm.hidden, out=target.shape[1])
     encode = vmap(lambda img: model.projector(torch.cat([v(img) for v in model.vision], -1)))
     params = list(model.vision.parameters()) + list(model.projector.parameters()) + list(readout.parameters())
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
@@ -117,7 +135,7 @@ def main(argv=None):
     def evaluate():
         with torch.no_grad():
             pred = torch.cat([readout(encode(val[0][i:i + 64])) for i in range(0, len(val[0]), 64)])
-        return perception.report(pred, val[1])
+        return scores(pred, val[1])
 
     def save():
         keep = {k: v for k, v in model.state_dict().items() if k.startswith(PREFIXES)}
@@ -160,7 +178,7 @@ def main(argv=None):
     if rows:
         curves.plot([("perception", rows)], os.path.join(args.out, "loss.png"),
                     title=f"stage 1: state-target MSE ({args.data})")
-    constant = perception.report(target.mean(0).expand_as(val[1]), val[1]) if val is not None else None
+    constant = scores(target.mean(0).expand_as(val[1]), val[1]) if val is not None else None
     run = dict(args=vars(args), iterations=it, elapsed_s=round(elapsed, 1), frames=len(images),
                val=reports[-1] if reports else None, val_constant_predictor=constant)
     with open(os.path.join(args.out, "run.json"), "w") as f:

@@ -196,6 +196,8 @@ def main(argv=None):
             heads = torch.nn.ModuleDict({"x_t": perception.StateReadout(cfg.llm.hidden),
                                          "z_action": perception.StateReadout(cfg.llm.hidden)})
             if args.init and not state:
+                if init["args"].get("target", "state") != "state":
+                    raise ValueError(f"--init {args.init}: its readout regresses {init['args']['target']}, not the state")
                 heads["x_t"].load_state_dict(init["readout"])
             state_targets = [perception.targets(e.states) for e in episodes]
     except (OSError, ValueError, KeyError, RuntimeError) as e:

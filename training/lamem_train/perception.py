@@ -40,10 +40,10 @@ class StateReadout(nn.Module):
     near-uniform attention pool at init) dilutes it 64-fold; with mean
     pooling alone the towers had learned nothing after 300 iterations."""
 
-    def __init__(self, dim, hidden=256):
+    def __init__(self, dim, hidden=256, out=STATE_DIM):
         super().__init__()
         self.token = nn.Sequential(nn.Linear(dim, hidden), nn.GELU())
-        self.mlp = nn.Sequential(nn.Linear(2 * hidden, hidden), nn.GELU(), nn.Linear(hidden, STATE_DIM))
+        self.mlp = nn.Sequential(nn.Linear(2 * hidden, hidden), nn.GELU(), nn.Linear(hidden, out))
 
     def forward(self, tokens):
         """tokens: [N, C] or [B, N, C] -> [9] or [B, 9]."""

@@ -37,22 +37,28 @@ import torch  # noqa: E402
 import eval_open_loop  # noqa: E402
 from lamem_ref.ablations import dit_forward  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
-from lamem_train import policy_step  # noqa: E402
+from lamem_train import perception, policy_step  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 
 
 @torch.no_grad()
-def probe(model, cfg, mode, episodes, norm, tok, draws, seed=0):
-    zs, extras, targets = [], [], []
+def probe(model, cfg, mode, episodes, norm, tok, draws, seed=0, heads=None):
+    zs, extras, targets, xs, states = [], [], [], [], []
     for ep in episodes:
         ids = tok.encode(ep.instruction)
         short, long_ = GradVault(cfg.memory.capacity), GradVault(cfg.memory.capacity)
         target = norm(ep.chunks)
         for t in range(len(ep)):
-            z, extra = policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], ids)
+            trace = {}
+            z, extra = policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], ids, trace)
             zs.append(z)
             extras.append(extra)
             targets.append(target[t])
+            xs.append(trace["x_t"])
+        if heads is not None:
+            if ep.states is None:
+                sys.exit(f"conditioning_probe.py: --state-heads needs demos recorded with Step.state")
+            states.append(perception.targets(ep.states))
     z_all = torch.stack(zs)
     gen = torch.Generator().manual_seed(seed)
     perm = torch.randperm(len(zs), generator=gen)
@@ -69,8 +75,13 @@ def probe(model, cfg, mode, episodes, norm, tok, draws, seed=0):
             loss["shuffled"] += float(((dit_forward(dit, a_n, n, zs[j], extras[j]) - eps) ** 2).mean())
             loss["null"] += float(((dit(a_n, n, dit.z_embedder.uncondition) - eps) ** 2).mean())
     k = len(zs) * draws
-    return dict(steps=len(zs), z_std_over_steps=float(z_all.std(0).mean()), z_mean_abs=float(z_all.abs().mean()),
-                **{f"loss_{c}": v / k for c, v in loss.items()})
+    out = dict(steps=len(zs), z_std_over_steps=float(z_all.std(0).mean()), z_mean_abs=float(z_all.abs().mean()),
+               **{f"loss_{c}": v / k for c, v in loss.items()})
+    if heads is not None:  # how much of the true state X_t and Z_action carry (perception.py heads of stage 2)
+        s = torch.cat(states)
+        out["state_from_x_t"] = perception.report(torch.stack([heads["x_t"](x) for x in xs]), s)
+        out["state_from_z_action"] = perception.report(torch.stack([heads["z_action"](z) for z in zs]), s)
+    return out
 
 
 def main():
@@ -79,16 +90,30 @@ def main():
     ap.add_argument("--data", required=True)
     ap.add_argument("--episodes", type=int, default=0, help="first N episodes only (0: all)")
     ap.add_argument("--draws", type=int, default=8, help="(timestep, noise) draws per step")
+    ap.add_argument("--state-heads", default="",
+                    help="a train.py --state-weight run's state.pt: also report what its perception heads read "
+                         "from X_t and Z_action (fingertip cm, flags, waypoint offset cm)")
     ap.add_argument("--out", default="")
     args = ap.parse_args()
     torch.set_num_threads(1)
     model, cfg, mode, variant, norm, tok, episodes = eval_open_loop.load_inputs(args.checkpoint, args.data,
                                                                                 args.episodes, "conditioning_probe.py")
-    r = probe(model, cfg, mode, episodes, norm, tok, args.draws)
+    heads = None
+    if args.state_heads:
+        try:
+            st = torch.load(args.state_heads)
+            heads = torch.nn.ModuleDict({k: perception.StateReadout(cfg.llm.hidden) for k in ("x_t", "z_action")})
+            heads.load_state_dict(st["perception_heads"])
+        except Exception as e:  # missing, foreign or head-less state
+            sys.exit(f"conditioning_probe.py: --state-heads {args.state_heads}: {type(e).__name__}: {e}")
+    r = probe(model, cfg, mode, episodes, norm, tok, args.draws, heads=heads)
     print(f"{variant} ({args.checkpoint}) on {args.data}: {r['steps']} steps x {args.draws} draws")
     print(f"  Z_action std over steps {r['z_std_over_steps']:.4f} (mean |Z| {r['z_mean_abs']:.4f})")
     print(f"  eps-MSE with the true condition {r['loss_true']:.4f}, a shuffled one {r['loss_shuffled']:.4f}, "
           f"the null one {r['loss_null']:.4f}")
+    for k in ("state_from_x_t", "state_from_z_action"):
+        if k in r:
+            print(f"  {k}: " + ", ".join(f"{n} {v:.3f}" for n, v in r[k].items()))
     if args.out:
         with open(args.out, "w") as f:
             json.dump(dict(variant=variant, checkpoint=args.checkpoint, data=args.data, **r), f, indent=2)

@@ -315,6 +315,32 @@ class CliTest(unittest.TestCase):
     def test_open_loop_eval_of_the_cpp_export(self):
         self.open_loop(os.path.join(self.straight, "checkpoint"), "full")
 
+    def test_conditioning_probe_reports_the_perception_heads(self):
+        # The probe's state report aggregates the heads over every step: its
+        # mse is the mean of the per-step head losses computed directly.
+        import conditioning_probe
+        from lamem_train import policy_step
+        cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), "no_memory")
+        model = build(cfg, mode, 0)
+        ep = data.load_episodes("synthetic:1", cfg.image_size)[0]
+        norm = data.Normalizer(data.statistics([ep], "s"))
+        n = 3
+        ep = data.Episode(ep.task, ep.instruction, ep.images[:n], ep.chunks[:n], ep.actions[:n], ep.in_intro[:n],
+                          states=ep.states[:n])
+        torch.manual_seed(5)
+        heads = torch.nn.ModuleDict({k: perception.StateReadout(cfg.llm.hidden) for k in ("x_t", "z_action")})
+        tok = PromptTokenizer(TOKENIZER, cfg.llm.max_instruction_tokens)
+        r = conditioning_probe.probe(model, cfg, mode, [ep], norm, tok, 1, heads=heads)
+        tgt = perception.targets(ep.states)
+        with torch.no_grad():
+            direct = []
+            for t in range(n):
+                trace = {}
+                policy_step.step(model, cfg, mode, None, None, t, ep.images[t], tok.encode(ep.instruction), trace)
+                direct.append(float(heads["x_t"].loss(trace["x_t"], tgt[t])))
+        self.assertAlmostEqual(r["state_from_x_t"]["mse"], sum(direct) / n, places=5)
+        self.assertIn("tip_err_cm", r["state_from_z_action"])
+
     def open_loop(self, ck, variant):
         import eval_open_loop
         model, cfg, mode, v, stats, tok_path = eval_open_loop.load_checkpoint(ck)

@@ -39,7 +39,7 @@ import torch  # noqa: E402
 from functorch import vmap  # noqa: E402  (torch 1.13: torch.func does not exist yet)
 
 from lamem_ref.config import load_config  # noqa: E402
-from lamem_train import curves, data, perception  # noqa: E402
+from lamem_train import curves, data, perception, run_dir  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
 
@@ -99,18 +99,7 @@ def scores(pred, target):
 def main(argv=None):
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
-    os.makedirs(args.out, exist_ok=True)
-    state_path = os.path.join(args.out, "state.pt")
-    state = None
-    if args.resume:
-        if not os.path.exists(state_path):
-            sys.exit(f"pretrain.py: --resume: no {state_path}")
-        state = torch.load(state_path)
-        for k in FIXED:
-            if state["args"][k] != getattr(args, k):
-                sys.exit(f"pretrain.py: --resume: {k} was {state['args'][k]!r}, now {getattr(args, k)!r}")
-    elif os.path.exists(state_path):
-        sys.exit(f"pretrain.py: {state_path} exists: pass --resume or use a new --out")
+    state_path, state = run_dir.open_run(args, "pretrain.py", FIXED, {"target": "state"})
     try:
         cfg = load_config(args.config)
         train_eps = data.load_episodes(args.data, cfg.image_size)

@@ -41,7 +41,7 @@ import torch  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import curves, data, export, perception  # noqa: E402
+from lamem_train import curves, data, export, perception, run_dir  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -147,22 +147,7 @@ def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args):
 def main(argv=None):
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
-    os.makedirs(args.out, exist_ok=True)
-    state_path = os.path.join(args.out, "state.pt")
-    state = None
-    if args.resume:
-        if not os.path.exists(state_path):
-            sys.exit(f"train.py: --resume: no {state_path}")
-        try:
-            state = torch.load(state_path)
-        except Exception as e:  # a truncated or foreign file
-            sys.exit(f"train.py: --resume: cannot read {state_path}: {e}")
-        for k in FIXED:
-            was = state["args"].get(k, OPTIONAL.get(k))
-            if was != getattr(args, k):
-                sys.exit(f"train.py: --resume: {k} was {was!r}, now {getattr(args, k)!r}")
-    elif os.path.exists(state_path):
-        sys.exit(f"train.py: {state_path} exists: pass --resume or use a new --out")
+    state_path, state = run_dir.open_run(args, "train.py", FIXED, OPTIONAL)
 
     try:
         cfg, mode = apply_variant(load_config(args.config), args.variant)

@@ -258,8 +258,15 @@ class CliTest(unittest.TestCase):
             run = json.load(f)
         self.assertEqual(run["iterations"], 3)
         self.assertIn("tip_err_cm", run["val"])
+        self.assertLess(run["val"]["tip_err_cm"], 1e3)
         self.assertIn("tip_err_cm", run["val_constant_predictor"])
+        self.assertNotEqual(subprocess.run(cmd, capture_output=True, text=True, timeout=300).returncode, 0,
+                            "an existing stage-1 run is not overwritten without --resume")
+        r = subprocess.run(cmd[:cmd.index("--steps") + 1] + ["4"] + cmd[cmd.index("--steps") + 2:] + ["--resume"],
+                           capture_output=True, text=True, timeout=300)
+        self.assertEqual(r.returncode, 0, r.stderr[-3000:])
         st1 = torch.load(os.path.join(pre, "state.pt"))
+        self.assertEqual(st1["iteration"], 4)
         self.assertTrue(all(k.startswith(("vision.", "projector.")) for k in st1["model"]))
         out = os.path.join(self.tmp.name, "from_perception")
         train(out, "--steps", "1", "--init", os.path.join(pre, "state.pt"), "--state-weight", "1", "--lr", "0",

@@ -25,6 +25,9 @@ for v in $VARIANTS; do
   if [ "$v" = expert ]; then
     "$BIN/lamem-eval" --policies expert --episodes "$EPISODES" --out "$out.tmp"
   else
+    # The run dir (services' logs and vault stores) belongs to this script; one
+    # left by an interrupted run would make lamem-eval refuse (episode ids collide).
+    rm -rf "$RUNS/eval/$v-run"
     "$BIN/lamem-eval" --launch --checkpoint "$RUNS/$v/checkpoint" --policies model --episodes "$EPISODES" \
       --run-dir "$RUNS/eval/$v-run" --out "$out.tmp"
   fi

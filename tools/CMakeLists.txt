@@ -32,4 +32,4 @@ target_link_libraries(lamem-reshard PRIVATE lamem_memory_service CLI11::CLI11 SQ
 lamem_add_test(reshard_test SOURCES test/reshard_test.cc LIBS lamem_memory_service)
 add_dependencies(reshard_test lamem-reshard)
 lamem_add_test(launch_test SOURCES test/launch_test.cc LIBS lamem_common nlohmann_json::nlohmann_json TIMEOUT 600)
-add_dependencies(launch_test lamem-launch lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem-sim lamem_spm)
+add_dependencies(launch_test lamem-launch lamem-eval lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem-sim lamem_spm)

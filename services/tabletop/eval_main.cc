@@ -109,6 +109,25 @@ int main(int argc, char** argv) {
   }
   if (run_dir.empty()) run_dir = MakeTempDir("lamem-eval");
   std::filesystem::create_directories(run_dir);
+  // --launch gives each pipeline policy a memory service whose vault store
+  // lives in <run-dir>/<policy>/memory-data. A store left by an earlier
+  // evaluation already holds (ended) episodes 1.. and would answer every
+  // colliding episode with "episode has ended": refuse before starting
+  // anything, and leave the store as it is.
+  if (launch) {
+    for (const auto& p : policies) {
+      if (p == "expert") continue;
+      const std::filesystem::path store = std::filesystem::path(run_dir) / p / "memory-data";
+      std::error_code ec;
+      if (std::filesystem::exists(store, ec) && !std::filesystem::is_empty(store, ec)) {
+        std::fprintf(stderr,
+                     "lamem-eval: %s holds the vaults of an earlier evaluation, whose episode ids would collide with "
+                     "this one's (from --first-episode %lld); use a new --run-dir or move that one away\n",
+                     store.string().c_str(), static_cast<long long>(first_episode));
+        return 2;
+      }
+    }
+  }
   if (!sheets.empty()) std::filesystem::create_directories(sheets);
   // --launch without --domain: claim a free id in 1-99 with lamem-launch's
   // flock (common/domain_lock.h), so evaluations, launches and the tests'

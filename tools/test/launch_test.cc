@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <sys/stat.h>
 
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <thread>
@@ -135,6 +136,27 @@ TEST(Launch, RejectsBadArgumentsBeforeStartingAnything) {
   ChildProcess bad_vendor(args2, dir + "/b.out");
   EXPECT_EQ(bad_vendor.Wait(std::chrono::seconds(30)), 2);
   EXPECT_NE(bad_vendor.ReadLog().find("--vendor-of"), std::string::npos) << bad_vendor.ReadLog();
+}
+
+// lamem-eval --launch over a run dir whose memory store an earlier
+// evaluation left behind: its episode ids would collide with the stored,
+// ended episodes (every episode would fail with "episode has ended"), so
+// it refuses before starting any service and leaves the store untouched.
+TEST(Launch, EvalRefusesARunDirWithAnEarlierEvaluationsVaults) {
+  const std::string dir = MakeTempDir("lamem-eval-reuse");
+  std::filesystem::create_directories(dir + "/run/model/memory-data");
+  { std::ofstream(dir + "/run/model/memory-data/episode-1.vault") << "earlier"; }
+  std::vector<std::string> args = {"lamem-eval", "--launch", "--checkpoint", Checkpoint(), "--policies", "model",
+                                   "--episodes", "1", "--tasks", "hidden", "--domain",
+                                   std::to_string(testing::ClaimTestDomain()), "--run-dir", dir + "/run"};
+  ChildProcess eval(args, dir + "/eval.out");
+  EXPECT_EQ(eval.Wait(std::chrono::seconds(30)), 2);
+  EXPECT_NE(eval.ReadLog().find("holds the vaults of an earlier evaluation"), std::string::npos) << eval.ReadLog();
+  std::ifstream kept(dir + "/run/model/memory-data/episode-1.vault");
+  std::string content;
+  kept >> content;
+  EXPECT_EQ(content, "earlier");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/run/model/lamem-memory.log")) << "no service was started";
 }
 
 }  // namespace

@@ -9,7 +9,7 @@ end-to-end training of train.py (stage 2, --init <this run>/state.pt).
 Why a separate stage: the end-to-end unroll (train.py) processes one step at
 a time through ViTs, LLM, memory and DiT (about 10 samples/s here); the
 towers alone, vectorised over a batch of random frames with functorch.vmap,
-take about 90 samples/s, and random frames from all episodes decorrelate the
+take about 100 samples/s, and random frames from all episodes decorrelate the
 gradient that consecutive steps of two episodes do not. It stands in for the
 pretrained DINOv2/SigLIP towers the paper's Prismatic backbone starts from.
 

@@ -2,10 +2,10 @@
 Step.state, recorded by lamem-record) as a training-only regression target,
 and the head that reads it out of the model's tokens.
 
-Why (docs/RESULTS.md, "Why the trained models fail"): trained from scratch
-end to end, neither the ViTs nor even a small CNN learn to predict the
-expert's chunk from a frame within the CPU budget (the chunk-MSE stays at
-the constant predictor's), so Z_action carries nothing and the DiT learns
+Why (docs/RESULTS.md, "Second recipe"): trained from scratch end to end,
+the towers barely learn the expert's chunk from a frame within the CPU
+budget (pretrain.py --target chunk: 5 % below the constant predictor on the
+translations after 8 minutes), so Z_action collapsed and the DiT learned
 the unconditional action distribution. Real VLAs start from pretrained
 vision towers (Prismatic: DINOv2 + SigLIP). Here the stand-in is a dense,
 low-variance target the renderer knows exactly: where the fingertip is,

@@ -218,8 +218,12 @@ TEST_F(BadInput, EveryServiceRejectsAndTheGoodEpisodeIsUnaffected) {
   // holds its valid step 0 (the pipeline answered it) but not the skipped step 2.
   ASSERT_TRUE(vs_.WaitFor([](const msg::VaultState& s) { return s.episode_id == 908 && s.last_step == 0; }, 10s));
   for (const auto& s : vs_.Items()) {
-    if (s.episode_id == 908) EXPECT_LE(s.last_step, 0);
-    if (s.episode_id == 905) EXPECT_EQ(s.last_step, -1);
+    if (s.episode_id == 908) {
+      EXPECT_LE(s.last_step, 0);
+    }
+    if (s.episode_id == 905) {
+      EXPECT_EQ(s.last_step, -1);
+    }
   }
   // Every service is still alive.
   for (const char* name : {"encoder", "memory", "reasoner", "action_expert"}) {

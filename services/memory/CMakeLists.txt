@@ -45,3 +45,5 @@ target_link_libraries(lamem-memory PRIVATE lamem_memory_service)
 # Benchmark (not a test): one memory step at a config's sizes, random weights.
 add_executable(lamem-bench-memory memory_bench.cc)
 target_link_libraries(lamem-bench-memory PRIVATE lamem_memory CLI11::CLI11)
+lamem_add_test(memory_service_test SOURCES test/memory_service_test.cc
+               LIBS lamem_memory_service nlohmann_json::nlohmann_json)

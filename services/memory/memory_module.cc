@@ -117,22 +117,40 @@ Status MemoryModule::Read(int32_t step, const nn::Mat& x, const nn::Mat& instr, 
 }
 
 Status MemoryModule::Write(int32_t step, const nn::Mat& x, const nn::Mat& h_action) {
+  LAMEM_RETURN_IF_ERROR(CheckWriteStep(step));
+  LAMEM_RETURN_IF_ERROR(Curate(step, x, &v_s_));
+  return WriteUnits(step, v_s_, h_action);
+}
+
+Status MemoryModule::CheckWriteStep(int32_t step) const {
   if (step < 0)
     return Status(ErrorCode::kOutOfOrder, "memory: write of negative step " + std::to_string(step));
   if (step <= last_written_)
     return Status(step == last_written_ ? ErrorCode::kDuplicate : ErrorCode::kOutOfOrder,
                   "memory: write of step " + std::to_string(step) + " after step " +
                       std::to_string(last_written_) + " (writes must increase)");
-  // Validate everything before touching either vault, so a bad write changes nothing.
-  if (d_.m.use_short) LAMEM_RETURN_IF_ERROR(CheckRows("X_t", x, d_.n_image_tokens));
-  if (d_.m.use_long) LAMEM_RETURN_IF_ERROR(CheckRows("H_action", h_action, d_.n_action_tokens));
-  if (d_.m.use_short) {
-    model_->curator().Forward(x, &v_s_);  // eq. 3
-    if (!Finite(v_s_))
-      return Status(ErrorCode::kNonFinite, "memory: curator output for step " + std::to_string(step) +
-                                               " is not finite (weights or input out of range)");
-    LAMEM_RETURN_IF_ERROR(short_.AppendMeanKey(step, v_s_.data()));
+  return Status::Ok();
+}
+
+Status MemoryModule::Curate(int32_t step, const nn::Mat& x, nn::Mat* unit) {
+  if (!d_.m.use_short) {
+    unit->Resize(0, d_.hidden);
+    return Status::Ok();
   }
+  LAMEM_RETURN_IF_ERROR(CheckRows("X_t", x, d_.n_image_tokens));
+  model_->curator().Forward(x, unit);  // eq. 3
+  if (!Finite(*unit))
+    return Status(ErrorCode::kNonFinite, "memory: curator output for step " + std::to_string(step) +
+                                             " is not finite (weights or input out of range)");
+  return Status::Ok();
+}
+
+Status MemoryModule::WriteUnits(int32_t step, const nn::Mat& short_unit, const nn::Mat& h_action) {
+  LAMEM_RETURN_IF_ERROR(CheckWriteStep(step));
+  // Validate everything before touching either vault, so a bad write changes nothing.
+  if (d_.m.use_short) LAMEM_RETURN_IF_ERROR(CheckRows("v_s", short_unit, d_.m.n_short_tokens));
+  if (d_.m.use_long) LAMEM_RETURN_IF_ERROR(CheckRows("H_action", h_action, d_.n_action_tokens));
+  if (d_.m.use_short) LAMEM_RETURN_IF_ERROR(short_.AppendMeanKey(step, short_unit.data()));
   if (d_.m.use_long) LAMEM_RETURN_IF_ERROR(long_.AppendMeanKey(step, h_action.data()));
   last_written_ = step;
   return Status::Ok();

@@ -17,6 +17,10 @@
 //   Write(t, X_t, H_action) after step t's action tokens exist: appends the
 //                             curator's short unit (eq. 3) and H_action as
 //                             the long unit, merging past capacity (eq. 4-5).
+//                             It is Curate then WriteUnits; the memory
+//                             service curates at read time and keeps the unit
+//                             with the reply, so a restart between a step's
+//                             read and its write loses nothing (X_t is gone).
 // A vault switched off (use_short / use_long false) is never written and its
 // output is an empty [0 x C] matrix; its trace lists are empty.
 //
@@ -78,6 +82,11 @@ class MemoryModule {
 
   Status Read(int32_t step, const nn::Mat& x, const nn::Mat& instr, MemoryReadout* out);
   Status Write(int32_t step, const nn::Mat& x, const nn::Mat& h_action);
+  // The short-term unit v_s [N_s x C] of X_t (eq. 3); [0 x C] when use_short
+  // is false. Changes no vault.
+  Status Curate(int32_t step, const nn::Mat& x, nn::Mat* unit);
+  // Write with the unit already curated.
+  Status WriteUnits(int32_t step, const nn::Mat& short_unit, const nn::Mat& h_action);
 
   // Forgets everything (a new episode).
   void Reset();
@@ -95,6 +104,7 @@ class MemoryModule {
 
  private:
   Status CheckRows(const char* what, const nn::Mat& m, int rows) const;
+  Status CheckWriteStep(int32_t step) const;
 
   MemoryModel* model_;
   MemoryDims d_;

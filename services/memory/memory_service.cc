@@ -60,9 +60,11 @@ Status MemoryService::Create(const ModelConfig& config, std::unique_ptr<MemoryMo
     ep.instruction = e.instruction;
     Status st = ep.module->Import(e.short_vault, e.long_vault, e.last_written_step);
     if (!st.ok()) return nn::WithContext(st, "reloading episode " + std::to_string(e.episode_id));
+    ep.reloaded = true;
     log::Event(spdlog::level::info, e.episode_id, e.last_written_step, "episode_reloaded", "short={} long={}",
                ep.module->short_vault().size(), ep.module->long_vault().size());
-    s->episodes_.emplace(e.episode_id, std::move(ep));
+    auto& ref = s->episodes_.emplace(e.episode_id, std::move(ep)).first->second;
+    s->PublishState(e.episode_id, ref, true);  // where this store stands: the reasoner resends what is beyond
   }
   *out = std::move(s);
   return Status::Ok();
@@ -140,7 +142,7 @@ void MemoryService::OnControl(const msg::EpisodeControl& c) {
       }
       ep->module->Reset();
       ep->last_reply.reset();
-      ep->x_by_step.clear();
+      ep->unit_by_step.clear();
       ep->parked_reads.clear();
       ep->parked_writes.clear();
       if (Status s = Persist(c.episode_id, *ep, true); !s.ok()) outbox_->ReportError(c.episode_id, -1, s);
@@ -201,7 +203,7 @@ void MemoryService::Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_
   const int32_t last = ep.module->last_written_step();
   const int64_t id = e.episode_id;
   const int32_t t = e.step;
-  if (t <= last || ep.x_by_step.count(t)) {
+  if (t <= last || ep.unit_by_step.count(t)) {
     // A retry of a served step: answer exactly as the first time.
     if (ep.last_reply && ep.last_reply->step == t) {
       outbox_->PublishTokens(*ep.last_reply);
@@ -228,12 +230,22 @@ void MemoryService::Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_
       return;
     }
     ep.parked_reads.emplace(t, std::make_pair(std::move(e), now + options_.order_timeout));
+    if (ep.reloaded) {  // the write this read waits for may have died with the previous process
+      ep.reloaded = false;
+      PublishState(id, ep, true);
+    }
     return;
   }
   // t == last + 1: read the vaults holding steps < t (eq. 6-8).
   service::TensorToMat(e.visual_tokens, &x_);
   service::TensorToMat(e.instruction_tokens, &instr_);
   if (Status s = ep.module->Read(t, x_, instr_, &readout_); !s.ok()) {
+    outbox_->ReportError(id, t, s);
+    return;
+  }
+  // Curate now (eq. 3): the write of step t needs only this unit, and it is
+  // stored with the reply, so X_t itself need not outlive this call.
+  if (Status s = ep.module->Curate(t, x_, &unit_); !s.ok()) {
     outbox_->ReportError(id, t, s);
     return;
   }
@@ -244,11 +256,11 @@ void MemoryService::Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_
   m.memory_short = service::MatToTensor(readout_.m_short);
   m.memory_long = service::MatToTensor(readout_.m_long);
   m.trace = readout_.trace;
-  if (Status s = store_->SaveReply(m); !s.ok()) {
+  if (Status s = store_->SaveReply(m, service::MatToTensor(unit_)); !s.ok()) {
     outbox_->ReportError(id, t, s);
     return;
   }
-  ep.x_by_step[t] = x_;
+  ep.unit_by_step[t] = unit_;
   ep.last_reply = m;
   ++handled_;
   outbox_->PublishTokens(m);
@@ -276,6 +288,26 @@ void MemoryService::OnActionTokens(msg::ActionTokens&& a, Clock::time_point now)
     return;
   }
   const int32_t t = a.step;
+  if (t == ep->module->last_written_step() + 1 && !ep->unit_by_step.count(t)) {
+    // A resent write after a restart: its read was served by the previous
+    // process, which stored the unit with the reply.
+    msg::MemoryTokens reply;
+    Tensor unit;
+    bool found = false;
+    if (Status s = store_->LoadReply(a.episode_id, t, &reply, &found, &unit); !s.ok()) {
+      outbox_->ReportError(a.episode_id, t, s);
+      return;
+    }
+    if (found && (unit.shape.size() == 2 || !dims_.m.use_short)) {
+      nn::Mat& u = ep->unit_by_step[t];
+      if (unit.shape.size() == 2) {
+        service::TensorToMat(unit, &u);
+      } else {
+        u.Resize(0, dims_.hidden);
+      }
+      log::Event(spdlog::level::info, a.episode_id, t, "write_recovered", "unit of X_t from the stored reply");
+    }
+  }
   ep->parked_writes.emplace(t, std::make_pair(std::move(a), now + options_.order_timeout));
   Drain(*ep, now);
 }
@@ -284,11 +316,12 @@ void MemoryService::ApplyWrite(Episode& ep, msg::ActionTokens&& a, Clock::time_p
   const int64_t id = a.episode_id;
   const int32_t t = a.step;
   service::TensorToMat(a.action_tokens, &z_);
-  if (Status s = ep.module->Write(t, ep.x_by_step.at(t), z_); !s.ok()) {
+  if (Status s = ep.module->WriteUnits(t, ep.unit_by_step.at(t), z_); !s.ok()) {
     outbox_->ReportError(id, t, s);
     return;
   }
-  ep.x_by_step.erase(ep.x_by_step.begin(), ep.x_by_step.upper_bound(t));
+  ep.unit_by_step.erase(ep.unit_by_step.begin(), ep.unit_by_step.upper_bound(t));
+  ep.reloaded = false;
   // Durable before anything that depends on it goes out.
   if (Status s = Persist(id, ep, true); !s.ok()) {
     outbox_->ReportError(id, t, s);
@@ -304,7 +337,7 @@ void MemoryService::Drain(Episode& ep, Clock::time_point now) {
     progress = false;
     const int32_t next = ep.module->last_written_step() + 1;
     auto w = ep.parked_writes.find(next);
-    if (w != ep.parked_writes.end() && ep.x_by_step.count(next)) {
+    if (w != ep.parked_writes.end() && ep.unit_by_step.count(next)) {
       msg::ActionTokens a = std::move(w->second.first);
       ep.parked_writes.erase(w);
       ApplyWrite(ep, std::move(a), now);
@@ -312,7 +345,7 @@ void MemoryService::Drain(Episode& ep, Clock::time_point now) {
       continue;
     }
     auto r = ep.parked_reads.find(next);
-    if (r != ep.parked_reads.end() && !ep.x_by_step.count(next)) {
+    if (r != ep.parked_reads.end() && !ep.unit_by_step.count(next)) {
       msg::EncodedObservation e = std::move(r->second.first);
       ep.parked_reads.erase(r);
       Serve(ep, std::move(e), now);  // Serve drains again itself
@@ -345,6 +378,7 @@ void MemoryService::Tick(Clock::time_point now) {
     it = steps.empty() ? unstarted_.erase(it) : std::next(it);
   }
   for (auto& [id, ep] : episodes_) {
+    bool nack = false;
     for (auto r = ep.parked_reads.begin(); r != ep.parked_reads.end();) {
       if (r->second.second <= now) {
         outbox_->ReportError(id, r->first,
@@ -353,6 +387,7 @@ void MemoryService::Tick(Clock::time_point now) {
                                                           " ms for step " + std::to_string(r->first - 1) +
                                                           "'s vault writes"});
         r = ep.parked_reads.erase(r);
+        nack = true;
       } else {
         ++r;
       }
@@ -367,6 +402,7 @@ void MemoryService::Tick(Clock::time_point now) {
         ++w;
       }
     }
+    if (nack) PublishState(id, ep, true);  // asks again for the write the expired read waited for
   }
 }
 

@@ -9,6 +9,11 @@
 //    for it up to `order_timeout`;
 //  * every write is committed to the store, then VaultState goes out, and
 //    only then may a read for step t+1 be served;
+//  * a write that a restart lost (ActionTokens(t) delivered to the killed
+//    process) is asked for again: VaultState goes out at reload, when the
+//    first read after the reload waits, and when any read's wait expires;
+//    the reasoner resends what it holds beyond last_step. The unit of X_t
+//    such a write needs is kept with the stored reply of step t;
 //  * a repeated read of a served step is answered with the same MemoryTokens
 //    (kept in the store, so also after a restart); a repeated write is ignored.
 // Episodes are created by EpisodeControl(start); an observation of an episode
@@ -83,7 +88,13 @@ class MemoryService {
     int64_t seed = 0;
     std::string instruction;
     std::optional<msg::MemoryTokens> last_reply;
-    std::map<int32_t, nn::Mat> x_by_step;  // X_t of read steps whose writes are pending
+    // The curator's unit of each read step whose write is pending (also kept
+    // with the stored reply, so a restarted service finds it there).
+    std::map<int32_t, nn::Mat> unit_by_step;
+    // Reloaded after a restart and not written since: the first read that
+    // has to wait for a write republishes VaultState, which tells the
+    // reasoner to send the write it may have lost (UnackedWrites).
+    bool reloaded = false;
     std::map<int32_t, std::pair<msg::EncodedObservation, Clock::time_point>> parked_reads;
     std::map<int32_t, std::pair<msg::ActionTokens, Clock::time_point>> parked_writes;
   };
@@ -110,7 +121,7 @@ class MemoryService {
   std::map<int64_t, std::map<int32_t, std::pair<msg::EncodedObservation, Clock::time_point>>> unstarted_;
   std::set<int64_t> closed_;  // ended episodes (kept in the store for inspection)
   MemoryReadout readout_;
-  nn::Mat x_, instr_, z_;
+  nn::Mat x_, instr_, z_, unit_;
   uint64_t handled_ = 0;
 };
 

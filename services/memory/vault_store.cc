@@ -282,7 +282,7 @@ Status VaultStore::EraseEpisode(int64_t episode_id) {
   return Exec("COMMIT");
 }
 
-Status VaultStore::SaveReply(const msg::MemoryTokens& m) {
+Status VaultStore::SaveReply(const msg::MemoryTokens& m, const Tensor& short_unit) {
   store::ReplyRecord r;
   r.set_episode_id(m.episode_id);
   r.set_step(m.step);
@@ -295,6 +295,7 @@ Status VaultStore::SaveReply(const msg::MemoryTokens& m) {
   for (float s : m.trace.long_scores) r.add_long_scores(s);
   r.set_short_vault_size(m.trace.short_vault_size);
   r.set_long_vault_size(m.trace.long_vault_size);
+  ToTensorRecord(short_unit, r.mutable_short_unit());
   Stmt ins(db_, "INSERT OR REPLACE INTO replies VALUES(?,?,?)");
   LAMEM_RETURN_IF_ERROR(Check(ins.rc(), "save reply"));
   ins.Int64(1, m.episode_id);
@@ -303,7 +304,8 @@ Status VaultStore::SaveReply(const msg::MemoryTokens& m) {
   return Check(sqlite3_step(ins.get()), "save reply");
 }
 
-Status VaultStore::LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens* out, bool* found) {
+Status VaultStore::LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens* out, bool* found,
+                             Tensor* short_unit) {
   *found = false;
   Stmt q(db_, "SELECT record FROM replies WHERE episode_id=? AND step=?");
   LAMEM_RETURN_IF_ERROR(Check(q.rc(), "load reply"));
@@ -325,6 +327,7 @@ Status VaultStore::LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens
   out->trace.long_scores.assign(r.long_scores().begin(), r.long_scores().end());
   out->trace.short_vault_size = r.short_vault_size();
   out->trace.long_vault_size = r.long_vault_size();
+  if (short_unit) *short_unit = FromTensorRecord(r.short_unit());
   *found = true;
   return Status::Ok();
 }

@@ -55,8 +55,10 @@ class VaultStore {
   Status ListEpisodes(std::vector<int64_t>* ids);
 
   // Idempotent replay: the MemoryTokens last sent for an episode.
-  Status SaveReply(const msg::MemoryTokens& m);
-  Status LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens* out, bool* found);
+  // `short_unit` is the curator's unit of the step's X_t (see ReplyRecord).
+  Status SaveReply(const msg::MemoryTokens& m, const Tensor& short_unit);
+  Status LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens* out, bool* found,
+                   Tensor* short_unit = nullptr);
 
  private:
   explicit VaultStore(sqlite3* db) : db_(db) {}

@@ -5,6 +5,14 @@
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/reasoner/reasoner_stage.h"
+#include "services/reasoner/unacked_writes.h"
+
+namespace {
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace lamem;
@@ -23,10 +31,12 @@ int main(int argc, char** argv) {
     service::Runtime rt({"reasoner", ckpt->model_id(), flags.TransportOptions("lamem-reasoner")});
     auto out = rt.participant().CreateWriter<msg::ActionTokens>(topics::kActionTokens.name, topics::kActionTokens.qos);
     std::unique_ptr<reasoner::ReasonerStage> stage;
+    reasoner::UnackedWrites unacked;  // the memory's lost-write recovery (unacked_writes.h)
     Status s = reasoner::ReasonerStage::Create(
         *ckpt, std::chrono::milliseconds(join_timeout_ms),
         [&](const msg::ActionTokens& a) {
           out->Write(a);
+          if (stage && stage->uses_memory()) unacked.Sent(a, NowNs());
           rt.CountHandled();
         },
         [&](int64_t e, int32_t t, const Status& st) { rt.ReportError(e, t, st); }, &stage);
@@ -39,7 +49,16 @@ int main(int argc, char** argv) {
     auto mem = service::Subscribe<msg::MemoryTokens>(rt, queue, topics::kMemoryTokens,
                                                      [&](msg::MemoryTokens&& m) { stage->OnMemory(std::move(m)); });
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
-      if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) stage->EndEpisode(c.episode_id);
+      if (c.command != static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) return;
+      stage->EndEpisode(c.episode_id);
+      unacked.EndEpisode(c.episode_id);
+    });
+    auto vaults = service::Subscribe<msg::VaultState>(rt, queue, topics::kVaultState, [&](msg::VaultState&& v) {
+      if (const msg::ActionTokens* again = unacked.OnVaultState(v, NowNs())) {
+        log::Event(spdlog::level::warn, again->episode_id, again->step, "write_resent",
+                   "memory's VaultState is at step {}", v.last_step);
+        out->Write(*again);
+      }
     });
     service::Ticker ticker(queue, std::chrono::milliseconds(50), [&] { stage->Tick(); });
     rt.SetReady(true);
@@ -47,6 +66,7 @@ int main(int argc, char** argv) {
     enc.reset();
     mem.reset();
     control.reset();
+    vaults.reset();
     queue.Stop();
   } catch (const std::exception& e) {
     return service::StartupFailed(e.what());

@@ -61,7 +61,7 @@ class Reshard : public ::testing::Test {
       m.episode_id = id;
       m.step = 5;
       m.trace.short_unit_ids = {static_cast<int32_t>(id)};
-      ASSERT_TRUE(st.SaveReply(m).ok());
+      ASSERT_TRUE(st.SaveReply(m, Tensor::Zeros(DType::kF32, {1, 4})).ok());
     }
   }
   std::string dir_;

@@ -109,12 +109,16 @@ TEST(VaultStore, ReplyRoundTrip) {
   m.trace.short_unit_ids = {0, 2};
   m.trace.short_scores = {0.5f, 0.25f};
   m.trace.short_vault_size = 3;
-  ASSERT_TRUE(st->SaveReply(m).ok());
+  Tensor unit = Tensor::Zeros(DType::kF32, {2, 4});
+  unit.f32()[5] = -0.5f;
+  ASSERT_TRUE(st->SaveReply(m, unit).ok());
   msg::MemoryTokens back;
+  Tensor unit_back;
   bool found = false;
-  ASSERT_TRUE(st->LoadReply(5, 3, &back, &found).ok());
+  ASSERT_TRUE(st->LoadReply(5, 3, &back, &found, &unit_back).ok());
   ASSERT_TRUE(found);
   EXPECT_TRUE(back == m);
+  EXPECT_TRUE(unit_back == unit);
   ASSERT_TRUE(st->LoadReply(5, 4, &back, &found).ok());
   EXPECT_FALSE(found);
 }

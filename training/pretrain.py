@@ -15,7 +15,16 @@ pretrained DINOv2/SigLIP towers the paper's Prismatic backbone starts from.
 
 Each iteration: --batch random steps (all episodes, intro included), X_t =
 projector(ViTs(o_t)) for each, the readout regresses the 9 state targets from
-X_t; AdamW on towers + projector + readout. Resumable (<out>/state.pt, same
+X_t; AdamW on towers + projector + readout.
+
+--target vlm (stage 1b, "grounding"): also Z_action = LLaMA([BOS; X_t; I;
+Q_action])[-N_a:] (the weaver without memory tokens, eq. 9), and a second
+readout regresses the same 9 targets from Z_action, so the LLM learns to
+read where the expert is heading from the frame and the instruction (which
+block, which bowl) -- what the towers alone cannot know. A batch holds
+frames whose prompts have the same length (vmap needs equal shapes);
+towers, projector, LLM, weaver and both readouts are trained; --init starts
+from a --target state run. Resumable (<out>/state.pt, same
 settings); progress bar with loss and ETA; loss.csv and loss.png; with --val,
 the held-out errors (fingertip cm, open/held accuracy, waypoint offset cm)
 every --val-every iterations and at the end, in run.json.
@@ -39,13 +48,15 @@ import torch  # noqa: E402
 from functorch import vmap  # noqa: E402  (torch 1.13: torch.func does not exist yet)
 
 from lamem_ref.config import load_config  # noqa: E402
+from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
 from lamem_train import curves, data, perception, run_dir  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target")
+FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target", "init")
 PREFIXES = ("vision.", "projector.")  # what stage 2 takes over
+VLM_PREFIXES = PREFIXES + ("llm.", "weaver.")  # and with --target vlm
 
 
 def parse_args(argv=None):
@@ -58,9 +69,12 @@ def parse_args(argv=None):
     ap.add_argument("--steps", type=int, default=0)
     ap.add_argument("--minutes", type=float, default=0.0)
     ap.add_argument("--config", default=os.path.join(ROOT, "configs/tiny.json"))
-    ap.add_argument("--target", default="state", choices=["state", "chunk"],
+    ap.add_argument("--target", default="state", choices=["state", "chunk", "vlm"],
                     help="state: the 9 true-state targets (the pretraining); chunk: the first 8 rows of the "
-                         "normalised action chunk (a probe: what the end-to-end loss asks the towers for)")
+                         "normalised action chunk (a probe: what the end-to-end loss asks the towers for); "
+                         "vlm: the state targets from X_t and from Z_action (stage 1b)")
+    ap.add_argument("--init", default="", help="a --target state run's state.pt to start from")
+    ap.add_argument("--tokenizer", default=os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model"))
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--warmup", type=int, default=50)
@@ -89,6 +103,19 @@ def frames(episodes, what, target, norm):
     return images, perception.targets(torch.cat([e.states for e in episodes]))
 
 
+def prompt_groups(episodes, tok):
+    """Frames grouped by prompt length: {L: (frame indices [n], ids [n, L])}."""
+    by_len = {}
+    base = 0
+    for e in episodes:
+        ids = tok.encode(e.instruction)
+        by_len.setdefault(len(ids), []).append((torch.arange(base, base + len(e)), ids))
+        base += len(e)
+    return {n: (torch.cat([f for f, _ in g]),
+                torch.cat([torch.tensor(ids, dtype=torch.long).expand(len(f), -1) for f, ids in g]))
+            for n, g in sorted(by_len.items())}
+
+
 def scores(pred, target):
     if target.shape[1] == perception.STATE_DIM:
         return perception.report(pred, target)
@@ -99,38 +126,81 @@ def scores(pred, target):
 def main(argv=None):
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
-    state_path, state = run_dir.open_run(args, "pretrain.py", FIXED, {"target": "state"})
+    state_path, state = run_dir.open_run(args, "pretrain.py", FIXED, {"target": "state", "init": ""})
+    vlm = args.target == "vlm"
     try:
         cfg = load_config(args.config)
         train_eps = data.load_episodes(args.data, cfg.image_size)
         norm = data.Normalizer(data.statistics(train_eps, "pretrain")) if args.target == "chunk" else None
         images, target = frames(train_eps, args.data, args.target, norm)
-        val = (frames(data.load_episodes(args.val, cfg.image_size), args.val, args.target, norm)
-               if args.val else None)
+        val_eps = data.load_episodes(args.val, cfg.image_size) if args.val else None
+        val = frames(val_eps, args.val, args.target, norm) if args.val else None
+        tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens) if vlm else None
+        groups = prompt_groups(train_eps, tok) if vlm else None
+        val_groups = prompt_groups(val_eps, tok) if vlm and args.val else None
+        init = None
+        if args.init and not state:
+            try:
+                init = torch.load(args.init)
+            except Exception as e:  # a truncated or foreign file
+                raise ValueError(f"--init {args.init}: cannot read: {e}") from e
+            if not isinstance(init, dict) or init.get("args", {}).get("target", "state") != "state":
+                raise ValueError(f"--init {args.init}: not a pretrain.py --target state run")
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"pretrain.py: {type(e).__name__}: {e}")
     model = build(cfg, None, args.seed)
     readout = perception.StateReadout(cfg.llm.hidden, out=target.shape[1])
-    encode = vmap(lambda img: model.projector(torch.cat([v(img) for v in model.vision], -1)))
+    readout_z = perception.StateReadout(cfg.llm.hidden) if vlm else None
+    towers = lambda img: model.projector(torch.cat([v(img) for v in model.vision], -1))
+    encode = vmap(towers)
+    # (X_t, Z_action) per frame; ids are one batch's equal-length prompts.
+    encode_vlm = vmap(lambda img, ids: (lambda x: (x, model.weaver(model.llm, ids, x)))(towers(img)))
     params = list(model.vision.parameters()) + list(model.projector.parameters()) + list(readout.parameters())
+    if vlm:
+        params += list(model.llm.parameters()) + list(model.weaver.parameters()) + list(readout_z.parameters())
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows, reports = 0, 0.0, [], []
+    if init is not None:
+        model.load_state_dict(init["model"], strict=False)
+        readout.load_state_dict(init["readout"])
     if state:
         model.load_state_dict(state["model"], strict=False)
         readout.load_state_dict(state["readout"])
+        if vlm:
+            readout_z.load_state_dict(state["readout_z"])
         opt.load_state_dict(state["opt"])
         it, elapsed0, rows, reports = state["iteration"], state["elapsed_s"], state["rows"], state["reports"]
 
     def evaluate():
         with torch.no_grad():
-            pred = torch.cat([readout(encode(val[0][i:i + 64])) for i in range(0, len(val[0]), 64)])
-        return scores(pred, val[1])
+            if not vlm:
+                pred = torch.cat([readout(encode(val[0][i:i + 64])) for i in range(0, len(val[0]), 64)])
+                return scores(pred, val[1])
+            px, pz = torch.zeros_like(val[1]), torch.zeros_like(val[1])
+            for frames_g, ids_g in val_groups.values():
+                for i in range(0, len(frames_g), 64):
+                    f = frames_g[i:i + 64]
+                    x, z = encode_vlm(val[0][f], ids_g[i:i + 64])
+                    px[f], pz[f] = readout(x), readout_z(z)
+            return dict(x_t=scores(px, val[1]), z_action=scores(pz, val[1]))
 
     def save():
-        keep = {k: v for k, v in model.state_dict().items() if k.startswith(PREFIXES)}
-        torch.save(dict(model=keep, readout=readout.state_dict(), opt=opt.state_dict(), iteration=it,
+        keep = {k: v for k, v in model.state_dict().items() if k.startswith(VLM_PREFIXES if vlm else PREFIXES)}
+        torch.save(dict(model=keep, readout=readout.state_dict(),
+                        readout_z=readout_z.state_dict() if vlm else None, opt=opt.state_dict(), iteration=it,
                         elapsed_s=elapsed, rows=rows, reports=reports, args=vars(args)), state_path + ".tmp")
         os.replace(state_path + ".tmp", state_path)
+
+    def batch_loss():
+        if not vlm:
+            idx = torch.randint(len(images), (args.batch,), generator=gen)
+            return readout.loss(encode(images[idx]), target[idx])
+        sizes = torch.tensor([len(f) for f, _ in groups.values()], dtype=torch.float)
+        frames_g, ids_g = list(groups.values())[int(torch.multinomial(sizes, 1, generator=gen))]
+        pick = torch.randint(len(frames_g), (args.batch,), generator=gen)
+        idx = frames_g[pick]
+        x, z = encode_vlm(images[idx], ids_g[pick])
+        return readout.loss(x, target[idx]) + readout_z.loss(z, target[idx])
 
     print(f"pretrain.py: {len(images)} frames from {args.data}, batch {args.batch}, from iteration {it}",
           file=sys.stderr, flush=True)
@@ -141,8 +211,7 @@ def main(argv=None):
         lr = args.lr * min(1.0, (it + 1) / args.warmup)
         for g in opt.param_groups:
             g["lr"] = lr
-        idx = torch.randint(len(images), (args.batch,), generator=gen)
-        loss = readout.loss(encode(images[idx]), target[idx])
+        loss = batch_loss()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)
@@ -166,8 +235,10 @@ def main(argv=None):
     curves.write_csv(os.path.join(args.out, "loss.csv"), rows)
     if rows:
         curves.plot([("perception", rows)], os.path.join(args.out, "loss.png"),
-                    title=f"stage 1: state-target MSE ({args.data})")
+                    title=f"stage 1{'b' if vlm else ''}: state-target MSE ({args.data})")
     constant = scores(target.mean(0).expand_as(val[1]), val[1]) if val is not None else None
+    if vlm and constant is not None:
+        constant = dict(x_t=constant, z_action=constant)
     run = dict(args=vars(args), iterations=it, elapsed_s=round(elapsed, 1), frames=len(images),
                val=reports[-1] if reports else None, val_constant_predictor=constant)
     with open(os.path.join(args.out, "run.json"), "w") as f:

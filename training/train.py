@@ -81,8 +81,9 @@ def parse_args(argv=None):
                     help="weight of the training-only action readout from Z_action (lamem_train/action_readout.py; "
                          "0 = off, the paper's loss only)")
     ap.add_argument("--init", default="",
-                    help="start the vision towers and projector from a stage-1 run (training/pretrain.py "
-                         "<run>/state.pt); its state readout seeds the X_t perception head")
+                    help="start from a stage-1 run (training/pretrain.py <run>/state.pt): the vision towers and "
+                         "projector, and after --target vlm also the LLM and weaver; its readouts seed the "
+                         "X_t (and Z_action) perception heads")
     ap.add_argument("--state-weight", type=float, default=0.0,
                     help="weight of the training-only perception heads (lamem_train/perception.py): the true "
                          "state regressed from X_t and from Z_action; needs demos with Step.state (0 = off)")
@@ -163,7 +164,11 @@ def main(argv=None):
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
     readout = ActionReadout(cfg) if args.aux_weight > 0 else None
     heads, state_targets = None, None
+    init_parts = "vision towers and projector"
     try:
+        if args.init and state:  # a resumed run: only the export note needs to know what --init held
+            init_parts = ("vision towers, projector, LLM and weaver"
+                          if any(k.startswith("llm.") for k in torch.load(args.init)["model"]) else init_parts)
         if args.init and not state:
             try:
                 init = torch.load(args.init)
@@ -175,15 +180,19 @@ def main(argv=None):
             if missing:
                 raise ValueError(f"--init {args.init}: no {missing[0]} (not a training/pretrain.py state?)")
             model.load_state_dict(init["model"], strict=False)
+            init_parts = ("vision towers, projector, LLM and weaver"
+                          if any(k.startswith("llm.") for k in init["model"]) else init_parts)
         if args.state_weight > 0:
             if any(e.states is None for e in episodes):
                 raise ValueError(f"--state-weight needs demos recorded with Step.state; {args.data} has none")
             heads = torch.nn.ModuleDict({"x_t": perception.StateReadout(cfg.llm.hidden),
                                          "z_action": perception.StateReadout(cfg.llm.hidden)})
             if args.init and not state:
-                if init["args"].get("target", "state") != "state":
+                if init["args"].get("target", "state") not in ("state", "vlm"):
                     raise ValueError(f"--init {args.init}: its readout regresses {init['args']['target']}, not the state")
                 heads["x_t"].load_state_dict(init["readout"])
+                if init.get("readout_z") is not None:
+                    heads["z_action"].load_state_dict(init["readout_z"])
             state_targets = [perception.targets(e.states) for e in episodes]
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train.py: {type(e).__name__}: {e}")
@@ -255,7 +264,7 @@ def main(argv=None):
         note = (f"TRAINED variant {args.variant}: {it} iterations (W={args.window}, B={args.streams}, "
                 f"R={args.repeats}), {elapsed / 60:.1f} min on CPU, on {args.data} "
                 f"({len(episodes)} episodes); final loss EMA {run['final_loss_ema']:.4f}" +
-                (f"; vision towers and projector initialised from {args.init}" if args.init else "") +
+                (f"; {init_parts} initialised from {args.init}" if args.init else "") +
                 (f"; perception heads weight {args.state_weight}" if args.state_weight else ""))
         export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
                       dict(iterations=it, data=args.data))

@@ -191,6 +191,41 @@ def train(out, *extra):
     return r
 
 
+class PretrainBatchTest(unittest.TestCase):
+    def test_batched_vlm_readout_equals_the_weaver(self):
+        # pretrain.py --target vlm vmaps the weaver over frames whose prompts have one length; each row must be
+        # what the unbatched weaver (the exported model's eq. 9) gives for that frame.
+        import pretrain
+        from functorch import vmap
+        from lamem_ref.vision import encode_image
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        model = build(cfg, None, 3)
+        torch.manual_seed(0)
+        images = torch.randint(0, 256, (3, cfg.image_size, cfg.image_size, 3), dtype=torch.uint8)
+        ids = torch.tensor([[1, 40, 41, 42, 43]] * 2 + [[1, 50, 51, 52, 53]])
+        towers = lambda img: model.projector(torch.cat([v(img) for v in model.vision], -1))
+        with torch.no_grad():
+            z = vmap(lambda img, i: model.weaver(model.llm, i, towers(img)))(images, ids)
+            for b in range(3):
+                want = model.weaver(model.llm, ids[b].tolist(), encode_image(model.vision, model.projector, images[b]))
+                self.assertLess(float((z[b] - want).abs().max()), 1e-4, b)
+        class Ep:
+            def __init__(self, instruction, n):
+                self.instruction, self.n = instruction, n
+
+            def __len__(self):
+                return self.n
+
+        class Tok:
+            def encode(self, s):
+                return [1] + [ord(w) for w in s.split()]
+        groups = pretrain.prompt_groups([Ep("a b", 2), Ep("c d e", 3), Ep("f g", 1)], Tok())
+        self.assertEqual(sorted(groups), [3, 4])
+        self.assertEqual(groups[3][0].tolist(), [0, 1, 5])
+        self.assertEqual(groups[4][0].tolist(), [2, 3, 4])
+        self.assertEqual(groups[3][1].tolist(), [[1, 97, 98]] * 2 + [[1, 102, 103]])
+
+
 class CliTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -279,6 +314,31 @@ class CliTest(unittest.TestCase):
         with self.assertRaises(AssertionError):  # not a stage-1 state
             train(os.path.join(self.tmp.name, "bad_init"), "--steps", "1", "--no-export",
                   "--init", os.path.join(self.straight, "loss.csv"))
+        # Stage 1b (--target vlm) starts from stage 1, also trains LLM and weaver on Z_action's readout, and
+        # stage 2 takes all of it over, both readouts seeding the two perception heads.
+        vlm = os.path.join(self.tmp.name, "vlm")
+        r = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
+                            "--val", "synthetic:1", "--target", "vlm", "--init", os.path.join(pre, "state.pt"),
+                            "--steps", "2", "--batch", "3", "--threads", "1", "--out", vlm],
+                           capture_output=True, text=True, timeout=300)
+        self.assertEqual(r.returncode, 0, r.stderr[-3000:])
+        with open(os.path.join(vlm, "run.json")) as f:
+            run = json.load(f)
+        self.assertLess(run["val"]["z_action"]["to_waypoint_err_cm"], 1e3)
+        self.assertIn("to_waypoint_err_cm", run["val_constant_predictor"]["z_action"])
+        st1b = torch.load(os.path.join(vlm, "state.pt"))
+        self.assertTrue(any(k.startswith("llm.") for k in st1b["model"]))
+        self.assertTrue(any(k.startswith("weaver.") for k in st1b["model"]))
+        self.assertTrue(any(not torch.equal(v, st1b["model"][k]) for k, v in st1["model"].items()),
+                        "stage 1b trains the towers and projector further")
+        out = os.path.join(self.tmp.name, "from_vlm")
+        train(out, "--steps", "1", "--init", os.path.join(vlm, "state.pt"), "--state-weight", "1", "--lr", "0",
+              "--no-export")
+        st2 = torch.load(os.path.join(out, "state.pt"))
+        for k, v in st1b["model"].items():
+            self.assertTrue(torch.equal(v, st2["model"][k]), k)
+        for k, v in st1b["readout_z"].items():
+            self.assertTrue(torch.equal(v, st2["perception_heads"]["z_action." + k]), k)
 
     def test_policy_side_export_runs_in_the_cpp_engine(self):
         out = os.path.join(self.tmp.name, "policy_side")

@@ -23,7 +23,7 @@ MAGIC = b"LMDEMO1\n"
 # Field numbers (demo.proto).
 _STEP = {1: ("t", "int"), 2: ("image", "bytes"), 3: ("action", "floats"), 4: ("chunk", "floats"),
          5: ("is_first", "bool"), 6: ("is_last", "bool"), 7: ("in_intro", "bool"),
-         8: ("state", "floats")}
+         8: ("state", "floats"), 9: ("objects", "floats"), 10: ("pixels", "floats")}
 _EPISODE = {1: ("task", "str"), 2: ("seed", "int"), 3: ("instruction", "str"), 4: ("image_size", "int"),
             5: ("image_encoding", "str"), 6: ("horizon", "int"), 7: ("action_dim", "int"), 8: ("success", "bool"),
             9: ("steps", "step"), 10: ("expert_seed", "int")}
@@ -135,13 +135,15 @@ def main(argv):
     if len(argv) != 2:
         print("usage: lamem_data.py FILE.lmdemo", file=sys.stderr)
         return 2
-    episodes = steps = 0
+    episodes = steps = objects = 0
     tasks = {}
     for ep in read_episodes(argv[1]):
         episodes += 1
         steps += len(ep["steps"])
+        objects += sum(len(s["objects"]) // 8 for s in ep["steps"])
         tasks[ep["task"]] = tasks.get(ep["task"], 0) + 1
-    print("episodes %d steps %d tasks %s" % (episodes, steps, " ".join("%s=%d" % kv for kv in sorted(tasks.items()))))
+    print("episodes %d steps %d tasks %s objects %d" % (episodes, steps, " ".join("%s=%d" % kv for kv in sorted(tasks.items())),
+                                                        objects))
     return 0
 
 

@@ -54,7 +54,7 @@ from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target", "init")
+FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target", "init", "dense_weight")
 PREFIXES = ("vision.", "projector.")  # what stage 2 takes over
 VLM_PREFIXES = PREFIXES + ("llm.", "weaver.")  # and with --target vlm
 
@@ -74,6 +74,10 @@ def parse_args(argv=None):
                          "normalised action chunk (a probe: what the end-to-end loss asks the towers for); "
                          "vlm: the state targets from X_t and from Z_action (stage 1b)")
     ap.add_argument("--init", default="", help="a --target state run's state.pt to start from")
+    ap.add_argument("--dense-weight", type=float, default=0.0,
+                    help="weight of the dense per-patch targets (perception.patch_targets: what object is in "
+                         "each patch of X_t, where the fingertip is) and, with --target vlm, of the goal pointer "
+                         "from Z_action; needs demos with Step.objects (0 = off)")
     ap.add_argument("--tokenizer", default=os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model"))
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=3e-4)
@@ -103,6 +107,15 @@ def frames(episodes, what, target, norm):
     return images, perception.targets(torch.cat([e.states for e in episodes]))
 
 
+def dense_frames(episodes, what, cfg):
+    """Per-frame patch_targets of all steps (perception.py)."""
+    if not all(e.objects is not None for e in episodes):
+        raise ValueError(f"{what}: some episodes have no Step.objects: re-record them with this lamem-record")
+    grid = cfg.image_size // cfg.vision[0].patch
+    per = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid) for e in episodes]
+    return {k: torch.cat([d[k] for d in per]) for k in per[0]}
+
+
 def prompt_groups(episodes, tok):
     """Frames grouped by prompt length: {L: (frame indices [n], ids [n, L])}."""
     by_len = {}
@@ -126,7 +139,7 @@ def scores(pred, target):
 def main(argv=None):
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
-    state_path, state = run_dir.open_run(args, "pretrain.py", FIXED, {"target": "state", "init": ""})
+    state_path, state = run_dir.open_run(args, "pretrain.py", FIXED, {"target": "state", "init": "", "dense_weight": 0.0})
     vlm = args.target == "vlm"
     try:
         cfg = load_config(args.config)
@@ -138,6 +151,8 @@ def main(argv=None):
         tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens) if vlm else None
         groups = prompt_groups(train_eps, tok) if vlm else None
         val_groups = prompt_groups(val_eps, tok) if vlm and args.val else None
+        dense = dense_frames(train_eps, args.data, cfg) if args.dense_weight > 0 else None
+        val_dense = dense_frames(val_eps, args.val, cfg) if args.dense_weight > 0 and args.val else None
         init = None
         if args.init and not state:
             try:
@@ -151,6 +166,10 @@ def main(argv=None):
     model = build(cfg, None, args.seed)
     readout = perception.StateReadout(cfg.llm.hidden, out=target.shape[1])
     readout_z = perception.StateReadout(cfg.llm.hidden) if vlm else None
+    patches = perception.PatchReadout(cfg.llm.hidden) if dense is not None else None
+    pointer = perception.GoalPointer(cfg.llm.hidden) if dense is not None and vlm else None
+    extra = [m for m in (patches, pointer) if m is not None]
+    cell_px = cfg.vision[0].patch * 1.0
     towers = lambda img: model.projector(torch.cat([v(img) for v in model.vision], -1))
     encode = vmap(towers)
     # (X_t, Z_action) per frame; ids are one batch's equal-length prompts.
@@ -158,49 +177,75 @@ def main(argv=None):
     params = list(model.vision.parameters()) + list(model.projector.parameters()) + list(readout.parameters())
     if vlm:
         params += list(model.llm.parameters()) + list(model.weaver.parameters()) + list(readout_z.parameters())
+    for m in extra:
+        params += list(m.parameters())
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows, reports = 0, 0.0, [], []
     if init is not None:
         model.load_state_dict(init["model"], strict=False)
         readout.load_state_dict(init["readout"])
+        if patches is not None and init.get("patches") is not None:
+            patches.load_state_dict(init["patches"])
     if state:
         model.load_state_dict(state["model"], strict=False)
         readout.load_state_dict(state["readout"])
         if vlm:
             readout_z.load_state_dict(state["readout_z"])
+        if patches is not None:
+            patches.load_state_dict(state["patches"])
+        if pointer is not None:
+            pointer.load_state_dict(state["pointer"])
         opt.load_state_dict(state["opt"])
         it, elapsed0, rows, reports = state["iteration"], state["elapsed_s"], state["rows"], state["reports"]
 
     def evaluate():
         with torch.no_grad():
             if not vlm:
-                pred = torch.cat([readout(encode(val[0][i:i + 64])) for i in range(0, len(val[0]), 64)])
-                return scores(pred, val[1])
-            px, pz = torch.zeros_like(val[1]), torch.zeros_like(val[1])
+                xs = torch.cat([encode(val[0][i:i + 64]) for i in range(0, len(val[0]), 64)])
+                out = scores(readout(xs), val[1])
+                if patches is not None:
+                    out.update(perception.patch_report(xs, val_dense, patches, cell_px))
+                return out
+            xs, zs = [None] * len(val[0]), [None] * len(val[0])
             for frames_g, ids_g in val_groups.values():
                 for i in range(0, len(frames_g), 64):
                     f = frames_g[i:i + 64]
                     x, z = encode_vlm(val[0][f], ids_g[i:i + 64])
-                    px[f], pz[f] = readout(x), readout_z(z)
-            return dict(x_t=scores(px, val[1]), z_action=scores(pz, val[1]))
+                    for j, k in enumerate(f.tolist()):
+                        xs[k], zs[k] = x[j], z[j]
+            xs, zs = torch.stack(xs), torch.stack(zs)
+            out = dict(x_t=scores(readout(xs), val[1]), z_action=scores(readout_z(zs), val[1]))
+            if patches is not None:
+                out["patches"] = perception.patch_report(xs, val_dense, patches, cell_px, zs, pointer)
+            return out
 
     def save():
         keep = {k: v for k, v in model.state_dict().items() if k.startswith(VLM_PREFIXES if vlm else PREFIXES)}
         torch.save(dict(model=keep, readout=readout.state_dict(),
-                        readout_z=readout_z.state_dict() if vlm else None, opt=opt.state_dict(), iteration=it,
+                        readout_z=readout_z.state_dict() if vlm else None,
+                        patches=patches.state_dict() if patches is not None else None,
+                        pointer=pointer.state_dict() if pointer is not None else None, opt=opt.state_dict(), iteration=it,
                         elapsed_s=elapsed, rows=rows, reports=reports, args=vars(args)), state_path + ".tmp")
         os.replace(state_path + ".tmp", state_path)
 
     def batch_loss():
         if not vlm:
             idx = torch.randint(len(images), (args.batch,), generator=gen)
-            return readout.loss(encode(images[idx]), target[idx])
+            x = encode(images[idx])
+            loss = readout.loss(x, target[idx])
+            if patches is not None:
+                loss = loss + args.dense_weight * patches.loss(x, {k: v[idx] for k, v in dense.items()})
+            return loss
         sizes = torch.tensor([len(f) for f, _ in groups.values()], dtype=torch.float)
         frames_g, ids_g = list(groups.values())[int(torch.multinomial(sizes, 1, generator=gen))]
         pick = torch.randint(len(frames_g), (args.batch,), generator=gen)
         idx = frames_g[pick]
         x, z = encode_vlm(images[idx], ids_g[pick])
-        return readout.loss(x, target[idx]) + readout_z.loss(z, target[idx])
+        loss = readout.loss(x, target[idx]) + readout_z.loss(z, target[idx])
+        if patches is not None:
+            tg = {k: v[idx] for k, v in dense.items()}
+            loss = loss + args.dense_weight * (patches.loss(x, tg) + pointer.loss(z, x, tg["goal"]))
+        return loss
 
     print(f"pretrain.py: {len(images)} frames from {args.data}, batch {args.batch}, from iteration {it}",
           file=sys.stderr, flush=True)
@@ -239,6 +284,12 @@ def main(argv=None):
     constant = scores(target.mean(0).expand_as(val[1]), val[1]) if val is not None else None
     if vlm and constant is not None:
         constant = dict(x_t=constant, z_action=constant)
+    if constant is not None and dense is not None:  # the most frequent training patch, always
+        mode = lambda v: int(torch.bincount(v).argmax())
+        base = dict(tip_patch_acc=float((val_dense["tip"] == mode(dense["tip"])).float().mean()),
+                    goal_patch_acc=float((val_dense["goal"] == mode(dense["goal"])).float().mean()),
+                    empty_patch_acc=1.0, patch_class_acc=0.0)
+        (constant.setdefault("patches", {}) if vlm else constant).update(base)
     run = dict(args=vars(args), iterations=it, elapsed_s=round(elapsed, 1), frames=len(images),
                val=reports[-1] if reports else None, val_constant_predictor=constant)
     with open(os.path.join(args.out, "run.json"), "w") as f:

@@ -7,8 +7,31 @@
 
 #include "services/tabletop/demo.pb.h"
 #include "services/tabletop/expert.h"
+#include "services/tabletop/renderer.h"
 
 namespace lamem::tabletop {
+namespace {
+
+int PaletteIndex(const std::string& name) {
+  const auto& p = Palette();
+  for (size_t i = 0; i < p.size(); ++i)
+    if (name == p[i].name) return static_cast<int>(i);
+  return -1;
+}
+
+// Step.objects and Step.pixels (demo.proto) of the current world.
+void DescribeScene(const World& w, const Waypoint& wp, int size, DemoStep* s) {
+  for (const Object& o : w.objects) {
+    const cv::Point2f uv = Project(o.x, o.y, o.top(), size);
+    s->objects.insert(s->objects.end(), {static_cast<float>(o.kind), static_cast<float>(PaletteIndex(o.colour)), uv.x,
+                                         uv.y, o.x, o.y, o.top(), o.visible ? 1.f : 0.f});
+  }
+  const Gripper& g = w.gripper;
+  const cv::Point2f tip = Project(g.x, g.y, g.z, size), to = Project(wp.x, wp.y, wp.z, size);
+  s->pixels = {tip.x, tip.y, to.x, to.y};
+}
+
+}  // namespace
 
 DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon) {
   DemoEpisode e;
@@ -26,6 +49,7 @@ DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size,
     const Gripper& g = env.world().gripper;
     const Waypoint w = Expert::Target(env);
     s.state = {g.x, g.y, g.z, g.open ? 1.f : 0.f, g.held >= 0 ? 1.f : 0.f, w.x, w.y, w.z, w.open ? 1.f : 0.f};
+    DescribeScene(env.world(), w, image_size, &s);
     s.action = expert.Act(env);
     env.Apply(s.action.data());
     e.steps.push_back(std::move(s));
@@ -94,6 +118,8 @@ Status DemoWriter::Write(const DemoEpisode& e) {
     ps->set_is_last(t + 1 == e.steps.size());
     ps->set_in_intro(s.in_intro);
     for (float v : s.state) ps->add_state(v);
+    for (float v : s.objects) ps->add_objects(v);
+    for (float v : s.pixels) ps->add_pixels(v);
   }
   std::string bytes;
   if (!p.SerializeToString(&bytes)) return {ErrorCode::kInternal, "serialize failed"};
@@ -158,6 +184,11 @@ Status ReadDemos(const std::string& path, std::vector<DemoEpisode>* out) {
                                              std::to_string(ps.state_size()) + " values, not " + std::to_string(kStateDim)};
       }
       s.state.assign(ps.state().begin(), ps.state().end());
+      if (ps.objects_size() % kSceneObjectDim != 0 || (ps.pixels_size() != 0 && ps.pixels_size() != kPixelsDim)) {
+        return {ErrorCode::kCorruptData, path + ": record " + std::to_string(record) + ": objects/pixels size"};
+      }
+      s.objects.assign(ps.objects().begin(), ps.objects().end());
+      s.pixels.assign(ps.pixels().begin(), ps.pixels().end());
       e.steps.push_back(std::move(s));
     }
     out->push_back(std::move(e));

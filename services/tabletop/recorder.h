@@ -21,10 +21,16 @@ inline constexpr char kDemoMagic[9] = "LMDEMO1\n";
 
 // Step.state (demo.proto): fingertip xyz, open, held, waypoint xyz, waypoint open.
 inline constexpr int kStateDim = 9;
+// Step.objects: per object kind, colour, u, v, x, y, top z, visible.
+inline constexpr int kSceneObjectDim = 8;
+// Step.pixels: fingertip u, v; waypoint u, v.
+inline constexpr int kPixelsDim = 4;
 
 struct DemoStep {
   cv::Mat rgb;  // RGB8
   std::vector<float> state;  // kStateDim values, or empty (files recorded before the field)
+  std::vector<float> objects;  // kSceneObjectDim per object, or empty (older files)
+  std::vector<float> pixels;   // kPixelsDim values, or empty (older files)
   robot::Action action{};
   std::vector<robot::Action> chunk;  // horizon rows
   bool in_intro = false;

@@ -33,6 +33,8 @@ class Episode:
     in_intro: torch.Tensor    # bool [T]
     seed: int = 0
     states: torch.Tensor = None  # float32 [T, 9]: Step.state (perception.py), None if not recorded
+    objects: torch.Tensor = None  # float32 [T, n, 8]: Step.objects (perception.py), None if not recorded
+    pixels: torch.Tensor = None   # float32 [T, 4]: Step.pixels, None if not recorded
 
     def __len__(self):
         return self.images.shape[0]
@@ -84,7 +86,17 @@ def from_record(ep):
                    actions=torch.tensor(np.array([s["action"] for s in steps], dtype=np.float32)),
                    in_intro=torch.tensor([bool(s["in_intro"]) for s in steps]), seed=int(ep["seed"]),
                    states=(torch.tensor([s["state"] for s in steps], dtype=torch.float32)
-                           if all(len(s.get("state", [])) == 9 for s in steps) else None))
+                           if all(len(s.get("state", [])) == 9 for s in steps) else None),
+                   **_scene(steps))
+
+
+def _scene(steps):
+    """Step.objects / Step.pixels as tensors, or {} when a step lacks them."""
+    n = len(steps[0].get("objects", []))
+    if n == 0 or n % 8 or any(len(s.get("objects", [])) != n or len(s.get("pixels", [])) != 4 for s in steps):
+        return {}
+    return dict(objects=torch.tensor([s["objects"] for s in steps], dtype=torch.float32).reshape(len(steps), n // 8, 8),
+                pixels=torch.tensor([s["pixels"] for s in steps], dtype=torch.float32))
 
 
 def load_episodes(spec, image_size, seed=0):

@@ -62,3 +62,110 @@ def report(pred, target):
     acc = lambda i: float(((pred[:, i] > 0) == (target[:, i] > 0)).float().mean())
     return dict(tip_err_cm=float(tip_cm), to_waypoint_err_cm=float(wp_cm), open_acc=acc(3), held_acc=acc(4),
                 wp_open_acc=acc(8), mse=float(((pred - target) ** 2).mean()))
+
+
+# --- Dense targets: what is in each patch of X_t (Step.objects, Step.pixels) ---
+#
+# Why: a 9-value global target teaches the towers where the gripper is (about
+# 6 cm error) but nothing about where the blocks and bowls are, so neither
+# the towers nor the LLM can learn where the expert heads (the waypoint
+# offset read from X_t or Z_action stayed at the constant predictor's error,
+# docs/RESULTS.md). Per patch of the g x g grid (X_t's tokens, row-major):
+#   class   0 = nothing, else 1 + kind * 9 + (colour + 1): the visible object
+#           whose top-face centre projects into the patch (the last one in
+#           world order where two do);
+#   offset  that centre's position inside the patch, each axis in [-1, 1];
+#   tip     1 in the patch the fingertip projects into, with its offset.
+# GoalPointer: from Z_action, which patch the expert's waypoint projects into
+# (a pointer over X_t's tokens) -- the grounding of the instruction.
+
+N_KINDS, N_COLOURS = 6, 8
+N_CLASSES = 1 + N_KINDS * (N_COLOURS + 1)
+
+
+def _cell(uv, image_size, grid):
+    """uv [..., 2] pixels -> (patch index [...] long, offset [..., 2] in [-1, 1])."""
+    cell = image_size / grid
+    c = (uv / cell).clamp(0, grid - 1e-4)
+    ij = c.floor()
+    return (ij[..., 1] * grid + ij[..., 0]).long(), 2 * (c - ij) - 1
+
+
+def patch_targets(objects, pixels, image_size, grid):
+    """objects [T, n, 8], pixels [T, 4] -> dict of per-step dense targets:
+    cls [T, g*g] long, off [T, g*g, 2], has [T, g*g] bool, tip [T] long
+    (patch), tip_off [T, 2], goal [T] long (the waypoint's patch)."""
+    t, n = objects.shape[:2]
+    p = grid * grid
+    cls = torch.zeros(t, p, dtype=torch.long)
+    off = torch.zeros(t, p, 2)
+    idx, o = _cell(objects[..., 2:4], image_size, grid)
+    label = 1 + objects[..., 0].long() * (N_COLOURS + 1) + (objects[..., 1].long() + 1)
+    rows = torch.arange(t)
+    for k in range(n):  # world order: a later object wins a shared patch
+        vis = objects[:, k, 7] > 0.5
+        cls[rows[vis], idx[vis, k]] = label[vis, k]
+        off[rows[vis], idx[vis, k]] = o[vis, k]
+    tip, tip_off = _cell(pixels[:, 0:2], image_size, grid)
+    goal, _ = _cell(pixels[:, 2:4], image_size, grid)
+    return dict(cls=cls, off=off, has=cls > 0, tip=tip, tip_off=tip_off, goal=goal)
+
+
+class PatchReadout(nn.Module):
+    """Per-token MLP over X_t [.., P, C] -> class logits, object offset, tip logit, tip offset."""
+
+    def __init__(self, dim, hidden=256):
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(dim, hidden), nn.GELU(), nn.Linear(hidden, N_CLASSES + 5))
+
+    def forward(self, x):
+        y = self.net(x)
+        return y[..., :N_CLASSES], y[..., N_CLASSES:N_CLASSES + 2], y[..., N_CLASSES + 2], y[..., N_CLASSES + 3:]
+
+    def loss(self, x, tg):
+        """x [B, P, C]; tg: patch_targets rows for the batch."""
+        cls, off, tip, tip_off = self(x)
+        b = torch.arange(x.shape[0])
+        has = tg["has"].float()
+        l_cls = nn.functional.cross_entropy(cls.reshape(-1, N_CLASSES), tg["cls"].reshape(-1))
+        l_off = (((off - tg["off"]) ** 2).sum(-1) * has).sum() / has.sum().clamp(min=1)
+        l_tip = nn.functional.cross_entropy(tip, tg["tip"])  # one patch of P holds the fingertip
+        l_tip_off = ((tip_off[b, tg["tip"]] - tg["tip_off"]) ** 2).sum(-1).mean()
+        return l_cls + l_off + l_tip + l_tip_off
+
+
+class GoalPointer(nn.Module):
+    """Which of X_t's tokens the waypoint projects into, pointed at from
+    mean(Z_action): logits_p = (W_q z) . (W_k x_p) / sqrt(d)."""
+
+    def __init__(self, dim, d=64):
+        super().__init__()
+        self.q = nn.Linear(dim, d)
+        self.k = nn.Linear(dim, d)
+        self.scale = d ** -0.5
+
+    def forward(self, z, x):
+        """z [B, N_a, C], x [B, P, C] -> logits [B, P]."""
+        return torch.einsum("bd,bpd->bp", self.q(z.mean(-2)), self.k(x)) * self.scale
+
+    def loss(self, z, x, goal):
+        return nn.functional.cross_entropy(self(z, x), goal)
+
+
+@torch.no_grad()
+def patch_report(x, tg, readout, cell_px, z=None, pointer=None):
+    """Held-out dense errors: class accuracy on occupied and on empty
+    patches, object and fingertip position error inside the right patch in
+    pixels (cell_px: a patch's width), fingertip patch accuracy, and (with z)
+    the goal pointer's accuracy (chance: about 1/64)."""
+    cls, off, tip, tip_off = readout(x)
+    has = tg["has"]
+    b = torch.arange(x.shape[0])
+    out = dict(patch_class_acc=float((cls.argmax(-1) == tg["cls"])[has].float().mean()),
+               empty_patch_acc=float((cls.argmax(-1) == 0)[~has].float().mean()),
+               object_offset_err_px=float(((off - tg["off"]).norm(dim=-1))[has].mean()) * cell_px / 2,
+               tip_patch_acc=float((tip.argmax(-1) == tg["tip"]).float().mean()),
+               tip_offset_err_px=float((tip_off[b, tg["tip"]] - tg["tip_off"]).norm(dim=-1).mean()) * cell_px / 2)
+    if z is not None:
+        out["goal_patch_acc"] = float((pointer(z, x).argmax(-1) == tg["goal"]).float().mean())
+    return out

@@ -39,7 +39,9 @@ def _render(size, block, marker):
 def make_episode(rng, size, steps=24, cue_steps=3, horizon=16):
     goal = rng.choice(CORNERS)
     block = [rng.uniform(0.35, 0.65), rng.uniform(0.35, 0.65)]
-    images, actions, intro, states = [], [], [], []
+    images, actions, intro, states, objects, pixels = [], [], [], [], [], []
+    s = max(2, size // 10)
+    centre = lambda pos: [pos[0] * (size - s) + s / 2, pos[1] * (size - s) + s / 2]  # _render's square
     for t in range(steps):
         in_intro = t < cue_steps
         # Step.state layout (perception.py); the block stands in for the fingertip.
@@ -47,6 +49,9 @@ def make_episode(rng, size, steps=24, cue_steps=3, horizon=16):
         states.append(torch.tensor([block[0], block[1], 0.0, was_open, 1.0 - was_open, goal[0], goal[1], 0.0,
                                     1.0 if in_intro else 0.0]))
         images.append(_render(size, block, goal if in_intro else None))
+        # Step.objects / Step.pixels layout (perception.py): the block (a kBlock of palette colour 0).
+        objects.append(torch.tensor([[0.0, 0.0] + centre(block) + [block[0], block[1], 0.04, 1.0]]))
+        pixels.append(torch.tensor(centre(block) + centre(goal)))
         a = torch.zeros(7)
         if not in_intro:
             d = [goal[0] - block[0], goal[1] - block[1]]
@@ -66,7 +71,8 @@ def make_episode(rng, size, steps=24, cue_steps=3, horizon=16):
                           for t in range(steps)])
     return Episode(task="synthetic_corner_cue", instruction="move the red block to the corner you were shown",
                    images=torch.stack(images), chunks=chunks, actions=acts,
-                   in_intro=torch.tensor(intro), seed=0, states=torch.stack(states))
+                   in_intro=torch.tensor(intro), seed=0, states=torch.stack(states),
+                   objects=torch.stack(objects), pixels=torch.stack(pixels))
 
 
 def make_episodes(n, size, seed=0, steps=24):

@@ -136,6 +136,27 @@ class GradientTest(unittest.TestCase):
         for got, want in zip(t, [1.0, -2.0, 0.5, 1.0, -1.0, 1.0, 0.0, 2.0, -1.0]):  # offset z clipped to +2
             self.assertAlmostEqual(got, want, places=5)
 
+    def test_patch_targets_put_each_object_in_its_patch(self):
+        # 112 px, 8 x 8 patches of 14 px. Object 0: a kBowl (kind 1) of colour 2 at (20, 30) px -> patch
+        # 2 * 8 + 1 = 17, offset (20/14 - 1, 30/14 - 2) * 2 - 1; object 1 is hidden at step 0, and at step 1
+        # shares patch 17 (world order: it wins). Fingertip (100, 5) -> patch 7; waypoint (56, 111.9) -> 60.
+        objs = torch.tensor([[[1, 2, 20, 30, 0, 0, 0.1, 1], [0, -1, 25, 40, 0, 0, 0.1, 0]],
+                             [[1, 2, 20, 30, 0, 0, 0.1, 1], [0, -1, 25, 40, 0, 0, 0.1, 1]]], dtype=torch.float32)
+        pix = torch.tensor([[100, 5, 56, 111.9]] * 2)
+        tg = perception.patch_targets(objs, pix, 112, 8)
+        self.assertEqual(tg["cls"].shape, (2, 64))
+        self.assertEqual(tg["cls"][0, 17].item(), 1 + 1 * 9 + 3)
+        self.assertEqual(int(tg["has"][0].sum()), 1)
+        self.assertTrue(torch.allclose(tg["off"][0, 17], torch.tensor([2 * (20 / 14 - 1) - 1, 2 * (30 / 14 - 2) - 1])))
+        self.assertEqual(tg["cls"][1, 17].item(), 1 + 0 * 9 + 0)
+        self.assertEqual(tg["tip"].tolist(), [7, 7])
+        self.assertEqual(tg["goal"].tolist(), [60, 60])
+        self.assertTrue(torch.allclose(tg["tip_off"][0], torch.tensor([2 * (100 / 14 - 7) - 1, 2 * (5 / 14) - 1])))
+        # The heads' shapes and a finite loss on random tokens.
+        x = torch.randn(2, 64, 32)
+        self.assertTrue(torch.isfinite(perception.PatchReadout(32).loss(x, tg)))
+        self.assertEqual(perception.GoalPointer(32)(torch.randn(2, 8, 32), x).shape, (2, 64))
+
     def test_curator_gets_nothing_when_every_step_is_detached(self):
         model, tr = make_trainer("full", window=1)
         for it in range(3):
@@ -286,7 +307,7 @@ class CliTest(unittest.TestCase):
         # weights and that readout.
         pre = os.path.join(self.tmp.name, "perception")
         cmd = [sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2", "--val", "synthetic:1",
-               "--steps", "3", "--batch", "4", "--threads", "1", "--out", pre]
+               "--steps", "3", "--batch", "4", "--threads", "1", "--dense-weight", "1", "--out", pre]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         self.assertEqual(r.returncode, 0, r.stderr[-3000:])
         with open(os.path.join(pre, "run.json")) as f:
@@ -295,6 +316,8 @@ class CliTest(unittest.TestCase):
         self.assertIn("tip_err_cm", run["val"])
         self.assertLess(run["val"]["tip_err_cm"], 1e3)
         self.assertIn("tip_err_cm", run["val_constant_predictor"])
+        self.assertLessEqual(run["val"]["patch_class_acc"], 1.0)  # the dense per-patch targets are reported
+        self.assertIn("tip_patch_acc", run["val_constant_predictor"])
         self.assertNotEqual(subprocess.run(cmd, capture_output=True, text=True, timeout=300).returncode, 0,
                             "an existing stage-1 run is not overwritten without --resume")
         r = subprocess.run(cmd[:cmd.index("--steps") + 1] + ["4"] + cmd[cmd.index("--steps") + 2:] + ["--resume"],
@@ -319,13 +342,15 @@ class CliTest(unittest.TestCase):
         vlm = os.path.join(self.tmp.name, "vlm")
         r = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
                             "--val", "synthetic:1", "--target", "vlm", "--init", os.path.join(pre, "state.pt"),
-                            "--steps", "2", "--batch", "3", "--threads", "1", "--out", vlm],
+                            "--steps", "2", "--batch", "3", "--threads", "1", "--dense-weight", "1", "--out", vlm],
                            capture_output=True, text=True, timeout=300)
         self.assertEqual(r.returncode, 0, r.stderr[-3000:])
         with open(os.path.join(vlm, "run.json")) as f:
             run = json.load(f)
         self.assertLess(run["val"]["z_action"]["to_waypoint_err_cm"], 1e3)
         self.assertIn("to_waypoint_err_cm", run["val_constant_predictor"]["z_action"])
+        self.assertLessEqual(run["val"]["patches"]["goal_patch_acc"], 1.0)
+        self.assertIn("goal_patch_acc", run["val_constant_predictor"]["patches"])
         st1b = torch.load(os.path.join(vlm, "state.pt"))
         self.assertTrue(any(k.startswith("llm.") for k in st1b["model"]))
         self.assertTrue(any(k.startswith("weaver.") for k in st1b["model"]))

@@ -12,6 +12,7 @@
 #include "common/subprocess.h"
 #include "services/tabletop/dataset_stats.h"
 #include "services/tabletop/recorder.h"
+#include "services/tabletop/renderer.h"
 
 namespace lamem::tabletop {
 namespace {
@@ -51,6 +52,8 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
         EXPECT_EQ(back[i].steps[t].action, eps[i].steps[t].action);
         EXPECT_EQ(cv::norm(back[i].steps[t].rgb, eps[i].steps[t].rgb, cv::NORM_INF), 0) << "lossless images";
         EXPECT_EQ(back[i].steps[t].state, eps[i].steps[t].state);
+        EXPECT_EQ(back[i].steps[t].objects, eps[i].steps[t].objects);
+        EXPECT_EQ(back[i].steps[t].pixels, eps[i].steps[t].pixels);
         for (size_t k = 0; k < 16; ++k) {
           if (t + k < n) EXPECT_EQ(back[i].steps[t].chunk[k], eps[i].steps[t + k].action);
         }
@@ -85,6 +88,35 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
     }
     EXPECT_GT(checked, 50);
   }
+  // Step.objects and Step.pixels are the camera's projections of the state:
+  // fingertip and waypoint from Step.state, each object's top centre from its
+  // recorded position; colours index the palette; the fingertip is in view.
+  {
+    for (const auto& e : eps) {
+      for (const auto& st : e.steps) {
+        ASSERT_EQ(st.pixels.size(), static_cast<size_t>(kPixelsDim));
+        ASSERT_GT(st.objects.size(), 0u);
+        ASSERT_EQ(st.objects.size() % kSceneObjectDim, 0u);
+        const cv::Point2f tip = Project(st.state[0], st.state[1], st.state[2], e.image_size);
+        const cv::Point2f wp = Project(st.state[5], st.state[6], st.state[7], e.image_size);
+        EXPECT_FLOAT_EQ(st.pixels[0], tip.x);
+        EXPECT_FLOAT_EQ(st.pixels[1], tip.y);
+        EXPECT_FLOAT_EQ(st.pixels[2], wp.x);
+        EXPECT_FLOAT_EQ(st.pixels[3], wp.y);
+        EXPECT_TRUE(tip.x >= 0 && tip.y >= 0 && tip.x < e.image_size && tip.y < e.image_size) << e.task;
+        for (size_t o = 0; o < st.objects.size(); o += kSceneObjectDim) {
+          const float* ob = &st.objects[o];
+          const cv::Point2f uv = Project(ob[4], ob[5], ob[6], e.image_size);
+          EXPECT_FLOAT_EQ(ob[2], uv.x);
+          EXPECT_FLOAT_EQ(ob[3], uv.y);
+          EXPECT_GE(ob[0], 0.f);
+          EXPECT_LE(ob[0], 5.f);
+          EXPECT_GE(ob[1], -1.f);
+          EXPECT_LT(ob[1], static_cast<float>(Palette().size()));
+        }
+      }
+    }
+  }
   // Truncation is detected.
   {
     std::ifstream in(dir + "/raw.lmdemo", std::ios::binary);
@@ -101,9 +133,13 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
     const std::string log = dir + "/py.log";
     ChildProcess py({"/usr/bin/python3", std::string(src) + "/training/lamem_data.py", dir + "/png.lmdemo"}, log);
     ASSERT_EQ(py.Wait(std::chrono::seconds(60)), 0) << py.ReadLog();
-    size_t steps = 0;
-    for (const auto& e : eps) steps += e.steps.size();
-    EXPECT_NE(py.ReadLog().find("episodes 4 steps " + std::to_string(steps) + " tasks count=2 hidden=2"),
+    size_t steps = 0, objects = 0;
+    for (const auto& e : eps) {
+      steps += e.steps.size();
+      for (const auto& st : e.steps) objects += st.objects.size() / kSceneObjectDim;
+    }
+    EXPECT_NE(py.ReadLog().find("episodes 4 steps " + std::to_string(steps) + " tasks count=2 hidden=2 objects " +
+                                std::to_string(objects)),
               std::string::npos)
         << py.ReadLog();
   }

@@ -326,14 +326,7 @@ class CliTest(unittest.TestCase):
         st1 = torch.load(os.path.join(pre, "state.pt"))
         self.assertEqual(st1["iteration"], 4)
         self.assertTrue(all(k.startswith(("vision.", "projector.")) for k in st1["model"]))
-        out = os.path.join(self.tmp.name, "from_perception")
-        train(out, "--steps", "1", "--init", os.path.join(pre, "state.pt"), "--state-weight", "1", "--lr", "0",
-              "--no-export")
-        st2 = torch.load(os.path.join(out, "state.pt"))
-        for k, v in st1["model"].items():
-            self.assertTrue(torch.equal(v, st2["model"][k]), k)
-        for k, v in st1["readout"].items():
-            self.assertTrue(torch.equal(v, st2["perception_heads"]["x_t." + k]), k)
+        self.assert_stage_two_takes_over(pre, "readout", "x_t")
         with self.assertRaises(AssertionError):  # not a stage-1 state
             train(os.path.join(self.tmp.name, "bad_init"), "--steps", "1", "--no-export",
                   "--init", os.path.join(self.straight, "loss.csv"))
@@ -356,14 +349,18 @@ class CliTest(unittest.TestCase):
         self.assertTrue(any(k.startswith("weaver.") for k in st1b["model"]))
         self.assertTrue(any(not torch.equal(v, st1b["model"][k]) for k, v in st1["model"].items()),
                         "stage 1b trains the towers and projector further")
-        out = os.path.join(self.tmp.name, "from_vlm")
-        train(out, "--steps", "1", "--init", os.path.join(vlm, "state.pt"), "--state-weight", "1", "--lr", "0",
+        self.assert_stage_two_takes_over(vlm, "readout_z", "z_action")
+
+    def assert_stage_two_takes_over(self, run, readout, head):
+        """train.py --init <run>/state.pt with lr 0: the run's weights and its `readout` as perception head `head`."""
+        out = os.path.join(self.tmp.name, "from_" + os.path.basename(run))
+        train(out, "--steps", "1", "--init", os.path.join(run, "state.pt"), "--state-weight", "1", "--lr", "0",
               "--no-export")
-        st2 = torch.load(os.path.join(out, "state.pt"))
-        for k, v in st1b["model"].items():
+        st1, st2 = torch.load(os.path.join(run, "state.pt")), torch.load(os.path.join(out, "state.pt"))
+        for k, v in st1["model"].items():
             self.assertTrue(torch.equal(v, st2["model"][k]), k)
-        for k, v in st1b["readout_z"].items():
-            self.assertTrue(torch.equal(v, st2["perception_heads"]["z_action." + k]), k)
+        for k, v in st1[readout].items():
+            self.assertTrue(torch.equal(v, st2["perception_heads"][head + "." + k]), k)
 
     def test_policy_side_export_runs_in_the_cpp_engine(self):
         out = os.path.join(self.tmp.name, "policy_side")

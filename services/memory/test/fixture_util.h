@@ -69,4 +69,26 @@ inline MemoryDims DimsFrom(const weights::SafeTensors& st, long long* param_coun
   return d;
 }
 
+// The fixture weights and their recorded input sequence (X_t, H_action, I per
+// step), as members of a test class: call LoadSequence() from SetUp.
+class SequenceFixture {
+ protected:
+  void LoadSequence() {
+    st_ = OpenFixture("weights.safetensors");
+    ASSERT_TRUE(st_);
+    dims_ = DimsFrom(*st_);
+    seq_ = OpenFixture("sequence.safetensors");
+    ASSERT_TRUE(seq_);
+    xs_ = Read(*seq_, "x");
+    hs_ = Read(*seq_, "h_action");
+    instr_ = Read(*seq_, "instr");
+  }
+  nn::Mat X(int t) const { return Slice(xs_, t, dims_.n_image_tokens, dims_.hidden); }
+  nn::Mat H(int t) const { return Slice(hs_, t, dims_.n_action_tokens, dims_.hidden); }
+
+  std::unique_ptr<weights::SafeTensors> st_, seq_;
+  MemoryDims dims_;
+  nn::Mat xs_, hs_, instr_;
+};
+
 }  // namespace lamem::memory::testing

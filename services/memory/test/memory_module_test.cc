@@ -31,32 +31,16 @@ void operator delete(void* p, size_t) noexcept { std::free(p); }
 namespace lamem::memory {
 namespace {
 
-using testing::DimsFrom;
-using testing::OpenFixture;
-using testing::Read;
-using testing::Slice;
 
-class MemoryModuleTest : public ::testing::Test {
+class MemoryModuleTest : public ::testing::Test, protected testing::SequenceFixture {
  protected:
   void SetUp() override {
-    st_ = OpenFixture("weights.safetensors");
-    ASSERT_TRUE(st_);
-    dims_ = DimsFrom(*st_);
+    LoadSequence();
     ASSERT_TRUE(Load(dims_, &model_).ok());
-    seq_ = OpenFixture("sequence.safetensors");
-    ASSERT_TRUE(seq_);
-    xs_ = Read(*seq_, "x");
-    hs_ = Read(*seq_, "h_action");
-    instr_ = Read(*seq_, "instr");
   }
   Status Load(const MemoryDims& d, std::unique_ptr<MemoryModel>* m) { return MemoryModel::Load(d, *st_, m); }
-  nn::Mat X(int t) const { return Slice(xs_, t, dims_.n_image_tokens, dims_.hidden); }
-  nn::Mat H(int t) const { return Slice(hs_, t, dims_.n_action_tokens, dims_.hidden); }
 
-  std::unique_ptr<weights::SafeTensors> st_, seq_;
-  MemoryDims dims_;
   std::unique_ptr<MemoryModel> model_;
-  nn::Mat xs_, hs_, instr_;
 };
 
 TEST_F(MemoryModuleTest, EmptyVaultsCondenseQueryAndSlotsOnly) {

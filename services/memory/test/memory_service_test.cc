@@ -15,11 +15,6 @@
 namespace lamem::memory {
 namespace {
 
-using testing::DimsFrom;
-using testing::OpenFixture;
-using testing::Read;
-using testing::Slice;
-
 struct Recorder : MemoryOutbox {
   std::vector<msg::MemoryTokens> tokens;
   std::vector<msg::VaultState> states;
@@ -29,17 +24,10 @@ struct Recorder : MemoryOutbox {
   void ReportError(int64_t, int32_t, const Status& s) override { errors.push_back(s); }
 };
 
-class MemoryServiceRestart : public ::testing::Test {
+class MemoryServiceRestart : public ::testing::Test, protected testing::SequenceFixture {
  protected:
   void SetUp() override {
-    st_ = OpenFixture("weights.safetensors");
-    ASSERT_TRUE(st_);
-    dims_ = DimsFrom(*st_);
-    seq_ = OpenFixture("sequence.safetensors");
-    ASSERT_TRUE(seq_);
-    xs_ = Read(*seq_, "x");
-    hs_ = Read(*seq_, "h_action");
-    instr_ = Read(*seq_, "instr");
+    LoadSequence();
     ASSERT_GE(xs_.rows(), 4);
   }
 
@@ -57,7 +45,7 @@ class MemoryServiceRestart : public ::testing::Test {
     msg::EncodedObservation e;
     e.episode_id = kEpisode;
     e.step = t;
-    e.visual_tokens = service::MatToTensor(Slice(xs_, t, dims_.n_image_tokens, dims_.hidden));
+    e.visual_tokens = service::MatToTensor(X(t));
     e.instruction_tokens = service::MatToTensor(instr_);
     return e;
   }
@@ -65,7 +53,7 @@ class MemoryServiceRestart : public ::testing::Test {
     msg::ActionTokens a;
     a.episode_id = kEpisode;
     a.step = t;
-    a.action_tokens = service::MatToTensor(Slice(hs_, t, dims_.n_action_tokens, dims_.hidden));
+    a.action_tokens = service::MatToTensor(H(t));
     return a;
   }
   static msg::EpisodeControl Start() {
@@ -77,9 +65,6 @@ class MemoryServiceRestart : public ::testing::Test {
   }
 
   static constexpr int64_t kEpisode = 42;
-  std::unique_ptr<weights::SafeTensors> st_, seq_;
-  MemoryDims dims_;
-  nn::Mat xs_, hs_, instr_;
 };
 
 TEST_F(MemoryServiceRestart, AWriteLostWithTheProcessIsAskedForAndRecovered) {

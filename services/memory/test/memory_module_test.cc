@@ -31,7 +31,6 @@ void operator delete(void* p, size_t) noexcept { std::free(p); }
 namespace lamem::memory {
 namespace {
 
-
 class MemoryModuleTest : public ::testing::Test, protected testing::SequenceFixture {
  protected:
   void SetUp() override {

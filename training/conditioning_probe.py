@@ -43,7 +43,7 @@ from lamem_train.grad_vault import GradVault  # noqa: E402
 
 @torch.no_grad()
 def probe(model, cfg, mode, episodes, norm, tok, draws, seed=0, heads=None):
-    zs, extras, targets, xs, states = [], [], [], [], []
+    zs, extras, targets, xs, states, dense = [], [], [], [], [], []
     for ep in episodes:
         ids = tok.encode(ep.instruction)
         short, long_ = GradVault(cfg.memory.capacity), GradVault(cfg.memory.capacity)
@@ -59,6 +59,9 @@ def probe(model, cfg, mode, episodes, norm, tok, draws, seed=0, heads=None):
             if ep.states is None:
                 sys.exit(f"conditioning_probe.py: --state-heads needs demos recorded with Step.state")
             states.append(perception.targets(ep.states))
+            if "patches" in heads and ep.objects is not None:
+                grid = cfg.image_size // cfg.vision[0].patch
+                dense.append(perception.patch_targets(ep.objects, ep.pixels, cfg.image_size, grid))
     z_all = torch.stack(zs)
     gen = torch.Generator().manual_seed(seed)
     perm = torch.randperm(len(zs), generator=gen)
@@ -81,6 +84,10 @@ def probe(model, cfg, mode, episodes, norm, tok, draws, seed=0, heads=None):
         s = torch.cat(states)
         out["state_from_x_t"] = perception.report(torch.stack([heads["x_t"](x) for x in xs]), s)
         out["state_from_z_action"] = perception.report(torch.stack([heads["z_action"](z) for z in zs]), s)
+        if dense and len(dense) == len(episodes):  # the dense heads (train.py --dense-weight)
+            tg = {k: torch.cat([d[k] for d in dense]) for k in dense[0]}
+            out["patches"] = perception.patch_report(torch.stack(xs), tg, heads["patches"], cfg.vision[0].patch * 1.0,
+                                                     torch.stack(zs), heads["pointer"])
     return out
 
 
@@ -103,6 +110,9 @@ def main():
         try:
             st = torch.load(args.state_heads)
             heads = torch.nn.ModuleDict({k: perception.StateReadout(cfg.llm.hidden) for k in ("x_t", "z_action")})
+            if any(k.startswith("patches.") for k in st["perception_heads"]):
+                heads["patches"] = perception.PatchReadout(cfg.llm.hidden)
+                heads["pointer"] = perception.GoalPointer(cfg.llm.hidden)
             heads.load_state_dict(st["perception_heads"])
         except Exception as e:  # missing, foreign or head-less state
             sys.exit(f"conditioning_probe.py: --state-heads {args.state_heads}: {type(e).__name__}: {e}")
@@ -111,7 +121,7 @@ def main():
     print(f"  Z_action std over steps {r['z_std_over_steps']:.4f} (mean |Z| {r['z_mean_abs']:.4f})")
     print(f"  eps-MSE with the true condition {r['loss_true']:.4f}, a shuffled one {r['loss_shuffled']:.4f}, "
           f"the null one {r['loss_null']:.4f}")
-    for k in ("state_from_x_t", "state_from_z_action"):
+    for k in ("state_from_x_t", "state_from_z_action", "patches"):
         if k in r:
             print(f"  {k}: " + ", ".join(f"{n} {v:.3f}" for n, v in r[k].items()))
     if args.out:

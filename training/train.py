@@ -51,8 +51,9 @@ from lamem_train.variants import VARIANTS, apply_variant  # noqa: E402
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
-         "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight")
-OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0}  # absent from states of older runs
+         "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
+         "dense_weight")
+OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -87,6 +88,9 @@ def parse_args(argv=None):
     ap.add_argument("--state-weight", type=float, default=0.0,
                     help="weight of the training-only perception heads (lamem_train/perception.py): the true "
                          "state regressed from X_t and from Z_action; needs demos with Step.state (0 = off)")
+    ap.add_argument("--dense-weight", type=float, default=0.0,
+                    help="with --state-weight: weight of two more training-only heads, the per-patch targets on "
+                         "X_t and the goal pointer from Z_action (perception.py; needs Step.objects; 0 = off)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -163,7 +167,7 @@ def main(argv=None):
     model = build(cfg, mode, args.seed)
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
     readout = ActionReadout(cfg) if args.aux_weight > 0 else None
-    heads, state_targets = None, None
+    heads, state_targets, dense_targets = None, None, None
     init_parts = "vision towers and projector"
     try:
         if args.init and state:  # a resumed run: only the export note needs to know what --init held
@@ -194,11 +198,22 @@ def main(argv=None):
                 if init.get("readout_z") is not None:
                     heads["z_action"].load_state_dict(init["readout_z"])
             state_targets = [perception.targets(e.states) for e in episodes]
+            if args.dense_weight > 0:
+                if any(e.objects is None for e in episodes):
+                    raise ValueError(f"--dense-weight needs demos recorded with Step.objects; {args.data} has none")
+                heads["patches"] = perception.PatchReadout(cfg.llm.hidden)
+                heads["pointer"] = perception.GoalPointer(cfg.llm.hidden)
+                for name in ("patches", "pointer"):
+                    if args.init and not state and init.get(name) is not None:
+                        heads[name].load_state_dict(init[name])
+                grid = cfg.image_size // cfg.vision[0].patch
+                dense_targets = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid)
+                                 for e in episodes]
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train.py: {type(e).__name__}: {e}")
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
-                      args.state_weight)
+                      args.state_weight, dense_targets, args.dense_weight)
     params = (list(model.parameters()) + (list(readout.parameters()) if readout else []) +
               (list(heads.parameters()) if heads is not None else []))
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
@@ -265,7 +280,8 @@ def main(argv=None):
                 f"R={args.repeats}), {elapsed / 60:.1f} min on CPU, on {args.data} "
                 f"({len(episodes)} episodes); final loss EMA {run['final_loss_ema']:.4f}" +
                 (f"; {init_parts} initialised from {args.init}" if args.init else "") +
-                (f"; perception heads weight {args.state_weight}" if args.state_weight else ""))
+                (f"; perception heads weight {args.state_weight}" if args.state_weight else "") +
+                (f"; dense heads weight {args.dense_weight}" if args.dense_weight else ""))
         export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
                       dict(iterations=it, data=args.data))
         loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))

@@ -79,11 +79,14 @@ class Trainer:
     """Holds what an iteration needs; train.py owns the loop around it."""
 
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
-                 readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0):
+                 readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
+                 dense_targets=None, dense_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
         self.perception_heads, self.state_targets, self.state_weight = perception_heads, state_targets, state_weight
+        # and, with dense_weight, "patches" (PatchReadout) and "pointer" (GoalPointer), per-episode patch_targets
+        self.dense_targets, self.dense_weight = dense_targets, dense_weight
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
         self.order = EpisodeOrder(len(episodes), seed)
@@ -108,6 +111,11 @@ class Trainer:
                 tgt = self.state_targets[s.episode][s.t]
                 loss_t = loss_t + self.state_weight * (self.perception_heads["x_t"].loss(trace["x_t"], tgt) +
                                                        self.perception_heads["z_action"].loss(z, tgt))
+            if self.dense_targets is not None and self.dense_weight > 0:
+                tg = {k: v[s.t:s.t + 1] for k, v in self.dense_targets[s.episode].items()}
+                x = trace["x_t"][None]
+                loss_t = loss_t + self.dense_weight * (self.perception_heads["patches"].loss(x, tg) +
+                                                       self.perception_heads["pointer"].loss(z[None], x, tg["goal"]))
             losses.append(loss_t)
             s.t += 1
         return torch.stack(losses).mean(), len(losses)

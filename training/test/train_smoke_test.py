@@ -349,18 +349,22 @@ class CliTest(unittest.TestCase):
         self.assertTrue(any(k.startswith("weaver.") for k in st1b["model"]))
         self.assertTrue(any(not torch.equal(v, st1b["model"][k]) for k, v in st1["model"].items()),
                         "stage 1b trains the towers and projector further")
-        self.assert_stage_two_takes_over(vlm, "readout_z", "z_action")
+        st2 = self.assert_stage_two_takes_over(vlm, "readout_z", "z_action", "--dense-weight", "1")
+        for name in ("patches", "pointer"):  # the dense heads go on training in stage 2
+            for k, v in st1b[name].items():
+                self.assertTrue(torch.equal(v, st2["perception_heads"][name + "." + k]), k)
 
-    def assert_stage_two_takes_over(self, run, readout, head):
+    def assert_stage_two_takes_over(self, run, readout, head, *extra):
         """train.py --init <run>/state.pt with lr 0: the run's weights and its `readout` as perception head `head`."""
         out = os.path.join(self.tmp.name, "from_" + os.path.basename(run))
         train(out, "--steps", "1", "--init", os.path.join(run, "state.pt"), "--state-weight", "1", "--lr", "0",
-              "--no-export")
+              "--no-export", *extra)
         st1, st2 = torch.load(os.path.join(run, "state.pt")), torch.load(os.path.join(out, "state.pt"))
         for k, v in st1["model"].items():
             self.assertTrue(torch.equal(v, st2["model"][k]), k)
         for k, v in st1[readout].items():
             self.assertTrue(torch.equal(v, st2["perception_heads"][head + "." + k]), k)
+        return st2
 
     def test_policy_side_export_runs_in_the_cpp_engine(self):
         out = os.path.join(self.tmp.name, "policy_side")
@@ -415,9 +419,10 @@ class CliTest(unittest.TestCase):
         norm = data.Normalizer(data.statistics([ep], "s"))
         n = 3
         ep = data.Episode(ep.task, ep.instruction, ep.images[:n], ep.chunks[:n], ep.actions[:n], ep.in_intro[:n],
-                          states=ep.states[:n])
+                          states=ep.states[:n], objects=ep.objects[:n], pixels=ep.pixels[:n])
         torch.manual_seed(5)
         heads = torch.nn.ModuleDict({k: perception.StateReadout(cfg.llm.hidden) for k in ("x_t", "z_action")})
+        heads["patches"], heads["pointer"] = perception.PatchReadout(cfg.llm.hidden), perception.GoalPointer(cfg.llm.hidden)
         tok = PromptTokenizer(TOKENIZER, cfg.llm.max_instruction_tokens)
         r = conditioning_probe.probe(model, cfg, mode, [ep], norm, tok, 1, heads=heads)
         tgt = perception.targets(ep.states)
@@ -429,6 +434,7 @@ class CliTest(unittest.TestCase):
                 direct.append(float(heads["x_t"].loss(trace["x_t"], tgt[t])))
         self.assertAlmostEqual(r["state_from_x_t"]["mse"], sum(direct) / n, places=5)
         self.assertIn("tip_err_cm", r["state_from_z_action"])
+        self.assertTrue(0.0 <= r["patches"]["goal_patch_acc"] <= 1.0)
 
     def open_loop(self, ck, variant):
         import eval_open_loop

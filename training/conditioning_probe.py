@@ -61,7 +61,7 @@ def probe(model, cfg, mode, episodes, norm, tok, draws, seed=0, heads=None):
             states.append(perception.targets(ep.states))
             if "patches" in heads and ep.objects is not None:
                 grid = cfg.image_size // cfg.vision[0].patch
-                dense.append(perception.patch_targets(ep.objects, ep.pixels, cfg.image_size, grid))
+                dense.append(perception.patch_targets(ep.objects, ep.pixels, cfg.image_size, grid, ep.states))
     z_all = torch.stack(zs)
     gen = torch.Generator().manual_seed(seed)
     perm = torch.randperm(len(zs), generator=gen)

@@ -140,7 +140,7 @@ def main(argv):
     for ep in read_episodes(argv[1]):
         episodes += 1
         steps += len(ep["steps"])
-        objects += sum(len(s["objects"]) // 8 for s in ep["steps"])
+        objects += sum(len(s["objects"]) // 9 for s in ep["steps"])
         tasks[ep["task"]] = tasks.get(ep["task"], 0) + 1
     print("episodes %d steps %d tasks %s objects %d" % (episodes, steps, " ".join("%s=%d" % kv for kv in sorted(tasks.items())),
                                                         objects))

@@ -112,7 +112,7 @@ def dense_frames(episodes, what, cfg):
     if not all(e.objects is not None for e in episodes):
         raise ValueError(f"{what}: some episodes have no Step.objects: re-record them with this lamem-record")
     grid = cfg.image_size // cfg.vision[0].patch
-    per = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid) for e in episodes]
+    per = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid, e.states) for e in episodes]
     return {k: torch.cat([d[k] for d in per]) for k in per[0]}
 
 

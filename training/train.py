@@ -207,7 +207,7 @@ def main(argv=None):
                     if args.init and not state and init.get(name) is not None:
                         heads[name].load_state_dict(init[name])
                 grid = cfg.image_size // cfg.vision[0].patch
-                dense_targets = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid)
+                dense_targets = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid, e.states)
                                  for e in episodes]
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train.py: {type(e).__name__}: {e}")

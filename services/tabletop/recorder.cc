@@ -21,10 +21,12 @@ int PaletteIndex(const std::string& name) {
 
 // Step.objects and Step.pixels (demo.proto) of the current world.
 void DescribeScene(const World& w, const Waypoint& wp, int size, DemoStep* s) {
-  for (const Object& o : w.objects) {
+  for (size_t i = 0; i < w.objects.size(); ++i) {
+    const Object& o = w.objects[i];
     const cv::Point2f uv = Project(o.x, o.y, o.top(), size);
+    const bool held = w.gripper.held == static_cast<int>(i);
     s->objects.insert(s->objects.end(), {static_cast<float>(o.kind), static_cast<float>(PaletteIndex(o.colour)), uv.x,
-                                         uv.y, o.x, o.y, o.top(), o.visible ? 1.f : 0.f});
+                                         uv.y, o.x, o.y, o.top(), o.visible ? 1.f : 0.f, held ? 1.f : 0.f});
   }
   const Gripper& g = w.gripper;
   const cv::Point2f tip = Project(g.x, g.y, g.z, size), to = Project(wp.x, wp.y, wp.z, size);

@@ -21,8 +21,8 @@ inline constexpr char kDemoMagic[9] = "LMDEMO1\n";
 
 // Step.state (demo.proto): fingertip xyz, open, held, waypoint xyz, waypoint open.
 inline constexpr int kStateDim = 9;
-// Step.objects: per object kind, colour, u, v, x, y, top z, visible.
-inline constexpr int kSceneObjectDim = 8;
+// Step.objects: per object kind, colour, u, v, x, y, top z, visible, held.
+inline constexpr int kSceneObjectDim = 9;
 // Step.pixels: fingertip u, v; waypoint u, v.
 inline constexpr int kPixelsDim = 4;
 

@@ -33,7 +33,7 @@ class Episode:
     in_intro: torch.Tensor    # bool [T]
     seed: int = 0
     states: torch.Tensor = None  # float32 [T, 9]: Step.state (perception.py), None if not recorded
-    objects: torch.Tensor = None  # float32 [T, n, 8]: Step.objects (perception.py), None if not recorded
+    objects: torch.Tensor = None  # float32 [T, n, 9]: Step.objects (perception.py), None if not recorded
     pixels: torch.Tensor = None   # float32 [T, 4]: Step.pixels, None if not recorded
 
     def __len__(self):
@@ -93,9 +93,9 @@ def from_record(ep):
 def _scene(steps):
     """Step.objects / Step.pixels as tensors, or {} when a step lacks them."""
     n = len(steps[0].get("objects", []))
-    if n == 0 or n % 8 or any(len(s.get("objects", [])) != n or len(s.get("pixels", [])) != 4 for s in steps):
+    if n == 0 or n % 9 or any(len(s.get("objects", [])) != n or len(s.get("pixels", [])) != 4 for s in steps):
         return {}
-    return dict(objects=torch.tensor([s["objects"] for s in steps], dtype=torch.float32).reshape(len(steps), n // 8, 8),
+    return dict(objects=torch.tensor([s["objects"] for s in steps], dtype=torch.float32).reshape(len(steps), n // 9, 9),
                 pixels=torch.tensor([s["pixels"] for s in steps], dtype=torch.float32))
 
 

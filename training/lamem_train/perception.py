@@ -76,10 +76,18 @@ def report(pred, target):
 #           world order where two do);
 #   offset  that centre's position inside the patch, each axis in [-1, 1];
 #   tip     1 in the patch the fingertip projects into, with its offset.
-# GoalPointer: from Z_action, which patch the expert's waypoint projects into
-# (a pointer over X_t's tokens) -- the grounding of the instruction.
+# GoalPointer: from Z_action, the patch of the object the expert heads for (a
+# pointer over X_t's tokens) -- the grounding of the instruction. That object
+# is the one whose footprint centre is nearest the waypoint horizontally,
+# within GOAL_RADIUS, leaving out the one in the gripper while holding; with
+# none (a free-space waypoint) the patch the waypoint itself projects into.
+# Not the waypoint's own pixel in general: the expert travels 13 cm above the
+# table, and that point projects a patch or two above the object, onto a patch
+# whose token need not know what is below it (a first try with the waypoint's
+# pixel learned to point at the fingertip and no better than chance elsewhere).
 
 N_KINDS, N_COLOURS = 6, 8
+GOAL_RADIUS = 0.03  # m
 N_CLASSES = 1 + N_KINDS * (N_COLOURS + 1)
 
 
@@ -91,10 +99,21 @@ def _cell(uv, image_size, grid):
     return (ij[..., 1] * grid + ij[..., 0]).long(), 2 * (c - ij) - 1
 
 
-def patch_targets(objects, pixels, image_size, grid):
-    """objects [T, n, 8], pixels [T, 4] -> dict of per-step dense targets:
-    cls [T, g*g] long, off [T, g*g, 2], has [T, g*g] bool, tip [T] long
-    (patch), tip_off [T, 2], goal [T] long (the waypoint's patch)."""
+def goal_pixels(objects, pixels, states):
+    """[T, 2]: the pixel of the object the expert heads for (see above)."""
+    d = (objects[..., 4:6] - states[:, None, 5:7]).norm(dim=-1)                     # to the waypoint
+    d = d.masked_fill((objects[..., 8] > 0.5) | (objects[..., 7] < 0.5), float("inf"))  # held, or hidden
+    best = d.argmin(-1)
+    rows = torch.arange(len(objects))
+    near = d[rows, best] < GOAL_RADIUS
+    return torch.where(near[:, None], objects[rows, best, 2:4], pixels[:, 2:4])
+
+
+def patch_targets(objects, pixels, image_size, grid, states=None):
+    """objects [T, n, 9], pixels [T, 4], states [T, 9] (Step.state) -> dict of
+    per-step dense targets: cls [T, g*g] long, off [T, g*g, 2], has [T, g*g]
+    bool, tip [T] long (patch), tip_off [T, 2], goal [T] long (the patch of
+    the object the expert heads for; without states, the waypoint's)."""
     t, n = objects.shape[:2]
     p = grid * grid
     cls = torch.zeros(t, p, dtype=torch.long)
@@ -107,7 +126,7 @@ def patch_targets(objects, pixels, image_size, grid):
         cls[rows[vis], idx[vis, k]] = label[vis, k]
         off[rows[vis], idx[vis, k]] = o[vis, k]
     tip, tip_off = _cell(pixels[:, 0:2], image_size, grid)
-    goal, _ = _cell(pixels[:, 2:4], image_size, grid)
+    goal, _ = _cell(pixels[:, 2:4] if states is None else goal_pixels(objects, pixels, states), image_size, grid)
     return dict(cls=cls, off=off, has=cls > 0, tip=tip, tip_off=tip_off, goal=goal)
 
 

@@ -50,7 +50,7 @@ def make_episode(rng, size, steps=24, cue_steps=3, horizon=16):
                                     1.0 if in_intro else 0.0]))
         images.append(_render(size, block, goal if in_intro else None))
         # Step.objects / Step.pixels layout (perception.py): the block (a kBlock of palette colour 0).
-        objects.append(torch.tensor([[0.0, 0.0] + centre(block) + [block[0], block[1], 0.04, 1.0]]))
+        objects.append(torch.tensor([[0.0, 0.0] + centre(block) + [block[0], block[1], 0.04, 1.0, 0.0]]))
         pixels.append(torch.tensor(centre(block) + centre(goal)))
         a = torch.zeros(7)
         if not in_intro:

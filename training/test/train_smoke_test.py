@@ -140,8 +140,8 @@ class GradientTest(unittest.TestCase):
         # 112 px, 8 x 8 patches of 14 px. Object 0: a kBowl (kind 1) of colour 2 at (20, 30) px -> patch
         # 2 * 8 + 1 = 17, offset (20/14 - 1, 30/14 - 2) * 2 - 1; object 1 is hidden at step 0, and at step 1
         # shares patch 17 (world order: it wins). Fingertip (100, 5) -> patch 7; waypoint (56, 111.9) -> 60.
-        objs = torch.tensor([[[1, 2, 20, 30, 0, 0, 0.1, 1], [0, -1, 25, 40, 0, 0, 0.1, 0]],
-                             [[1, 2, 20, 30, 0, 0, 0.1, 1], [0, -1, 25, 40, 0, 0, 0.1, 1]]], dtype=torch.float32)
+        objs = torch.tensor([[[1, 2, 20, 30, 0, 0, 0.1, 1, 0], [0, -1, 25, 40, 0, 0, 0.1, 0, 0]],
+                             [[1, 2, 20, 30, 0, 0, 0.1, 1, 0], [0, -1, 25, 40, 0, 0, 0.1, 1, 0]]], dtype=torch.float32)
         pix = torch.tensor([[100, 5, 56, 111.9]] * 2)
         tg = perception.patch_targets(objs, pix, 112, 8)
         self.assertEqual(tg["cls"].shape, (2, 64))
@@ -152,10 +152,21 @@ class GradientTest(unittest.TestCase):
         self.assertEqual(tg["tip"].tolist(), [7, 7])
         self.assertEqual(tg["goal"].tolist(), [60, 60])
         self.assertTrue(torch.allclose(tg["tip_off"][0], torch.tensor([2 * (100 / 14 - 7) - 1, 2 * (5 / 14) - 1])))
+        # With Step.state, the goal is the object nearest the waypoint horizontally (within 3 cm), not the one held.
+        # Step 0: waypoint 13 cm above object 0 (x, y = 0, 0), gripper empty -> object 0's pixel (patch 17).
+        # Step 1: holding object 1 (at the fingertip) over object 0, waypoint there -> still object 0, not the held one;
+        # then a free-space waypoint (no object within 3 cm) -> the waypoint's own pixel (patch 60).
+        states = torch.tensor([[0.2, 0.2, 0.2, 1, 0, 0.01, 0.0, 0.13, 1], [0.0, 0.0, 0.15, 0, 1, 0.005, 0.0, 0.13, 0],
+                               [0.2, 0.2, 0.2, 1, 0, 0.2, -0.2, 0.13, 1]])
+        objs3 = torch.cat([objs, objs[1:]])
+        objs3[1, 1, 8] = 1  # object 1 is in the gripper, right over object 0 and nearer the waypoint
+        objs3[1, 1, 4] = 0.004
+        tg = perception.patch_targets(objs3, torch.cat([pix, pix[:1]]), 112, 8, states)
+        self.assertEqual(tg["goal"].tolist(), [17, 17, 60])
         # The heads' shapes and a finite loss on random tokens.
-        x = torch.randn(2, 64, 32)
+        x = torch.randn(3, 64, 32)
         self.assertTrue(torch.isfinite(perception.PatchReadout(32).loss(x, tg)))
-        self.assertEqual(perception.GoalPointer(32)(torch.randn(2, 8, 32), x).shape, (2, 64))
+        self.assertEqual(perception.GoalPointer(32)(torch.randn(3, 8, 32), x).shape, (3, 64))
 
     def test_curator_gets_nothing_when_every_step_is_detached(self):
         model, tr = make_trainer("full", window=1)

@@ -104,6 +104,7 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
         EXPECT_FLOAT_EQ(st.pixels[2], wp.x);
         EXPECT_FLOAT_EQ(st.pixels[3], wp.y);
         EXPECT_TRUE(tip.x >= 0 && tip.y >= 0 && tip.x < e.image_size && tip.y < e.image_size) << e.task;
+        int held = 0;
         for (size_t o = 0; o < st.objects.size(); o += kSceneObjectDim) {
           const float* ob = &st.objects[o];
           const cv::Point2f uv = Project(ob[4], ob[5], ob[6], e.image_size);
@@ -113,7 +114,9 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
           EXPECT_LE(ob[0], 5.f);
           EXPECT_GE(ob[1], -1.f);
           EXPECT_LT(ob[1], static_cast<float>(Palette().size()));
+          held += ob[8] > 0.5f;
         }
+        EXPECT_EQ(held, st.state[4] > 0.5f ? 1 : 0) << "exactly the held object is marked, while holding";
       }
     }
   }

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <csignal>
 #include <filesystem>
 #include <sys/stat.h>
 #include <thread>
@@ -164,6 +165,32 @@ TEST_F(Pipeline, MemoryKill9MidEpisodeLosesNothing) {
   });
   EXPECT_TRUE(SameChunks(got, Reference(103, 9))) << procs_->Logs();
   EXPECT_NE(procs_->Get("memory")->ReadLog().find("event=episode_reloaded"), std::string::npos) << procs_->Logs();
+}
+
+TEST_F(Pipeline, MemoryKilledBetweenReadAndWriteLosesNothing) {
+  // The reasoner is paused before step 11, so the memory serves step 11's read but cannot get its write; the
+  // memory is killed and restarted, then the reasoner resumes: the robot gets chunk 11 while no memory process
+  // holds step 11's write. The restarted memory asks for it (VaultState) and the reasoner resends it
+  // (services/reasoner/unacked_writes.h); the unit of X_11 comes from the stored reply.
+  procs_->Start(testing::PipelineProcesses::AllOn("cyclone"));
+  auto client = Client("cyclone");
+  std::thread chaos;
+  EpisodeResult got = client->RunEpisode(105, 11, 11, kSteps, [&](int32_t step) {
+    if (step != 11) return;
+    procs_->Get("reasoner")->Signal(SIGSTOP);
+    chaos = std::thread([&] {
+      std::this_thread::sleep_for(800ms);  // step 11's read is served meanwhile (it takes milliseconds)
+      procs_->Kill9("memory");
+      procs_->Start(testing::ServiceSpec{"memory", "cyclone", {}});
+      procs_->Get("reasoner")->Signal(SIGCONT);
+    });
+  });
+  if (chaos.joinable()) chaos.join();
+  EXPECT_TRUE(SameChunks(got, Reference(105, 11))) << procs_->Logs();
+  const std::string memory_log = procs_->Get("memory")->ReadLog();
+  EXPECT_NE(memory_log.find("event=episode_reloaded"), std::string::npos) << procs_->Logs();
+  EXPECT_NE(memory_log.find("event=write_recovered"), std::string::npos) << procs_->Logs();
+  EXPECT_NE(procs_->Get("reasoner")->ReadLog().find("event=write_resent"), std::string::npos) << procs_->Logs();
 }
 
 TEST_F(Pipeline, OtherStagesRestartAndTheEpisodeContinues) {

@@ -280,7 +280,9 @@ def main(argv=None):
     curves.write_csv(os.path.join(args.out, "loss.csv"), rows)
     if rows:
         curves.plot([("perception", rows)], os.path.join(args.out, "loss.png"),
-                    title=f"stage 1{'b' if vlm else ''}: state-target MSE ({args.data})")
+                    title=f"stage 1{'b' if vlm else ''}: " +
+                          ("state MSE + per-patch" + (" + pointer" if vlm else "") + " losses" if dense is not None
+                           else "state-target MSE") + f" ({args.data})")
     constant = scores(target.mean(0).expand_as(val[1]), val[1]) if val is not None else None
     if vlm and constant is not None:
         constant = dict(x_t=constant, z_action=constant)

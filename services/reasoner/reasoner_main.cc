@@ -49,6 +49,8 @@ int main(int argc, char** argv) {
     auto mem = service::Subscribe<msg::MemoryTokens>(rt, queue, topics::kMemoryTokens,
                                                      [&](msg::MemoryTokens&& m) { stage->OnMemory(std::move(m)); });
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
+      // After a reset the memory starts the episode over: a write held from before it must not be resent.
+      if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kReset)) unacked.EndEpisode(c.episode_id);
       if (c.command != static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) return;
       stage->EndEpisode(c.episode_id);
       unacked.EndEpisode(c.episode_id);

@@ -172,8 +172,12 @@ def main(argv=None):
     cell_px = cfg.vision[0].patch * 1.0
     towers = lambda img: model.projector(torch.cat([v(img) for v in model.vision], -1))
     encode = vmap(towers)
-    # (X_t, Z_action) per frame; ids are one batch's equal-length prompts.
-    encode_vlm = vmap(lambda img, ids: (lambda x: (x, model.weaver(model.llm, ids, x)))(towers(img)))
+
+    def x_and_z(img, ids):
+        """(X_t, Z_action) of one frame: the weaver without memory tokens (eq. 9)."""
+        x = towers(img)
+        return x, model.weaver(model.llm, ids, x)
+    encode_vlm = vmap(x_and_z)  # over a batch of frames whose prompts have one length
     params = list(model.vision.parameters()) + list(model.projector.parameters()) + list(readout.parameters())
     if vlm:
         params += list(model.llm.parameters()) + list(model.weaver.parameters()) + list(readout_z.parameters())

@@ -24,7 +24,16 @@ read where the expert is heading from the frame and the instruction (which
 block, which bowl) -- what the towers alone cannot know. A batch holds
 frames whose prompts have the same length (vmap needs equal shapes);
 towers, projector, LLM, weaver and both readouts are trained; --init starts
-from a --target state run. Resumable (<out>/state.pt, same
+from a --target state or vlm run.
+
+--relational-weight (stage 1c, with --target vlm and --dense-weight): the
+relational terms of lamem_train/relational.py, so Z_action says where the
+goal is relative to the fingertip, not only which object it is.
+--diffusion-weight: the action expert trained on the frame's normalised
+chunk (eq. 10, --repeats draws, a shared timestep per draw across the
+batch; the null condition with --p-uncond), batched per frame instead of
+the unrolled windows of stage 2; train.py --init then takes the action
+expert over too. Resumable (<out>/state.pt, same
 settings); progress bar with loss and ETA; loss.csv and loss.png; with --val,
 the held-out errors (fingertip cm, open/held accuracy, waypoint offset cm)
 every --val-every iterations and at the end, in run.json.
@@ -49,12 +58,16 @@ from functorch import vmap  # noqa: E402  (torch 1.13: torch.func does not exist
 
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import curves, data, perception, run_dir  # noqa: E402
+from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
+from lamem_train import curves, data, perception, relational, run_dir  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target", "init", "dense_weight")
+FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target", "init", "dense_weight",
+         "relational_weight", "diffusion_weight", "repeats", "p_uncond")
+OPTIONAL = {"target": "state", "init": "", "dense_weight": 0.0, "relational_weight": 0.0, "diffusion_weight": 0.0,
+            "repeats": 4, "p_uncond": 0.1}  # absent from states of older runs
 PREFIXES = ("vision.", "projector.")  # what stage 2 takes over
 VLM_PREFIXES = PREFIXES + ("llm.", "weaver.")  # and with --target vlm
 
@@ -78,6 +91,15 @@ def parse_args(argv=None):
                     help="weight of the dense per-patch targets (perception.patch_targets: what object is in "
                          "each patch of X_t, where the fingertip is) and, with --target vlm, of the goal pointer "
                          "from Z_action; needs demos with Step.objects (0 = off)")
+    ap.add_argument("--relational-weight", type=float, default=0.0,
+                    help="with --target vlm and --dense-weight: weight of the relational terms (lamem_train/"
+                         "relational.py: X_t positions, two LLM heads on the goal and fingertip patches, the "
+                         "goal-minus-fingertip pixels from Z_action; 0 = off)")
+    ap.add_argument("--diffusion-weight", type=float, default=0.0,
+                    help="with --target vlm: weight of the action expert's diffusion loss on each frame's chunk "
+                         "(0 = off: the action expert is not trained)")
+    ap.add_argument("--repeats", type=int, default=4, help="diffusion draws per frame (CogACT)")
+    ap.add_argument("--p-uncond", type=float, default=0.1, help="probability of the null condition (CFG)")
     ap.add_argument("--tokenizer", default=os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model"))
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=3e-4)
@@ -91,6 +113,10 @@ def parse_args(argv=None):
         ap.error("give a budget: --steps and/or --minutes")
     if args.batch < 1:
         ap.error("--batch must be >= 1")
+    if args.relational_weight > 0 and (args.target != "vlm" or args.dense_weight <= 0):
+        ap.error("--relational-weight needs --target vlm and --dense-weight")
+    if args.diffusion_weight > 0 and args.target != "vlm":
+        ap.error("--diffusion-weight needs --target vlm")
     return args
 
 
@@ -116,6 +142,21 @@ def dense_frames(episodes, what, cfg):
     return {k: torch.cat([d[k] for d in per]) for k in per[0]}
 
 
+def uv_frames(episodes, cfg):
+    """Per-frame relational.uv_targets of all steps."""
+    return torch.cat([relational.uv_targets(e.objects, e.pixels, e.states, cfg.image_size) for e in episodes])
+
+
+def chunk_statistics(spec, episodes):
+    """The data directory's dataset_statistics.json (what train.py
+    normalises with) if present, else computed from the episodes."""
+    d = spec if os.path.isdir(spec) else os.path.dirname(spec)
+    p = os.path.join(d, "dataset_statistics.json")
+    if not spec.startswith("synthetic:") and os.path.exists(p):
+        return data.load_statistics(p)
+    return data.statistics(episodes, os.path.splitext(os.path.basename(os.path.normpath(spec)))[0] or "demos")
+
+
 def prompt_groups(episodes, tok):
     """Frames grouped by prompt length: {L: (frame indices [n], ids [n, L])}."""
     by_len = {}
@@ -139,7 +180,7 @@ def scores(pred, target):
 def main(argv=None):
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
-    state_path, state = run_dir.open_run(args, "pretrain.py", FIXED, {"target": "state", "init": "", "dense_weight": 0.0})
+    state_path, state = run_dir.open_run(args, "pretrain.py", FIXED, OPTIONAL)
     vlm = args.target == "vlm"
     try:
         cfg = load_config(args.config)
@@ -153,14 +194,23 @@ def main(argv=None):
         val_groups = prompt_groups(val_eps, tok) if vlm and args.val else None
         dense = dense_frames(train_eps, args.data, cfg) if args.dense_weight > 0 else None
         val_dense = dense_frames(val_eps, args.val, cfg) if args.dense_weight > 0 and args.val else None
+        if args.relational_weight > 0:
+            dense["uv"] = uv_frames(train_eps, cfg)
+            if val_dense is not None:
+                val_dense["uv"] = uv_frames(val_eps, cfg)
+        diffusion = args.diffusion_weight > 0
+        if diffusion:
+            chunk_norm = data.Normalizer(chunk_statistics(args.data, train_eps))
+            chunks = torch.cat([chunk_norm(e.chunks) for e in train_eps])
+            val_chunks = torch.cat([chunk_norm(e.chunks) for e in val_eps]) if args.val else None
         init = None
         if args.init and not state:
             try:
                 init = torch.load(args.init)
             except Exception as e:  # a truncated or foreign file
                 raise ValueError(f"--init {args.init}: cannot read: {e}") from e
-            if not isinstance(init, dict) or init.get("args", {}).get("target", "state") != "state":
-                raise ValueError(f"--init {args.init}: not a pretrain.py --target state run")
+            if not isinstance(init, dict) or init.get("args", {}).get("target", "state") not in ("state", "vlm"):
+                raise ValueError(f"--init {args.init}: not a pretrain.py --target state or vlm run")
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"pretrain.py: {type(e).__name__}: {e}")
     model = build(cfg, None, args.seed)
@@ -168,19 +218,28 @@ def main(argv=None):
     readout_z = perception.StateReadout(cfg.llm.hidden) if vlm else None
     patches = perception.PatchReadout(cfg.llm.hidden) if dense is not None else None
     pointer = perception.GoalPointer(cfg.llm.hidden) if dense is not None and vlm else None
-    extra = [m for m in (patches, pointer) if m is not None]
+    grid = cfg.image_size // cfg.vision[0].patch
+    rel = relational.Relational(cfg.llm.hidden, cfg.llm.n_action_queries, grid) if args.relational_weight > 0 else None
+    extra = [m for m in (patches, pointer, rel) if m is not None]
+    abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
     cell_px = cfg.vision[0].patch * 1.0
     towers = lambda img: model.projector(torch.cat([v(img) for v in model.vision], -1))
     encode = vmap(towers)
 
     def x_and_z(img, ids):
-        """(X_t, Z_action) of one frame: the weaver without memory tokens (eq. 9)."""
+        """(X_t, Z_action, the last LLM layer's attention rows of the action
+        queries [heads, N_a, T]) of one frame: the weaver without memory
+        tokens (eq. 9)."""
         x = towers(img)
-        return x, model.weaver(model.llm, ids, x)
+        probs = []
+        z = model.weaver(model.llm, ids, x, probs=probs)
+        return x, z, probs[0][:, -z.shape[0]:]
     encode_vlm = vmap(x_and_z)  # over a batch of frames whose prompts have one length
     params = list(model.vision.parameters()) + list(model.projector.parameters()) + list(readout.parameters())
     if vlm:
         params += list(model.llm.parameters()) + list(model.weaver.parameters()) + list(readout_z.parameters())
+    if diffusion:
+        params += list(model.action_expert.parameters())
     for m in extra:
         params += list(m.parameters())
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
@@ -188,8 +247,9 @@ def main(argv=None):
     if init is not None:
         model.load_state_dict(init["model"], strict=False)
         readout.load_state_dict(init["readout"])
-        if patches is not None and init.get("patches") is not None:
-            patches.load_state_dict(init["patches"])
+        for head, name in ((patches, "patches"), (readout_z, "readout_z"), (pointer, "pointer")):
+            if head is not None and init.get(name) is not None:
+                head.load_state_dict(init[name])
     if state:
         model.load_state_dict(state["model"], strict=False)
         readout.load_state_dict(state["readout"])
@@ -199,6 +259,8 @@ def main(argv=None):
             patches.load_state_dict(state["patches"])
         if pointer is not None:
             pointer.load_state_dict(state["pointer"])
+        if rel is not None:
+            rel.load_state_dict(state["relational"])
         opt.load_state_dict(state["opt"])
         it, elapsed0, rows, reports = state["iteration"], state["elapsed_s"], state["rows"], state["reports"]
 
@@ -210,25 +272,67 @@ def main(argv=None):
                 if patches is not None:
                     out.update(perception.patch_report(xs, val_dense, patches, cell_px))
                 return out
-            xs, zs = [None] * len(val[0]), [None] * len(val[0])
+            xs, zs, attns = [None] * len(val[0]), [None] * len(val[0]), [None] * len(val[0])
             for frames_g, ids_g in val_groups.values():
                 for i in range(0, len(frames_g), 64):
                     f = frames_g[i:i + 64]
-                    x, z = encode_vlm(val[0][f], ids_g[i:i + 64])
+                    x, z, a = encode_vlm(val[0][f], ids_g[i:i + 64])
                     for j, k in enumerate(f.tolist()):
-                        xs[k], zs[k] = x[j], z[j]
-            xs, zs = torch.stack(xs), torch.stack(zs)
+                        xs[k], zs[k], attns[k] = x[j], z[j], a[j, :, :, :1 + x.shape[1]]  # BOS and X_t columns
+            xs, zs, attns = torch.stack(xs), torch.stack(zs), torch.stack(attns)
             out = dict(x_t=scores(readout(xs), val[1]), z_action=scores(readout_z(zs), val[1]))
             if patches is not None:
                 out["patches"] = perception.patch_report(xs, val_dense, patches, cell_px, zs, pointer)
+            if rel is not None:
+                out["relational"] = relational.report(xs, zs, attns, 1, val_dense["uv"], val_dense["goal"],
+                                                      val_dense["tip"], rel, cfg.image_size)
+            if diffusion:
+                out["diffusion"] = diffusion_report(zs)
             return out
 
+    def dit_batch(a_n, t, z):
+        """The DiT on a batch with one timestep t: eps [B, H, 7]."""
+        return vmap(lambda a, c: model.action_expert(a, t, c))(a_n, z)
+
+    def diffusion_loss(a0, z, g):
+        """Eq. 10 on a batch of frames: R draws, each with one timestep for
+        the batch and per-frame noise; the null condition with p_uncond."""
+        total = 0.0
+        for _ in range(args.repeats):
+            n = int(torch.randint(abar.shape[0], (1,), generator=g))
+            eps = torch.randn(a0.shape, generator=g)
+            a_n = abar[n].sqrt() * a0 + (1 - abar[n]).sqrt() * eps
+            null = (torch.rand(a0.shape[0], generator=g) < args.p_uncond)[:, None, None]
+            c = torch.where(null, model.action_expert.z_embedder.uncondition.expand_as(z), z)
+            total = total + torch.mean((dit_batch(a_n, n, c) - eps) ** 2)
+        return total / args.repeats
+
+    def diffusion_report(zs):
+        """Held-out eps-MSE with the frame's own Z_action, a shuffled one and the null condition (same draws)."""
+        g = torch.Generator().manual_seed(12345)
+        perm = torch.randperm(len(zs), generator=g)
+        out = {}
+        for name, c in (("true", zs), ("shuffled", zs[perm]),
+                        ("null", model.action_expert.z_embedder.uncondition.expand_as(zs))):
+            g.manual_seed(777)
+            tot = 0.0
+            for _ in range(4):
+                n = int(torch.randint(abar.shape[0], (1,), generator=g))
+                eps = torch.randn(val_chunks.shape, generator=g)
+                a_n = abar[n].sqrt() * val_chunks + (1 - abar[n]).sqrt() * eps
+                tot += float(torch.cat([(dit_batch(a_n[i:i + 128], n, c[i:i + 128]) - eps[i:i + 128]) ** 2
+                                        for i in range(0, len(zs), 128)]).mean())
+            out[f"eps_mse_{name}"] = tot / 4
+        return out
+
     def save():
-        keep = {k: v for k, v in model.state_dict().items() if k.startswith(VLM_PREFIXES if vlm else PREFIXES)}
+        prefixes = (VLM_PREFIXES + (("action_expert.",) if diffusion else ())) if vlm else PREFIXES
+        keep = {k: v for k, v in model.state_dict().items() if k.startswith(prefixes)}
         torch.save(dict(model=keep, readout=readout.state_dict(),
                         readout_z=readout_z.state_dict() if vlm else None,
                         patches=patches.state_dict() if patches is not None else None,
-                        pointer=pointer.state_dict() if pointer is not None else None, opt=opt.state_dict(), iteration=it,
+                        pointer=pointer.state_dict() if pointer is not None else None,
+                        relational=rel.state_dict() if rel is not None else None, opt=opt.state_dict(), iteration=it,
                         elapsed_s=elapsed, rows=rows, reports=reports, args=vars(args)), state_path + ".tmp")
         os.replace(state_path + ".tmp", state_path)
 
@@ -244,11 +348,15 @@ def main(argv=None):
         frames_g, ids_g = list(groups.values())[int(torch.multinomial(sizes, 1, generator=gen))]
         pick = torch.randint(len(frames_g), (args.batch,), generator=gen)
         idx = frames_g[pick]
-        x, z = encode_vlm(images[idx], ids_g[pick])
+        x, z, attn = encode_vlm(images[idx], ids_g[pick])
         loss = readout.loss(x, target[idx]) + readout_z.loss(z, target[idx])
         if patches is not None:
             tg = {k: v[idx] for k, v in dense.items()}
             loss = loss + args.dense_weight * (patches.loss(x, tg) + pointer.loss(z, x, tg["goal"]))
+            if rel is not None:  # X_t starts after BOS (no memory tokens here)
+                loss = loss + args.relational_weight * rel.loss(x, z, attn, 1, tg["uv"], tg["goal"], tg["tip"])
+        if diffusion:
+            loss = loss + args.diffusion_weight * diffusion_loss(chunks[idx], z, gen)
         return loss
 
     print(f"pretrain.py: {len(images)} frames from {args.data}, batch {args.batch}, from iteration {it}",

@@ -41,7 +41,7 @@ import torch  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import curves, data, export, perception, run_dir  # noqa: E402
+from lamem_train import curves, data, export, perception, relational, run_dir  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -52,8 +52,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
-         "dense_weight")
-OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0}  # absent from states of older runs
+         "dense_weight", "relational_weight")
+OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -83,14 +83,17 @@ def parse_args(argv=None):
                          "0 = off, the paper's loss only)")
     ap.add_argument("--init", default="",
                     help="start from a stage-1 run (training/pretrain.py <run>/state.pt): the vision towers and "
-                         "projector, and after --target vlm also the LLM and weaver; its readouts seed the "
-                         "X_t (and Z_action) perception heads")
+                         "projector, after --target vlm also the LLM and weaver, after --diffusion-weight the "
+                         "action expert; its readouts seed the X_t (and Z_action) perception heads")
     ap.add_argument("--state-weight", type=float, default=0.0,
                     help="weight of the training-only perception heads (lamem_train/perception.py): the true "
                          "state regressed from X_t and from Z_action; needs demos with Step.state (0 = off)")
     ap.add_argument("--dense-weight", type=float, default=0.0,
                     help="with --state-weight: weight of two more training-only heads, the per-patch targets on "
                          "X_t and the goal pointer from Z_action (perception.py; needs Step.objects; 0 = off)")
+    ap.add_argument("--relational-weight", type=float, default=0.0,
+                    help="with --dense-weight: weight of the relational terms (lamem_train/relational.py: where "
+                         "the goal is relative to the fingertip, from Z_action; 0 = off)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -108,6 +111,8 @@ def parse_args(argv=None):
         ap.error("--steps and --minutes must be >= 0")
     if args.steps == 0 and args.minutes == 0:
         ap.error("give a budget: --steps and/or --minutes")
+    if args.relational_weight > 0 and (args.dense_weight <= 0 or args.state_weight <= 0):
+        ap.error("--relational-weight needs --state-weight and --dense-weight")
     return args
 
 
@@ -137,6 +142,16 @@ def choose_stats(args, episodes):
         if os.path.exists(p):
             return data.load_statistics(p)
     return data.statistics(episodes, dataset_name(args.data))
+
+
+def export_init_parts(init_model):
+    """What a pretrain.py state hands stage 2, for the export note."""
+    parts = ["vision towers", "projector"]
+    if any(k.startswith("llm.") for k in init_model):
+        parts += ["LLM", "weaver"]
+    if any(k.startswith("action_expert.") for k in init_model):
+        parts.append("action expert")
+    return ", ".join(parts[:-1]) + " and " + parts[-1]
 
 
 def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args):
@@ -171,8 +186,7 @@ def main(argv=None):
     init_parts = "vision towers and projector"
     try:
         if args.init and state:  # a resumed run: only the export note needs to know what --init held
-            init_parts = ("vision towers, projector, LLM and weaver"
-                          if any(k.startswith("llm.") for k in torch.load(args.init)["model"]) else init_parts)
+            init_parts = export_init_parts(torch.load(args.init)["model"])
         if args.init and not state:
             try:
                 init = torch.load(args.init)
@@ -184,8 +198,7 @@ def main(argv=None):
             if missing:
                 raise ValueError(f"--init {args.init}: no {missing[0]} (not a training/pretrain.py state?)")
             model.load_state_dict(init["model"], strict=False)
-            init_parts = ("vision towers, projector, LLM and weaver"
-                          if any(k.startswith("llm.") for k in init["model"]) else init_parts)
+            init_parts = export_init_parts(init["model"])
         if args.state_weight > 0:
             if any(e.states is None for e in episodes):
                 raise ValueError(f"--state-weight needs demos recorded with Step.state; {args.data} has none")
@@ -203,17 +216,25 @@ def main(argv=None):
                     raise ValueError(f"--dense-weight needs demos recorded with Step.objects; {args.data} has none")
                 heads["patches"] = perception.PatchReadout(cfg.llm.hidden)
                 heads["pointer"] = perception.GoalPointer(cfg.llm.hidden)
-                for name in ("patches", "pointer"):
+                if args.relational_weight > 0:
+                    heads["relational"] = relational.Relational(cfg.llm.hidden, cfg.llm.n_action_queries,
+                                                                cfg.image_size // cfg.vision[0].patch)
+                for name in ("patches", "pointer", "relational"):
+                    if name not in heads:
+                        continue
                     if args.init and not state and init.get(name) is not None:
                         heads[name].load_state_dict(init[name])
                 grid = cfg.image_size // cfg.vision[0].patch
                 dense_targets = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid, e.states)
                                  for e in episodes]
+                if args.relational_weight > 0:
+                    for d, e in zip(dense_targets, episodes):
+                        d["uv"] = relational.uv_targets(e.objects, e.pixels, e.states, cfg.image_size)
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train.py: {type(e).__name__}: {e}")
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
-                      args.state_weight, dense_targets, args.dense_weight)
+                      args.state_weight, dense_targets, args.dense_weight, args.relational_weight)
     params = (list(model.parameters()) + (list(readout.parameters()) if readout else []) +
               (list(heads.parameters()) if heads is not None else []))
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
@@ -281,7 +302,8 @@ def main(argv=None):
                 f"({len(episodes)} episodes); final loss EMA {run['final_loss_ema']:.4f}" +
                 (f"; {init_parts} initialised from {args.init}" if args.init else "") +
                 (f"; perception heads weight {args.state_weight}" if args.state_weight else "") +
-                (f"; dense heads weight {args.dense_weight}" if args.dense_weight else ""))
+                (f"; dense heads weight {args.dense_weight}" if args.dense_weight else "") +
+                (f"; relational heads weight {args.relational_weight}" if args.relational_weight else ""))
         export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
                       dict(iterations=it, data=args.data))
         loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))

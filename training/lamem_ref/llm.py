@@ -20,7 +20,8 @@ class SelfAttn(nn.Module):
         self.v_proj = nn.Linear(c, c, bias=False)
         self.o_proj = nn.Linear(c, c, bias=False)
 
-    def forward(self, x, cos, sin):
+    def forward(self, x, cos, sin, probs=None):
+        """probs: a list to append the attention probabilities [heads, T, T] to (training-only)."""
         t, c = x.shape
         d = c // self.heads
         q = self.q_proj(x).reshape(t, self.heads, d).transpose(0, 1)
@@ -30,7 +31,10 @@ class SelfAttn(nn.Module):
         s = (q @ k.transpose(1, 2)) * (1.0 / math.sqrt(d))
         causal = torch.ones(t, t, dtype=torch.bool).tril()
         s = s.masked_fill(~causal, float("-inf"))
-        a = torch.softmax(s, -1) @ v
+        p = torch.softmax(s, -1)
+        if probs is not None:
+            probs.append(p)
+        a = p @ v
         return self.o_proj(a.transpose(0, 1).reshape(t, c))
 
 
@@ -53,8 +57,8 @@ class Layer(nn.Module):
         self.post_attention_layernorm = RMSNorm(lc.hidden, lc.rms_eps)
         self.mlp = SwiGLU(lc.hidden, lc.ffn)
 
-    def forward(self, x, cos, sin):
-        x = x + self.self_attn(self.input_layernorm(x), cos, sin)
+    def forward(self, x, cos, sin, probs=None):
+        x = x + self.self_attn(self.input_layernorm(x), cos, sin, probs)
         return x + self.mlp(self.post_attention_layernorm(x))
 
 
@@ -66,9 +70,12 @@ class Llama(nn.Module):
         self.layers = nn.ModuleList([Layer(lc) for _ in range(lc.layers)])
         self.norm = RMSNorm(lc.hidden, lc.rms_eps)
 
-    def forward(self, x):
-        """x: input embeddings [T, C] -> final-norm hidden states [T, C]."""
+    def forward(self, x, probs=None):
+        """x: input embeddings [T, C] -> final-norm hidden states [T, C].
+        probs: a list that receives the last layer's attention probabilities
+        [heads, T, T] (training-only: lamem_train/relational.py)."""
         cos, sin = rope_cos_sin(self.lc.hidden // self.lc.heads, self.lc.rope_theta, torch.arange(x.shape[0]))
-        for layer in self.layers:
-            x = layer(x, cos, sin)
+        last = len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            x = layer(x, cos, sin, probs if i == last else None)
         return self.norm(x)

@@ -25,7 +25,8 @@ class Weaver(nn.Module):
         parts += [x_t, emb[1:], self.action_queries]
         return torch.cat(parts, 0)
 
-    def forward(self, llm, prompt_ids, x_t, m_short=None, m_long=None):
+    def forward(self, llm, prompt_ids, x_t, m_short=None, m_long=None, probs=None):
+        """probs: see Llama.forward (training-only)."""
         s = self.sequence(llm, prompt_ids, x_t, m_short, m_long)
-        h = llm(s)
+        h = llm(s, probs)
         return h[-self.action_queries.shape[0]:]

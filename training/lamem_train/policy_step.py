@@ -26,7 +26,10 @@ from lamem_ref.vision import encode_image
 
 def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
     """Returns (Z_action [N_a, C], extra DiT tokens [n, hidden] or None).
-    With a dict as trace, trace["x_t"] is set to X_t (training-only heads)."""
+    With a dict as trace, trace["x_t"] is set to X_t, trace["attn"] to the
+    last LLM layer's attention rows of the action queries [heads, N_a, T]
+    and trace["x_start"] to X_t's first index in the sequence (training-only
+    heads)."""
     m = cfg.memory
     x = encode_image(model.vision, model.projector, image)
     if trace is not None:
@@ -44,12 +47,18 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
             idx, _, _ = mem.top_k(q, vault, m.top_k)
             z = torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty
             outs[name] = z if mode == "raw_retrieval" else getattr(model.condenser, name)(q_t, z)
+    probs = [] if trace is not None else None
     if mode is None:
-        z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"])
+        z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs)
         extra = None
+        n_mem = sum(len(outs[k]) for k in ("short", "long") if outs[k] is not None)
     else:
-        z_action = model.weaver(model.llm, ids, x, None, None)
+        z_action = model.weaver(model.llm, ids, x, None, None, probs=probs)
         extra = model.policy_memory.tokens(outs["short"], outs["long"])
+        n_mem = 0
+    if trace is not None:
+        trace["attn"] = probs[0][:, -z_action.shape[0]:]
+        trace["x_start"] = 1 + n_mem  # after BOS and the memory tokens (weaver.py)
     if m.use_short:
         short.append_mean_key(t, model.curator(x))
     if m.use_long:

@@ -80,13 +80,15 @@ class Trainer:
 
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
-                 dense_targets=None, dense_weight=0.0):
+                 dense_targets=None, dense_weight=0.0, relational_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
         self.perception_heads, self.state_targets, self.state_weight = perception_heads, state_targets, state_weight
-        # and, with dense_weight, "patches" (PatchReadout) and "pointer" (GoalPointer), per-episode patch_targets
+        # and, with dense_weight, "patches" (PatchReadout) and "pointer" (GoalPointer), per-episode patch_targets;
+        # with a "relational" head (relational.py) too, weighted by relational_weight (targets need "uv")
         self.dense_targets, self.dense_weight = dense_targets, dense_weight
+        self.relational_weight = relational_weight
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
         self.order = EpisodeOrder(len(episodes), seed)
@@ -116,6 +118,9 @@ class Trainer:
                 x = trace["x_t"][None]
                 loss_t = loss_t + self.dense_weight * (self.perception_heads["patches"].loss(x, tg) +
                                                        self.perception_heads["pointer"].loss(z[None], x, tg["goal"]))
+                if self.relational_weight > 0:
+                    loss_t = loss_t + self.relational_weight * self.perception_heads["relational"].loss(
+                        x, z[None], trace["attn"][None], trace["x_start"], tg["uv"], tg["goal"], tg["tip"])
             losses.append(loss_t)
             s.t += 1
         return torch.stack(losses).mean(), len(losses)

@@ -25,6 +25,7 @@ Usage: train_smoke_test.py [--sim build/bin/lamem-sim]   (exit 77 = skipped: no 
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -51,7 +52,7 @@ except ImportError:
 from lamem_ref.action_expert import alphas_cumprod, ddim_sample  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import data, perception  # noqa: E402
+from lamem_train import data, perception, relational  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from lamem_train.sampling import sample_chunk  # noqa: E402
@@ -258,6 +259,33 @@ class PretrainBatchTest(unittest.TestCase):
         self.assertEqual(groups[3][1].tolist(), [[1, 97, 98]] * 2 + [[1, 102, 103]])
 
 
+class RelationalTest(unittest.TestCase):
+    def test_targets_and_attention_term(self):
+        # Patch centres are row-major like X_t; the goal-minus-fingertip target is the pixel difference / (S/2).
+        c = relational.patch_centres(2)
+        self.assertTrue(torch.equal(c, torch.tensor([[-.5, -.5], [.5, -.5], [-.5, .5], [.5, .5]])))
+        objects = torch.zeros(1, 1, 9)
+        objects[0, 0, 2:4] = torch.tensor([84.0, 28.0])                 # its pixel
+        objects[0, 0, 4:6] = torch.tensor([0.10, 0.05])                 # its position, at the waypoint
+        objects[0, 0, 7] = 1                                            # visible, not held
+        pixels = torch.tensor([[28.0, 56.0, 0.0, 0.0]])                 # fingertip pixel
+        states = torch.zeros(1, 9)
+        states[0, 5:7] = torch.tensor([0.10, 0.06])                     # waypoint 1 cm from the object
+        uv = relational.uv_targets(objects, pixels, states, 112)
+        self.assertTrue(torch.allclose(uv, torch.tensor([[0.5, -0.5, -0.5, 0.0, 1.0, -0.5]])))
+        # All attention on the goal patch for head 0 and on the fingertip's for head 1: the attention term is 0.
+        head = relational.Relational(8, 2, 2)
+        x, z = torch.zeros(1, 4, 8), torch.zeros(1, 2, 8)
+        attn = torch.zeros(1, 4, 2, 6)
+        attn[0, 0, :, 1 + 3] = 1
+        attn[0, 1, :, 1 + 0] = 1
+        goal, tip = torch.tensor([3]), torch.tensor([0])
+        base = head.loss(x, z, attn, 1, uv, goal, tip)
+        attn2 = attn.clone()
+        attn2[0, 0, :, 1 + 3], attn2[0, 0, :, 1 + 2] = 0.5, 0.5        # half the goal head's mass elsewhere
+        self.assertAlmostEqual(float(head.loss(x, z, attn2, 1, uv, goal, tip) - base), math.log(2), places=5)
+
+
 class CliTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -364,6 +392,35 @@ class CliTest(unittest.TestCase):
         for name in ("patches", "pointer"):  # the dense heads go on training in stage 2
             for k, v in st1b[name].items():
                 self.assertTrue(torch.equal(v, st2["perception_heads"][name + "." + k]), k)
+        # Stage 1c (--relational-weight, --diffusion-weight) starts from stage 1b, reports the relational and
+        # diffusion probes, and stage 2 takes its action expert over as well.
+        rel = os.path.join(self.tmp.name, "rel")
+        r = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
+                            "--val", "synthetic:1", "--target", "vlm", "--init", os.path.join(vlm, "state.pt"),
+                            "--steps", "2", "--batch", "3", "--threads", "1", "--dense-weight", "1",
+                            "--relational-weight", "1", "--diffusion-weight", "1", "--out", rel],
+                           capture_output=True, text=True, timeout=300)
+        self.assertEqual(r.returncode, 0, r.stderr[-3000:])
+        with open(os.path.join(rel, "run.json")) as f:
+            run = json.load(f)
+        for k in ("offset_err_px", "offset_zero_err_px", "goal_head_acc", "tip_head_acc"):
+            self.assertTrue(math.isfinite(run["val"]["relational"][k]), k)
+        d = run["val"]["diffusion"]
+        self.assertTrue(0 < d["eps_mse_true"] < 10 and 0 < d["eps_mse_null"] < 10, d)
+        st1c = torch.load(os.path.join(rel, "state.pt"))
+        ae = [k for k in st1c["model"] if k.startswith("action_expert.")]
+        self.assertTrue(ae)
+        self.assertTrue(any(not torch.equal(st1c["model"][k], st1b["model"][k]) for k in st1b["model"]
+                            if k.startswith("llm.")), "stage 1c trains the LLM")
+        st2 = self.assert_stage_two_takes_over(rel, "readout_z", "z_action", "--dense-weight", "1",
+                                               "--relational-weight", "1")
+        for k, v in st1c["relational"].items():  # the relational heads go on training in stage 2
+            self.assertTrue(torch.equal(v, st2["perception_heads"]["relational." + k]), k)
+        bad = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
+                              "--relational-weight", "1", "--steps", "1", "--out", os.path.join(self.tmp.name, "r2")],
+                             capture_output=True, text=True, timeout=300)
+        self.assertNotEqual(bad.returncode, 0)
+        self.assertIn("--relational-weight needs --target vlm", bad.stderr)
 
     def assert_stage_two_takes_over(self, run, readout, head, *extra):
         """train.py --init <run>/state.pt with lr 0: the run's weights and its `readout` as perception head `head`."""

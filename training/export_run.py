@@ -12,6 +12,12 @@ the C++ engine runs every variant), model.safetensors (the run's
 seeded synthetic input (train.py uses the first training step); its result
 is printed and, for the default --out, stored in <run>/run.json "export".
 
+A pretrain.py run with --diffusion-weight (stage 1c: towers, projector, LLM,
+weaver and action expert trained per frame) exports as the no_memory
+variant, the one model it trains whole; its statistics are the state's, or
+for runs that did not store them the data directory's
+dataset_statistics.json (what pretrain.py normalised with).
+
 Use it for runs trained before an export change (e.g. the Table-4 ablations,
 once exported as config.pytorch.json). `train.py --resume` on a run that has
 reached its budget does the same with the data at hand.
@@ -34,6 +40,7 @@ import torch  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
 from lamem_train import curves, export  # noqa: E402
+from lamem_train.data import load_statistics  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.variants import apply_variant  # noqa: E402
 
@@ -54,18 +61,38 @@ def reexport(run_dir, out=None, dtype=None):
     it, elapsed, rows = state["iteration"], state["elapsed_s"], state["rows"]
     if not it:
         raise ValueError(f"{run_dir}: state.pt has 0 iterations: nothing to export")
-    cfg, mode = apply_variant(load_config(resolve(a["config"])), a["variant"])
+    ema = curves.ema([r[2] for r in rows])[-1] if rows else float("nan")
+    per_frame = "variant" not in a  # a pretrain.py state
+    if per_frame:
+        if a.get("target") != "vlm" or not a.get("diffusion_weight"):
+            raise ValueError(f"{run_dir}: a pretrain.py state without the action expert (needs --target vlm "
+                             "--diffusion-weight): nothing to export")
+        variant = "no_memory"
+        stats = state.get("stats") or load_statistics(os.path.join(resolve(a["data"]), "dataset_statistics.json"))
+        note = (f"TRAINED variant no_memory per frame (pretrain.py stage 1c): {it} iterations of {a['batch']} "
+                f"frames, {elapsed / 60:.1f} min on CPU, on {a['data']}; final loss EMA {ema:.4f}; from "
+                f"{a['init'] or 'scratch'} (exported by export_run.py)")
+    else:
+        variant, stats = a["variant"], state["stats"]
+        note = (f"TRAINED variant {a['variant']}: {it} iterations (W={a['window']}, B={a['streams']}, "
+                f"R={a['repeats']}), {elapsed / 60:.1f} min on CPU, on {a['data']}; final loss EMA {ema:.4f} "
+                f"(re-exported from state.pt by export_run.py)")
+    cfg, mode = apply_variant(load_config(resolve(a["config"])), variant)
     model = build(cfg, mode, a["seed"])
-    model.load_state_dict(state["model"])
+    if per_frame:
+        need = [k for k in model.state_dict() if k.startswith(("vision.", "projector.", "llm.", "weaver.",
+                                                               "action_expert."))]
+        missing = [k for k in need if k not in state["model"]]
+        if missing:
+            raise ValueError(f"{run_dir}: state.pt lacks {missing[0]}")
+        model.load_state_dict(state["model"], strict=False)
+    else:
+        model.load_state_dict(state["model"])
     model.eval()
     ckpt = out or os.path.join(run_dir, "checkpoint")
-    dtype = dtype or a["export_dtype"]
-    ema = curves.ema([r[2] for r in rows])[-1] if rows else float("nan")
-    note = (f"TRAINED variant {a['variant']}: {it} iterations (W={a['window']}, B={a['streams']}, "
-            f"R={a['repeats']}), {elapsed / 60:.1f} min on CPU, on {a['data']}; final loss EMA {ema:.4f} "
-            f"(re-exported from state.pt by export_run.py)")
+    dtype = dtype or a.get("export_dtype", "F16")
     tokenizer = resolve(a["tokenizer"])
-    export.export(model, cfg, mode, a["variant"], ckpt, tokenizer, state["stats"], dtype, note,
+    export.export(model, cfg, mode, variant, ckpt, tokenizer, stats, dtype, note,
                   dict(iterations=it, data=a["data"]))
     loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))
     g = torch.Generator().manual_seed(0)

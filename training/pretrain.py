@@ -200,7 +200,8 @@ def main(argv=None):
                 val_dense["uv"] = uv_frames(val_eps, cfg)
         diffusion = args.diffusion_weight > 0
         if diffusion:
-            chunk_norm = data.Normalizer(chunk_statistics(args.data, train_eps))
+            stats = chunk_statistics(args.data, train_eps)
+            chunk_norm = data.Normalizer(stats)
             chunks = torch.cat([chunk_norm(e.chunks) for e in train_eps])
             val_chunks = torch.cat([chunk_norm(e.chunks) for e in val_eps]) if args.val else None
         init = None
@@ -247,7 +248,7 @@ def main(argv=None):
     if init is not None:
         model.load_state_dict(init["model"], strict=False)
         readout.load_state_dict(init["readout"])
-        for head, name in ((patches, "patches"), (readout_z, "readout_z"), (pointer, "pointer")):
+        for head, name in ((patches, "patches"), (readout_z, "readout_z"), (pointer, "pointer"), (rel, "relational")):
             if head is not None and init.get(name) is not None:
                 head.load_state_dict(init[name])
     if state:
@@ -332,7 +333,8 @@ def main(argv=None):
                         readout_z=readout_z.state_dict() if vlm else None,
                         patches=patches.state_dict() if patches is not None else None,
                         pointer=pointer.state_dict() if pointer is not None else None,
-                        relational=rel.state_dict() if rel is not None else None, opt=opt.state_dict(), iteration=it,
+                        relational=rel.state_dict() if rel is not None else None,
+                        stats=stats if diffusion else None, opt=opt.state_dict(), iteration=it,
                         elapsed_s=elapsed, rows=rows, reports=reports, args=vars(args)), state_path + ".tmp")
         os.replace(state_path + ".tmp", state_path)
 

@@ -32,6 +32,12 @@ import torch.nn as nn
 from . import perception
 
 GOAL_HEAD, TIP_HEAD = 0, 1
+# The position term's weight inside the relational loss. Its per-token error
+# is small in absolute terms (0.9 patches is 0.05 of squared [-1, 1] units)
+# next to the attention term's O(1) nats, and at weight 1 it left X_t's own
+# position at 0.9 patches after 500 iterations (docs/RESULTS.md, "Fourth
+# recipe"): positions the LLM can copy must be far sharper than that.
+POSITION_WEIGHT = 10.0
 
 
 def uv_targets(objects, pixels, states, image_size):
@@ -71,7 +77,7 @@ class Relational(nn.Module):
         mass = lambda head, patch: attn[b, head, :, x_start + patch].clamp(min=1e-6).log().mean()
         l_attn = -(mass(GOAL_HEAD, goal) + mass(TIP_HEAD, tip))
         l_off = ((self.read(z) - uv) ** 2).sum(-1).mean()
-        return l_pos + l_attn + l_off
+        return POSITION_WEIGHT * l_pos + l_attn + l_off
 
 
 @torch.no_grad()

@@ -416,6 +416,21 @@ class CliTest(unittest.TestCase):
                                                "--relational-weight", "1")
         for k, v in st1c["relational"].items():  # the relational heads go on training in stage 2
             self.assertTrue(torch.equal(v, st2["perception_heads"]["relational." + k]), k)
+        # A stage-1c state is a whole memory-free model: export_run.py exports it as no_memory, and the C++
+        # engine runs it; a state without the action expert is refused.
+        r = subprocess.run([sys.executable, os.path.join(TRAINING, "export_run.py"), rel],
+                           capture_output=True, text=True, timeout=300)
+        self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
+        ck = os.path.join(rel, "checkpoint")
+        self.assertEqual(self.config(ck)["training_variant"], "no_memory")
+        self.assertIn("stage 1c", self.config(ck)["note"])
+        self.assertEqual(self.config(ck)["memory"]["consumer"], "weaver")
+        r = subprocess.run([sys.executable, os.path.join(TRAINING, "export_run.py"), vlm],
+                           capture_output=True, text=True, timeout=300)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("without the action expert", r.stderr)
+        if SIM and os.path.exists(SIM):
+            self.run_sim(ck, "tiny-no_memory")
         bad = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
                               "--relational-weight", "1", "--steps", "1", "--out", os.path.join(self.tmp.name, "r2")],
                              capture_output=True, text=True, timeout=300)

@@ -108,6 +108,29 @@ def main(argv):
     print(f"\nSuccess in % over {n_ep} episodes per task (seeds {ref['seed_base']}..{ref['seed_base'] + n_ep - 1}, "
           f"the same for every row), 95% Wilson interval in brackets; (M) = memory task; "
           f"execution: {ref['execution']}.")
+    if all("mean_reach_cm" in r["tasks"][t] for _, r in rows for t in tasks):
+        partial_table(rows, tasks, memory)
+
+
+def partial_table(rows, tasks, memory):
+    """Partial credit (services/tabletop/progress.h): per task, the mean
+    closest horizontal approach of the fingertip to the first subgoal's
+    object, and how many episodes grasped it (buttons are pressed, not
+    grasped: '-')."""
+    head = ["variant"] + [f"{t}{' (M)' if t in memory else ''}" for t in tasks]
+    print("\n| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for label, r in rows:
+        cells = [PAPER_NAMES.get(label, label)]
+        for t in tasks:
+            v = r["tasks"][t]
+            g = f", {v['grasped_goal']}/{v['graspable_episodes']}" if v.get("graspable_episodes") else ""
+            start = f"{v['mean_start_cm']:.1f} -> " if "mean_start_cm" in v else ""
+            cells.append(f"{start}{v['mean_reach_cm']:.1f} cm{g}")
+        print("| " + " | ".join(cells) + " |")
+    print("\nFirst subgoal (the object the scripted expert goes to first): the fingertip's horizontal distance to it "
+          "when the episode starts -> its closest approach, means over episodes, and the episodes in which it was "
+          "grasped.")
 
 
 if __name__ == "__main__":

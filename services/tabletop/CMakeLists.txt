@@ -15,11 +15,12 @@ add_library(lamem_tabletop STATIC
   tasks/cue.cc
   env.cc
   expert.cc
+  progress.cc
 )
 target_include_directories(lamem_tabletop PUBLIC ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(lamem_tabletop PUBLIC lamem_robot ${OpenCV_LIBS})
 
-lamem_add_test(tabletop_expert_test SOURCES test/expert_test.cc LIBS lamem_tabletop)
+lamem_add_test(tabletop_expert_test SOURCES test/expert_test.cc test/progress_test.cc LIBS lamem_tabletop)
 
 add_executable(lamem-bench-tabletop bench_main.cc)
 target_link_libraries(lamem-bench-tabletop PRIVATE lamem_tabletop CLI11::CLI11)

@@ -22,6 +22,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -39,6 +40,7 @@
 #include "services/tabletop/eval_stats.h"
 #include "services/tabletop/expert_policy.h"
 #include "services/tabletop/memory_free.h"
+#include "services/tabletop/progress.h"
 
 namespace {
 
@@ -206,8 +208,8 @@ int main(int argc, char** argv) {
 
     nlohmann::json ptasks = nlohmann::json::object();
     for (const auto& task : tasks) {
-      int ok = 0;
-      double steps_sum = 0;
+      int ok = 0, grasped = 0, graspable = 0, reach_n = 0;
+      double steps_sum = 0, reach_sum = 0, start_sum = 0;
       nlohmann::json detail = nlohmann::json::array();
       for (int i = 0; i < episodes; ++i) {
         const uint64_t seed = static_cast<uint64_t>(seed_base + i);
@@ -220,14 +222,17 @@ int main(int argc, char** argv) {
         std::unique_ptr<ContactSheet> sheet;
         World shown;
         robot::EpisodeHooks hooks;
+        EpisodeProgress progress;
+        progress.Observe(*env);
         if (!sheets.empty() && i < sheet_episodes) {
           sheet = std::make_unique<ContactSheet>(pname + " / " + task + " seed " + std::to_string(seed) + ": " +
                                                  env->Instruction());
           hooks.before_step = [&](int32_t) { shown = env->world(); };
-          hooks.after_step = [&](int32_t t, const cv::Mat& rgb, const std::vector<robot::Action>& executed) {
-            sheet->Add(t, rgb, shown, executed);
-          };
         }
+        hooks.after_step = [&](int32_t t, const cv::Mat& rgb, const std::vector<robot::Action>& executed) {
+          progress.Observe(*env);
+          if (sheet) sheet->Add(t, rgb, shown, executed);
+        };
         auto t0 = std::chrono::steady_clock::now();
         robot::EpisodeResult r =
             robot::RunEpisode(*policy, cfg, episode_id++, *env, static_cast<int64_t>(seed), env->task().budget(), hooks);
@@ -236,9 +241,21 @@ int main(int argc, char** argv) {
         steps_sum += r.env_steps;
         const char* outcome = env->outcome() == Outcome::kSuccess ? "success"
                               : env->outcome() == Outcome::kFailure ? "failure" : "out of steps";
-        detail.push_back({{"seed", seed}, {"success", r.success}, {"outcome", outcome}, {"env_steps", r.env_steps},
-                          {"queries", r.steps.size()}, {"completed", r.completed}, {"errors", r.errors.size()},
-                          {"seconds", secs}});
+        nlohmann::json ep = {{"seed", seed}, {"success", r.success}, {"outcome", outcome}, {"env_steps", r.env_steps},
+                             {"queries", r.steps.size()}, {"completed", r.completed}, {"errors", r.errors.size()},
+                             {"seconds", secs}, {"reach_cm", progress.reach_cm()}, {"start_cm", progress.start_cm()},
+                             {"grasped_goal", nullptr}};
+        if (progress.goal_object() >= 0) {
+          reach_sum += progress.reach_cm();
+          start_sum += progress.start_cm();
+          ++reach_n;
+        }
+        if (progress.graspable_goal()) {
+          ep["grasped_goal"] = progress.grasped_goal();
+          grasped += progress.grasped_goal();
+          ++graspable;
+        }
+        detail.push_back(std::move(ep));
         if (!r.errors.empty()) {
           std::fprintf(stderr, "  %s/%s seed %llu: %zu errors, first: [%s] %s\n", pname.c_str(), task.c_str(),
                        static_cast<unsigned long long>(seed), r.errors.size(), r.errors[0].stage.c_str(),
@@ -252,11 +269,25 @@ int main(int argc, char** argv) {
       auto [lo, hi] = Wilson95(ok, episodes);
       ptasks[task] = {{"successes", ok}, {"episodes", episodes}, {"rate", static_cast<double>(ok) / episodes},
                       {"ci95", {lo, hi}}, {"memory_task", MakeTask(task)->needs_memory()},
-                      {"mean_env_steps", steps_sum / episodes}, {"episodes_detail", detail}};
+                      {"mean_env_steps", steps_sum / episodes}, {"episodes_detail", detail},
+                      // Partial credit (progress.h): the first subgoal's object reached and grasped.
+                      {"mean_reach_cm", reach_n ? reach_sum / reach_n : -1.0},
+                      {"mean_start_cm", reach_n ? start_sum / reach_n : -1.0},
+                      {"grasped_goal", graspable ? nlohmann::json(grasped) : nlohmann::json(nullptr)},
+                      {"graspable_episodes", graspable}};
       char cell[64];
       std::snprintf(cell, sizeof(cell), "%3d/%-3d %.2f [%.2f,%.2f]", ok, episodes, static_cast<double>(ok) / episodes, lo, hi);
       table[task][pname] = cell;
-      std::printf("  %-14s %-11s %s\n", pname.c_str(), task.c_str(), cell);
+      char partial[96] = "";
+      if (reach_n) std::snprintf(partial, sizeof(partial), "  (first subgoal: %.1f -> %.1f cm",
+                                  start_sum / reach_n, reach_sum / reach_n);
+      if (reach_n && graspable) {
+        std::snprintf(partial + std::strlen(partial), sizeof(partial) - std::strlen(partial), ", grasped %d/%d)",
+                      grasped, graspable);
+      } else if (reach_n) {
+        std::strncat(partial, ")", sizeof(partial) - std::strlen(partial) - 1);
+      }
+      std::printf("  %-14s %-11s %s%s\n", pname.c_str(), task.c_str(), cell, partial);
       std::fflush(stdout);
     }
     results["policies"][pname] = {{"checkpoint", pname == "expert" ? "" : ckpt}, {"tasks", ptasks}};

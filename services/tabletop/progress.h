@@ -1,0 +1,38 @@
+// EpisodeProgress: partial credit for a policy that does not yet succeed.
+// Success is all-or-nothing; while every trained model is at 0, two numbers
+// say whether it is heading the right way: how close the fingertip came
+// (horizontally) to the object of the task's first subgoal, and whether that
+// object was ever in the gripper. The first subgoal is what the scripted
+// expert names first after the intro (Task::NextGoal): the block to pick
+// (pick_place, stack, restore, cue), the cup to lift (hidden) or the button
+// to press (sequence, count; nothing is grasped there).
+// Observe() after every executed step; a value type, not thread-safe.
+#pragma once
+
+#include "services/tabletop/env.h"
+
+namespace lamem::tabletop {
+
+class EpisodeProgress {
+ public:
+  // Call once per executed action (and once before the first).
+  void Observe(const TabletopEnv& env);
+
+  int goal_object() const { return goal_; }  // -1 until the expert names one
+  bool graspable_goal() const { return graspable_; }
+  // Smallest horizontal fingertip distance to the goal object seen, in cm
+  // (-1 if no goal was named).
+  double reach_cm() const { return goal_ < 0 ? -1.0 : reach_m_ * 100.0; }
+  bool grasped_goal() const { return grasped_; }
+  // The distance when the goal was named (what an arm that never moves keeps).
+  double start_cm() const { return goal_ < 0 ? -1.0 : start_m_ * 100.0; }
+
+ private:
+  int goal_ = -1;
+  bool graspable_ = false;
+  double reach_m_ = 1e9;
+  double start_m_ = -1;
+  bool grasped_ = false;
+};
+
+}  // namespace lamem::tabletop

@@ -86,7 +86,7 @@ def parse_args(argv=None):
                     help="state: the 9 true-state targets (the pretraining); chunk: the first 8 rows of the "
                          "normalised action chunk (a probe: what the end-to-end loss asks the towers for); "
                          "vlm: the state targets from X_t and from Z_action (stage 1b)")
-    ap.add_argument("--init", default="", help="a --target state run's state.pt to start from")
+    ap.add_argument("--init", default="", help="a --target state or vlm run's state.pt to start from")
     ap.add_argument("--dense-weight", type=float, default=0.0,
                     help="weight of the dense per-patch targets (perception.patch_targets: what object is in "
                          "each patch of X_t, where the fingertip is) and, with --target vlm, of the goal pointer "

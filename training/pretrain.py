@@ -147,16 +147,6 @@ def uv_frames(episodes, cfg):
     return torch.cat([relational.uv_targets(e.objects, e.pixels, e.states, cfg.image_size) for e in episodes])
 
 
-def chunk_statistics(spec, episodes):
-    """The data directory's dataset_statistics.json (what train.py
-    normalises with) if present, else computed from the episodes."""
-    d = spec if os.path.isdir(spec) else os.path.dirname(spec)
-    p = os.path.join(d, "dataset_statistics.json")
-    if not spec.startswith("synthetic:") and os.path.exists(p):
-        return data.load_statistics(p)
-    return data.statistics(episodes, os.path.splitext(os.path.basename(os.path.normpath(spec)))[0] or "demos")
-
-
 def prompt_groups(episodes, tok):
     """Frames grouped by prompt length: {L: (frame indices [n], ids [n, L])}."""
     by_len = {}
@@ -200,7 +190,7 @@ def main(argv=None):
                 val_dense["uv"] = uv_frames(val_eps, cfg)
         diffusion = args.diffusion_weight > 0
         if diffusion:
-            stats = chunk_statistics(args.data, train_eps)
+            stats = data.default_statistics(args.data, train_eps)  # what train.py normalises with
             chunk_norm = data.Normalizer(stats)
             chunks = torch.cat([chunk_norm(e.chunks) for e in train_eps])
             val_chunks = torch.cat([chunk_norm(e.chunks) for e in val_eps]) if args.val else None

@@ -126,22 +126,10 @@ def learning_rate(args, it):
     return args.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * p)))
 
 
-def dataset_name(spec):
-    if spec.startswith("synthetic:"):
-        return "synthetic_smoke"
-    base = os.path.basename(os.path.normpath(spec))
-    return os.path.splitext(base)[0] or "demos"
-
-
 def choose_stats(args, episodes):
     if args.stats:
         return data.load_statistics(args.stats)
-    if not args.data.startswith("synthetic:"):
-        d = args.data if os.path.isdir(args.data) else os.path.dirname(args.data)
-        p = os.path.join(d, "dataset_statistics.json")
-        if os.path.exists(p):
-            return data.load_statistics(p)
-    return data.statistics(episodes, dataset_name(args.data))
+    return data.default_statistics(args.data, episodes)
 
 
 def export_init_parts(init_model):

@@ -131,6 +131,25 @@ def statistics(episodes, name):
         "num_transitions": int(acts.shape[0]), "num_episodes": len(episodes)}}
 
 
+def dataset_name(spec):
+    if spec.startswith("synthetic:"):
+        return "synthetic_smoke"
+    base = os.path.basename(os.path.normpath(spec))
+    return os.path.splitext(base)[0] or "demos"
+
+
+def default_statistics(spec, episodes):
+    """The statistics a run on `spec` normalises with unless told otherwise:
+    the data directory's dataset_statistics.json (lamem-record writes it) if
+    present, else computed from the episodes."""
+    if not spec.startswith("synthetic:"):
+        d = spec if os.path.isdir(spec) else os.path.dirname(spec)
+        p = os.path.join(d, "dataset_statistics.json")
+        if os.path.exists(p):
+            return load_statistics(p)
+    return statistics(episodes, dataset_name(spec))
+
+
 def load_statistics(path):
     try:
         with open(path) as f:

@@ -7,34 +7,43 @@ namespace lamem::tabletop {
 namespace {
 
 constexpr float kAlign = 0.006f;  // xy/z tolerance before the next phase
+constexpr float kApproachRadius = 0.01f;  // inside it: straight down
+constexpr float kApproachSlope = 0.6f;    // cone height per metre beyond it
 
 struct Move {
   float x, y, z;
   bool open;
 };
 
-// Where to go next for a waypoint: rise to the travel height before moving
-// sideways, descend only once above the target.
-Move Towards(const Gripper& g, float x, float y, float z, bool open) {
-  if (std::hypot(g.x - x, g.y - y) > 0.01f) {
-    const float tz = std::max(z, kTravelZ);
-    if (g.z < tz - 0.02f) return {g.x, g.y, tz, open};
-    return {x, y, tz, open};
-  }
-  return {x, y, z, open};
+// Where to go next for a waypoint: along a cone around it. The waypoint's
+// height grows with the horizontal distance still to go after this step's
+// sideways move (kApproachSlope per metre beyond kApproachRadius, capped at
+// kTravelZ), so the expert descends while it closes in. The slope keeps the
+// cone's drop per step (at most 0.6 x 4.2 cm diagonally) within the 3 cm a
+// step may descend, so the fingertip stays on it. Why a cone and not
+// rise-travel-descend: that rule descends only once within 1 cm above the
+// target, a gate a learned policy reading the scene on a 14-px patch grid
+// (about 6 cm) rarely meets, so it hovers at travel height; on a cone the
+// demonstrated action a few centimetres off is already "in and down".
+Move Towards(const Gripper& g, float x, float y, float z, bool open, float speed) {
+  const float nx = g.x + std::clamp(x - g.x, -speed, speed);
+  const float ny = g.y + std::clamp(y - g.y, -speed, speed);
+  const float d = std::hypot(nx - x, ny - y);
+  const float cone = z + kApproachSlope * std::max(0.f, d - kApproachRadius);
+  return {x, y, std::max(z, std::min(cone, kTravelZ)), open};
 }
 
 bool At(const Gripper& g, float x, float y, float z) {
   return std::hypot(g.x - x, g.y - y) <= kAlign && std::fabs(g.z - z) <= kAlign;
 }
 
-Move ForGoal(const World& w, const Goal& goal) {
+Move ForGoal(const World& w, const Goal& goal, float speed) {
   const Gripper& g = w.gripper;
   switch (goal.type) {
     case Goal::kWait:
       return {g.x, g.y, g.z, g.open};
     case Goal::kHome:
-      return Towards(g, goal.x, goal.y, 0.2f, true);
+      return Towards(g, goal.x, goal.y, 0.2f, true, speed);
     case Goal::kPick:
     case Goal::kLift: {
       const Object& o = w.objects[goal.object];
@@ -42,7 +51,7 @@ Move ForGoal(const World& w, const Goal& goal) {
       if (g.held >= 0) return {g.x, g.y, g.z, true};                // drop what is wrong
       const float gz = o.z + 0.5f * o.height;
       if (At(g, o.x, o.y, gz)) return {g.x, g.y, g.z, !g.open ? true : false};  // re-open, then close
-      return Towards(g, o.x, o.y, gz, true);
+      return Towards(g, o.x, o.y, gz, true, speed);
     }
     case Goal::kPlace: {
       const Object& o = w.objects[g.held];
@@ -50,12 +59,12 @@ Move ForGoal(const World& w, const Goal& goal) {
       const float tx = goal.x - g.hold_dx, ty = goal.y - g.hold_dy;
       (void)o;
       if (At(g, tx, ty, rz)) return {g.x, g.y, g.z, true};
-      return Towards(g, tx, ty, rz, false);
+      return Towards(g, tx, ty, rz, false, speed);
     }
     case Goal::kPress: {
       const Object& b = w.objects[goal.object];
       if (!b.armed) return {b.x, b.y, b.top() + 0.05f, true};
-      return Towards(g, b.x, b.y, b.top() - 0.002f, true);
+      return Towards(g, b.x, b.y, b.top() - 0.002f, true, speed);
     }
   }
   return {g.x, g.y, g.z, g.open};
@@ -66,7 +75,7 @@ Move ForGoal(const World& w, const Goal& goal) {
 Waypoint Expert::Target(const TabletopEnv& env) {
   const Gripper& g = env.world().gripper;
   if (env.in_intro()) return {g.x, g.y, g.z, g.open};
-  const Move m = ForGoal(env.world(), env.task().NextGoal(env.world()));
+  const Move m = ForGoal(env.world(), env.task().NextGoal(env.world()), ExpertOptions{}.speed);
   return {m.x, m.y, m.z, m.open};
 }
 
@@ -77,7 +86,7 @@ robot::Action Expert::Act(const TabletopEnv& env) const {
     a[6] = w.gripper.open ? 1.f : 0.f;
     return a;
   }
-  const Move m = ForGoal(w, env.task().NextGoal(w));
+  const Move m = ForGoal(w, env.task().NextGoal(w), o_.speed);
   Rng noise(o_.seed ^ 0x6e6f697365ull, static_cast<uint64_t>(env.steps()));
   const float target[3] = {m.x - w.gripper.x, m.y - w.gripper.y, m.z - w.gripper.z};
   for (int i = 0; i < 3; ++i) a[i] = std::clamp(target[i], -o_.speed, o_.speed) + o_.noise * noise.Normal();

@@ -1,8 +1,8 @@
 // Expert: the scripted expert that solves every task from the true state.
 // It asks the task for its next subgoal (Task::NextGoal: pick, place, press,
 // lift, home) and turns it into one 7-DoF action: a proportional move
-// towards the subgoal's waypoint, clamped to kSpeed per axis, travelling at
-// kTravelZ between places, plus Gaussian noise on translation (sigma
+// towards the subgoal's waypoint, clamped to kSpeed per axis, approaching it
+// along a cone (lower the nearer, at most kTravelZ between places), plus Gaussian noise on translation (sigma
 // kNoise) and rotation (sigma kRotNoise; the kinematics ignore rotation).
 // The noise is a pure function of (seed, env step), so a plan made on a
 // copy of the environment sees the same noise as the real episode.
@@ -24,7 +24,7 @@ struct ExpertOptions {
 };
 
 // Where the expert is heading now: the waypoint of Task::NextGoal (after
-// the rise-travel-descend rule) and the gripper command it will give.
+// the cone-approach rule) and the gripper command it will give.
 struct Waypoint {
   float x = 0, y = 0, z = 0;
   bool open = true;

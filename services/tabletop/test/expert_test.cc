@@ -1,9 +1,13 @@
 // Every scripted expert solves its task on >= 98% of 200 seeds (kinematics
-// and task logic only, no rendering: this is the fast test).
+// and task logic only, no rendering: this is the fast test), and it
+// approaches its first object along a cone (expert.cc, Towards).
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "services/tabletop/env.h"
 #include "services/tabletop/expert.h"
+#include "services/tabletop/progress.h"
 
 namespace lamem::tabletop {
 namespace {
@@ -29,6 +33,39 @@ TEST_P(ExpertSolves, AtLeast98PercentOf200Seeds) {
   RecordProperty("successes", ok);
   std::printf("%s: expert solves %d/%d\n", GetParam().c_str(), ok, created);
   EXPECT_GE(ok, 196) << "failed seeds (F failure, T out of steps):" << failures;
+}
+
+// The approach is "in and down": once the fingertip has caught up with the
+// approach cone (episodes start 18-22 cm high, above it), whenever it is
+// 2-8 cm (horizontally) from the object it is about to pick, lift or press
+// it is below the travel height and within 1 cm (noise, one step's lag) of
+// the cone: 0.6 m per m beyond 1 cm above the object's top, at most. A
+// rise-travel-descend expert fails both checks.
+TEST_P(ExpertSolves, ApproachesItsFirstObjectAlongACone) {
+  int near_steps = 0;
+  for (uint64_t seed = 0; seed < 50; ++seed) {
+    std::unique_ptr<TabletopEnv> env;
+    ASSERT_TRUE(TabletopEnv::Create(GetParam(), seed, {}, &env).ok());
+    Expert expert({.seed = seed});
+    EpisodeProgress p;
+    p.Observe(*env);
+    bool on_cone = false;
+    while (!env->Done()) {
+      ASSERT_TRUE(env->Apply(expert.Act(*env).data()).ok());
+      p.Observe(*env);
+      const World& w = env->world();
+      if (p.goal_object() < 0 || w.gripper.held >= 0 || p.reach_cm() < 2.0) continue;
+      const Object& o = w.objects[p.goal_object()];
+      const float d = std::hypot(w.gripper.x - o.x, w.gripper.y - o.y);
+      const float cone = std::min(o.top() + 0.6f * (d - 0.01f), kTravelZ);
+      on_cone = on_cone || w.gripper.z <= cone + 0.005f;
+      if (!on_cone || d < 0.02f || d > 0.08f) continue;
+      ++near_steps;
+      EXPECT_LT(w.gripper.z, kTravelZ - 0.01f) << "seed " << seed << " step " << env->steps();
+      EXPECT_LT(w.gripper.z, cone + 0.01f) << "seed " << seed << " step " << env->steps() << " d " << d;
+    }
+  }
+  EXPECT_GE(near_steps, 25);  // the check saw the approach (1-2 steps per seed)
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTasks, ExpertSolves, ::testing::ValuesIn(TaskNames()));

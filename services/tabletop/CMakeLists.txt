@@ -30,18 +30,19 @@ protobuf_generate_cpp(DEMO_PB_SRCS DEMO_PB_HDRS demo.proto)
 add_library(lamem_tabletop_data STATIC recorder.cc dataset_stats.cc ${DEMO_PB_SRCS})
 target_include_directories(lamem_tabletop_data PUBLIC ${CMAKE_BINARY_DIR})
 target_link_libraries(lamem_tabletop_data PUBLIC lamem_tabletop protobuf::libprotobuf nlohmann_json::nlohmann_json)
-add_executable(lamem-record record_main.cc)
-target_link_libraries(lamem-record PRIVATE lamem_tabletop_data CLI11::CLI11)
 
-# The evaluator: policies through RunEpisode, the pipeline over DDS.
-add_library(lamem_tabletop_eval STATIC expert_policy.cc contact_sheet.cc eval_stats.cc memory_free.cc)
-target_link_libraries(lamem_tabletop_eval PUBLIC lamem_tabletop nlohmann_json::nlohmann_json)
+# The evaluator: policies through RunEpisode, the pipeline over DDS; and the
+# on-policy (DAgger) recorder, which drives RunEpisode the same way.
+add_library(lamem_tabletop_eval STATIC expert_policy.cc contact_sheet.cc eval_stats.cc memory_free.cc on_policy.cc)
+target_link_libraries(lamem_tabletop_eval PUBLIC lamem_tabletop_data nlohmann_json::nlohmann_json)
+add_executable(lamem-record record_main.cc)
+target_link_libraries(lamem-record PRIVATE lamem_tabletop_eval lamem_pipeline CLI11::CLI11)
 add_executable(lamem-eval eval_main.cc)
 target_link_libraries(lamem-eval PRIVATE lamem_tabletop_eval lamem_pipeline lamem_service)
 
 lamem_add_test(tabletop_env_test SOURCES test/env_test.cc LIBS lamem_tabletop)
 lamem_add_test(tabletop_memory_bound_test SOURCES test/memory_bound_test.cc LIBS lamem_tabletop)
-lamem_add_test(tabletop_replay_test SOURCES test/replay_test.cc ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc
+lamem_add_test(tabletop_replay_test SOURCES test/replay_test.cc test/on_policy_test.cc ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc
                LIBS lamem_tabletop_eval lamem_pipeline TIMEOUT 600)
 add_dependencies(tabletop_replay_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
 lamem_add_test(tabletop_recorder_test SOURCES test/recorder_test.cc LIBS lamem_tabletop_data)

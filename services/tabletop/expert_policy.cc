@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "services/tabletop/rng.h"
+
 namespace lamem::tabletop {
 
 void ExpertPolicy::Reset(const TabletopEnv* env, uint64_t expert_seed) {
@@ -17,6 +19,7 @@ void ExpertPolicy::SendControl(int64_t episode_id, msg::EpisodeCommand command, 
 bool ExpertPolicy::Query(const msg::Observation& obs, robot::StepRecord* out, std::vector<msg::ServiceError>* errors) {
   if (!env_) return false;
   out->step = obs.step;
+  last_through_ = false;
   if (through_) {
     if (!through_->Query(obs, out, errors)) return false;
     const Tensor& a = out->chunk.actions;
@@ -36,6 +39,10 @@ bool ExpertPolicy::Query(const msg::Observation& obs, robot::StepRecord* out, st
     out->chunk.episode_id = obs.episode_id;
     out->chunk.step = obs.step;
     out->chunk.stamp_ns = obs.stamp_ns;
+  }
+  if (through_ && share_ < 1.0 && Rng(share_seed_, static_cast<uint64_t>(obs.step)).Uniform() >= share_) {
+    last_through_ = true;  // keep the pipeline's chunk
+    return true;
   }
   const auto plan = expert_.Plan(*env_, horizon_);
   out->chunk.actions = Tensor::F32({static_cast<uint32_t>(plan.size()), 7u}, plan.front().data());

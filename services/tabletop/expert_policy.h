@@ -12,6 +12,10 @@
 //    through the pipeline" check: the outcome must equal the expert's own,
 //    which shows the evaluator's observation/chunk/execute plumbing adds
 //    nothing and drops nothing. It does not test the model's actions.
+//  - `through` with an expert share below 1 (SetExpertShare): each query
+//    keeps the pipeline's own chunk unless a seeded draw falls below the
+//    share; the on-policy recorder (on_policy.h) uses it to mix the expert
+//    into the model's rollouts (DAgger's beta).
 // Not thread-safe; one episode at a time (Reset before each).
 #pragma once
 
@@ -26,6 +30,15 @@ class ExpertPolicy : public robot::Policy {
   explicit ExpertPolicy(int horizon = 16, robot::Policy* through = nullptr) : horizon_(horizon), through_(through) {}
   // The environment the next episode runs on, and the expert's noise seed.
   void Reset(const TabletopEnv* env, uint64_t expert_seed);
+  // The probability that a query executes the expert's plan rather than the
+  // `through` policy's chunk (1 unless set; needs `through` below 1). The
+  // draw for query t is a pure function of (seed, t).
+  void SetExpertShare(double share, uint64_t seed) {
+    share_ = share;
+    share_seed_ = seed;
+  }
+  // Whether the last query executed the `through` policy's chunk.
+  bool last_was_through() const { return last_through_; }
 
   bool Query(const msg::Observation& obs, robot::StepRecord* out, std::vector<msg::ServiceError>* errors) override;
   void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
@@ -36,6 +49,9 @@ class ExpertPolicy : public robot::Policy {
   robot::Policy* through_;
   const TabletopEnv* env_ = nullptr;
   Expert expert_;
+  double share_ = 1.0;
+  uint64_t share_seed_ = 0;
+  bool last_through_ = false;
 };
 
 }  // namespace lamem::tabletop

@@ -1,8 +1,14 @@
 // lamem-record: scripted-expert demonstrations for training (docs/DATA.md).
 // Writes <out>/demos.lmdemo (all tasks, seeds seed..seed+N-1 per task) and
 // <out>/dataset_statistics.json (q01/q99/mask over the executed actions).
+// With --policy CHECKPOINT the episodes are on-policy instead (DAgger,
+// on_policy.h): the checkpoint drives, in-process, and the expert labels
+// every state it visits; --expert-share mixes the expert's plan into the
+// executed chunks. Every episode is kept (failures are what it is for), and
+// the statistics are still those of the executed actions.
 //
 //   lamem-record --out DIR [--episodes 100] [--seed 0] [--tasks ...] [--raw] [--keep-failures]
+//                [--policy CHECKPOINT [--expert-share 0.0]]
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -10,7 +16,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "services/pipeline/inprocess_policy.h"
 #include "services/tabletop/dataset_stats.h"
+#include "services/tabletop/on_policy.h"
 #include "services/tabletop/recorder.h"
 
 using namespace lamem::tabletop;
@@ -28,6 +36,11 @@ int main(int argc, char** argv) {
   app.add_option("--image-size", image_size, "image side");
   app.add_flag("--raw", raw, "store raw RGB8 instead of PNG");
   app.add_flag("--keep-failures", keep_failures, "also keep episodes the expert failed");
+  std::string policy_ckpt;
+  double expert_share = 0.0;
+  app.add_option("--policy", policy_ckpt, "on-policy (DAgger): this checkpoint drives, the expert labels");
+  app.add_option("--expert-share", expert_share, "with --policy: probability a query executes the expert's plan")
+      ->check(CLI::Range(0.0, 1.0));
   CLI11_PARSE(app, argc, argv);
   std::vector<std::string> tasks;
   std::stringstream ss(tasks_arg);
@@ -43,17 +56,43 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "lamem-record: %s\n", s.ToString().c_str());
     return 1;
   }
+  std::unique_ptr<lamem::pipeline::InProcessPolicy> model;
+  if (!policy_ckpt.empty()) {
+    if (auto s = lamem::pipeline::InProcessPolicy::Create(policy_ckpt, ":memory:", &model); !s.ok()) {
+      std::fprintf(stderr, "lamem-record: --policy: %s\n", s.ToString().c_str());
+      return 1;
+    }
+    keep_failures = true;
+  }
   std::vector<DemoEpisode> kept;
+  int64_t episode_id = 1;
   for (const auto& task : tasks) {
-    int ok = 0;
+    int ok = 0, model_queries = 0, steps = 0;
     for (int i = 0; i < episodes; ++i) {
       std::unique_ptr<TabletopEnv> env;
       if (auto s = TabletopEnv::Create(task, seed + i, {}, &env); !s.ok()) {
         std::fprintf(stderr, "lamem-record: %s\n", s.ToString().c_str());
         return 2;
       }
-      DemoEpisode e = RecordExpert(*env, seed + i, image_size, 16);
+      DemoEpisode e;
+      if (model) {
+        OnPolicyResult r = RecordOnPolicy(*env, *model,
+                                          {.episode_id = episode_id++, .expert_seed = seed + i,
+                                           .policy_seed = static_cast<int64_t>(seed + i), .image_size = image_size,
+                                           .expert_share = expert_share});
+        if (!r.errors.empty()) {
+          std::fprintf(stderr, "lamem-record: %s seed %llu: %s: %s (kept the %zu steps before it)\n", task.c_str(),
+                       static_cast<unsigned long long>(seed + i), r.errors.front().stage.c_str(),
+                       r.errors.front().message.c_str(), r.episode.steps.size());
+        }
+        model_queries += r.model_queries;
+        e = std::move(r.episode);
+        if (e.steps.empty()) continue;
+      } else {
+        e = RecordExpert(*env, seed + i, image_size, 16);
+      }
       ok += e.success;
+      steps += static_cast<int>(e.steps.size());
       if (!e.success && !keep_failures) continue;
       if (auto s = writer->Write(e); !s.ok()) {
         std::fprintf(stderr, "lamem-record: %s\n", s.ToString().c_str());
@@ -62,7 +101,13 @@ int main(int argc, char** argv) {
       for (auto& st : e.steps) st.rgb.release();  // statistics need the actions only
       kept.push_back(std::move(e));
     }
-    std::printf("%-11s expert success %d/%d\n", task.c_str(), ok, episodes);
+    if (model) {
+      std::printf("%-11s on-policy success %d/%d, %d steps, %d of them the model's\n", task.c_str(), ok, episodes,
+                  steps, model_queries);
+    } else {
+      std::printf("%-11s expert success %d/%d\n", task.c_str(), ok, episodes);
+    }
+    std::fflush(stdout);
   }
   if (auto s = writer->Close(); !s.ok()) return 1;
   std::ofstream(out + "/dataset_statistics.json") << DatasetStatistics(kept, "lamem_tabletop").dump(2) << "\n";

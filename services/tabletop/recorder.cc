@@ -35,6 +35,17 @@ void DescribeScene(const World& w, const Waypoint& wp, int size, DemoStep* s) {
 
 }  // namespace
 
+DemoStep DescribeStep(const TabletopEnv& env, int image_size) {
+  DemoStep s;
+  s.rgb = env.Render(image_size);
+  s.in_intro = env.in_intro();
+  const Gripper& g = env.world().gripper;
+  const Waypoint w = Expert::Target(env);
+  s.state = {g.x, g.y, g.z, g.open ? 1.f : 0.f, g.held >= 0 ? 1.f : 0.f, w.x, w.y, w.z, w.open ? 1.f : 0.f};
+  DescribeScene(env.world(), w, image_size, &s);
+  return s;
+}
+
 DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon) {
   DemoEpisode e;
   e.task = env.Task();
@@ -45,13 +56,7 @@ DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size,
   e.horizon = horizon;
   Expert expert({.seed = expert_seed});
   while (!env.Done()) {
-    DemoStep s;
-    s.rgb = env.Render(image_size);
-    s.in_intro = env.in_intro();
-    const Gripper& g = env.world().gripper;
-    const Waypoint w = Expert::Target(env);
-    s.state = {g.x, g.y, g.z, g.open ? 1.f : 0.f, g.held >= 0 ? 1.f : 0.f, w.x, w.y, w.z, w.open ? 1.f : 0.f};
-    DescribeScene(env.world(), w, image_size, &s);
+    DemoStep s = DescribeStep(env, image_size);
     s.action = expert.Act(env);
     env.Apply(s.action.data());
     e.steps.push_back(std::move(s));

@@ -44,6 +44,12 @@ struct DemoEpisode {
   std::vector<DemoStep> steps;
 };
 
+// What a step records of the world before its action: the observation
+// rendered at image_size, in_intro, and the training-only state, objects and
+// pixels (the expert's waypoint for this state included). Action and chunk
+// are left empty for the caller.
+DemoStep DescribeStep(const TabletopEnv& env, int image_size);
+
 // Runs the expert closed loop (one action per step) on `env`, rendering
 // every observation at image_size; chunk[k] of step t is the action of step
 // t + k (a resting action past the end).

@@ -37,7 +37,12 @@ struct RobotClientConfig {
   int max_retries = 5;
   bool ensemble = true;      // false: open loop, execute the first `execute_steps` actions
   int execute_steps = 4;
-  int ensemble_chunks = 16;  // CogACT keeps one chunk per step of the horizon
+  // Chunks the ensemble averages (the newest K). CogACT's own deployments
+  // average few (action_ensemble_horizon 2-3), not the whole horizon: each
+  // kept chunk was predicted from an older observation, so averaging 16
+  // makes the newest observation count 1/16 and the arm lag; docs/RESULTS.md
+  // "Execution" measures K = 1, 2, 4, 16.
+  int ensemble_chunks = 2;
   float ensemble_alpha = 0.1f;
 };
 

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   int64_t seed = 1, first_episode = 1;
   std::string out_path, checkpoint;
   bool inprocess = false, open_loop = false;
+  int ensemble_chunks = robot::RobotClientConfig{}.ensemble_chunks;
   app.add_option("--episodes", episodes, "episodes to run");
   app.add_option("--steps", steps, "policy queries per episode");
   app.add_option("--seed", seed, "scene and policy seed of the first episode");
@@ -63,6 +64,8 @@ int main(int argc, char** argv) {
   app.add_option("--deadline-ms", deadline_ms, "per-step deadline before a retry");
   app.add_option("--retries", retries, "retries per step");
   app.add_option("--image-size", image_size, "rendered image side in pixels");
+  app.add_option("--ensemble-chunks", ensemble_chunks, "chunks the ensemble averages (the newest K)")
+      ->check(CLI::Range(1, 64));
   app.add_flag("--open-loop", open_loop, "execute the first 4 actions of each chunk instead of the ensemble");
   app.add_flag("--inprocess", inprocess, "run the four stages in this process (no DDS)");
   app.add_option("--checkpoint", checkpoint, "checkpoint for --inprocess")->envname("LAMEM_CHECKPOINT");
@@ -74,6 +77,7 @@ int main(int argc, char** argv) {
   cfg.step_deadline = std::chrono::milliseconds(deadline_ms);
   cfg.max_retries = retries;
   cfg.ensemble = !open_loop;
+  cfg.ensemble_chunks = ensemble_chunks;
 
   std::unique_ptr<transport::Participant> participant;
   std::unique_ptr<robot::RobotClient> client;

@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
   flags.Add(app, false);
   std::string policies_arg = "expert,model", tasks_arg, out_path, sheets, run_dir;
   int episodes = 10, wait_s = 180, deadline_ms = 10000, open_loop = 0, sheet_episodes = 1, image_size = 112;
+  int ensemble_chunks = robot::RobotClientConfig{}.ensemble_chunks;
   int64_t seed_base = 1000000000, first_episode = 1;
   bool launch = false, inprocess = false;
   app.add_option("--checkpoint", flags.checkpoint, "checkpoint the services load (--launch, --inprocess)")
@@ -81,6 +82,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed-base", seed_base, "seed of each task's first episode (held out: >= 1e9)");
   app.add_option("--first-episode", first_episode, "first episode id");
   app.add_option("--open-loop", open_loop, "execute the first K actions of each chunk (0: CogACT ensemble)");
+  app.add_option("--ensemble-chunks", ensemble_chunks, "chunks the ensemble averages (the newest K)")
+      ->check(CLI::Range(1, 64));
   app.add_option("--image-size", image_size, "observation size (the checkpoint's image_size)");
   app.add_option("--out", out_path, "JSON results");
   app.add_option("--sheets", sheets, "write contact sheets (PNG) of the first --sheet-episodes episodes here");
@@ -149,10 +152,12 @@ int main(int argc, char** argv) {
   cfg.step_deadline = std::chrono::milliseconds(deadline_ms);
   cfg.ensemble = open_loop <= 0;
   cfg.execute_steps = std::max(1, open_loop);
+  cfg.ensemble_chunks = ensemble_chunks;
 
   nlohmann::json results = {{"benchmark", "lamem-tabletop"}, {"seed_base", seed_base}, {"episodes_per_task", episodes},
                             {"image_size", image_size},
                             {"execution", open_loop > 0 ? "open-loop " + std::to_string(open_loop) : "ensemble"},
+                            {"ensemble_chunks", ensemble_chunks},
                             {"policies", nlohmann::json::object()}};
   std::map<std::string, std::map<std::string, std::string>> table;
   int64_t episode_id = first_episode;

@@ -26,6 +26,7 @@ OnPolicyResult RecordOnPolicy(TabletopEnv& env, robot::Policy& model, const OnPo
   robot::RobotClientConfig cfg;
   cfg.image_size = o.image_size;
   cfg.ensemble = true;  // one action per query: each step gets its own label
+  cfg.ensemble_chunks = o.ensemble_chunks;
   robot::EpisodeHooks hooks;
   DemoStep pending;
   bool have_pending = false;

@@ -34,6 +34,7 @@ struct OnPolicyOptions {
   int image_size = 112;
   int horizon = 16;
   double expert_share = 0.0;  // DAgger's beta: probability a query executes the expert's plan
+  int ensemble_chunks = robot::RobotClientConfig{}.ensemble_chunks;  // execution, as at evaluation
 };
 
 struct OnPolicyResult {

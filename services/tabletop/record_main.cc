@@ -41,6 +41,9 @@ int main(int argc, char** argv) {
   app.add_option("--policy", policy_ckpt, "on-policy (DAgger): this checkpoint drives, the expert labels");
   app.add_option("--expert-share", expert_share, "with --policy: probability a query executes the expert's plan")
       ->check(CLI::Range(0.0, 1.0));
+  int ensemble_chunks = lamem::robot::RobotClientConfig{}.ensemble_chunks;
+  app.add_option("--ensemble-chunks", ensemble_chunks, "with --policy: chunks the ensemble averages")
+      ->check(CLI::Range(1, 64));
   CLI11_PARSE(app, argc, argv);
   std::vector<std::string> tasks;
   std::stringstream ss(tasks_arg);
@@ -79,7 +82,7 @@ int main(int argc, char** argv) {
         OnPolicyResult r = RecordOnPolicy(*env, *model,
                                           {.episode_id = episode_id++, .expert_seed = seed + i,
                                            .policy_seed = static_cast<int64_t>(seed + i), .image_size = image_size,
-                                           .expert_share = expert_share});
+                                           .expert_share = expert_share, .ensemble_chunks = ensemble_chunks});
         if (!r.errors.empty()) {
           std::fprintf(stderr, "lamem-record: %s seed %llu: %s: %s (kept the %zu steps before it)\n", task.c_str(),
                        static_cast<unsigned long long>(seed + i), r.errors.front().stage.c_str(),

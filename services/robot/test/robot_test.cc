@@ -76,6 +76,17 @@ TEST(ActionEnsembler, AveragesOverlappingPredictionsWithCosineWeights) {
   EXPECT_NEAR(a[1], w_new / (w_new + w_old), 1e-6);
 }
 
+TEST(ActionEnsembler, AveragesOnlyTheNewestKChunks) {
+  // K = 2: after three chunks the first must no longer count, whatever it
+  // predicted for now. Each chunk predicts one constant action.
+  ActionEnsembler e(2, 0.f);  // alpha 0: a plain mean of the kept chunks
+  e.Step(std::vector<Action>(16, Action{100, 0, 0, 0, 0, 0, 0}));
+  e.Step(std::vector<Action>(16, Action{2, 0, 0, 0, 0, 0, 0}));
+  const Action a = e.Step(std::vector<Action>(16, Action{4, 0, 0, 0, 0, 0, 0}));
+  EXPECT_FLOAT_EQ(a[0], 3.f);
+  EXPECT_EQ(RobotClientConfig{}.ensemble_chunks, 2) << "docs/RESULTS.md 'Execution' measured the default";
+}
+
 TEST(RobotClient, StepSeedIsAPureFunction) {
   EXPECT_EQ(StepSeed(42, 3), StepSeed(42, 3));
   EXPECT_NE(StepSeed(42, 3), StepSeed(42, 4));

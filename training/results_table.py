@@ -53,7 +53,10 @@ def load(label, path, policy):
         sys.exit(f"{path}: no policy {key!r} (has {', '.join(j['policies'])})")
     tasks = j["policies"][key]["tasks"]
     seeds = {t: [e["seed"] for e in v["episodes_detail"]] for t, v in tasks.items()}
-    return {"tasks": tasks, "seeds": seeds, "seed_base": j["seed_base"], "execution": j["execution"],
+    execution = j["execution"]
+    if execution == "ensemble":  # files from before ensemble_chunks was recorded used 16
+        execution = f"ensemble of the newest {j.get('ensemble_chunks', 16)} chunks"
+    return {"tasks": tasks, "seeds": seeds, "seed_base": j["seed_base"], "execution": execution,
             "checkpoint": j["policies"][key].get("checkpoint", "")}
 
 
@@ -71,9 +74,15 @@ def main(argv):
     ref = rows[0][1]
     # docs/TABLETOP.md's order (control tasks first); JSON objects come sorted by name.
     tasks = sorted(ref["tasks"], key=lambda t: (TASK_ORDER.index(t) if t in TASK_ORDER else len(TASK_ORDER), t))
+    # Rows are paired: the same tasks and seeds, and every model row executed
+    # alike (the expert's row is the ceiling, whatever its execution).
+    models = [(label, r) for label, r in rows if label != "expert"]
     for label, r in rows[1:]:
-        if sorted(r["tasks"]) != sorted(tasks) or r["seeds"] != ref["seeds"] or r["execution"] != ref["execution"]:
-            sys.exit(f"{label}: tasks, seeds or execution differ from {rows[0][0]}: not a paired comparison")
+        if sorted(r["tasks"]) != sorted(tasks) or r["seeds"] != ref["seeds"]:
+            sys.exit(f"{label}: tasks or seeds differ from {rows[0][0]}: not a paired comparison")
+    for label, r in models[1:]:
+        if r["execution"] != models[0][1]["execution"]:
+            sys.exit(f"{label}: execution differs from {models[0][0]}: not a paired comparison")
     memory = [t for t in tasks if ref["tasks"][t]["memory_task"]]
     control = [t for t in tasks if not ref["tasks"][t]["memory_task"]]
     full = dict(rows).get("full")
@@ -107,7 +116,7 @@ def main(argv):
     n_ep = ref["tasks"][tasks[0]]["episodes"]
     print(f"\nSuccess in % over {n_ep} episodes per task (seeds {ref['seed_base']}..{ref['seed_base'] + n_ep - 1}, "
           f"the same for every row), 95% Wilson interval in brackets; (M) = memory task; "
-          f"execution: {ref['execution']}.")
+          f"execution: {(models[0][1] if models else ref)['execution']}.")
     if all("mean_reach_cm" in r["tasks"][t] for _, r in rows for t in tasks):
         partial_table(rows, tasks, memory)
 

@@ -8,6 +8,7 @@
 #include "services/robot/robot_client.h"
 #include "services/tabletop/env.h"
 #include "services/tabletop/expert.h"
+#include "services/tabletop/renderer.h"
 
 namespace lamem::tabletop {
 namespace {
@@ -37,6 +38,30 @@ TEST(TabletopEnv, RenderingIsDeterministicPerSeed) {
     }
     EXPECT_FALSE(Same(Make(task, 11)->Render(112), c->Render(112))) << task << ": seeds 11 and 12 look the same";
   }
+}
+
+TEST(TabletopEnv, ClosedFingersShowWhetherTheyHoldSomething) {
+  // The gripper closed over the pick block, once holding it and once having
+  // missed it (everything else equal): the two must look different, and the
+  // fingers that hold it stand wider (closer to open) than the empty ones.
+  auto env = Make("pick_place", 3);
+  World held = env->world();
+  int block = -1;
+  for (size_t i = 0; i < held.objects.size(); ++i) {
+    if (held.objects[i].kind == Kind::kBlock) block = static_cast<int>(i);
+  }
+  ASSERT_GE(block, 0);
+  const Object& o = held.objects[static_cast<size_t>(block)];
+  held.gripper.x = o.x;
+  held.gripper.y = o.y;
+  held.gripper.z = o.z + 0.5f * o.height;
+  held.gripper.open = false;
+  World missed = held, open = held;
+  held.gripper.held = block;
+  open.gripper.open = true;
+  const cv::Mat h = Render(held, 112), m = Render(missed, 112), p = Render(open, 112);
+  EXPECT_FALSE(Same(h, m)) << "holding and having missed look the same";
+  EXPECT_LT(cv::norm(h, p, cv::NORM_L1), cv::norm(m, p, cv::NORM_L1)) << "held fingers should stand near open";
 }
 
 TEST(TabletopEnv, RejectsNonFiniteActionsAndLeavesTheWorldAlone) {

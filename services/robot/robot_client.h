@@ -41,7 +41,7 @@ struct RobotClientConfig {
   // average few (action_ensemble_horizon 2-3), not the whole horizon: each
   // kept chunk was predicted from an older observation, so averaging 16
   // makes the newest observation count 1/16 and the arm lag; docs/RESULTS.md
-  // "Execution" measures K = 1, 2, 4, 16.
+  // "Sixth recipe" measures K = 1, 2, 4, 16.
   int ensemble_chunks = 2;
   float ensemble_alpha = 0.1f;
 };

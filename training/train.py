@@ -52,8 +52,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
-         "dense_weight", "relational_weight")
-OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0}  # absent from states of older runs
+         "dense_weight", "relational_weight", "train_only")
+OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
+            "train_only": ""}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -94,6 +95,11 @@ def parse_args(argv=None):
     ap.add_argument("--relational-weight", type=float, default=0.0,
                     help="with --dense-weight: weight of the relational terms (lamem_train/relational.py: where "
                          "the goal is relative to the fingertip, from Z_action; 0 = off)")
+    ap.add_argument("--train-only", default="",
+                    help="comma-separated parameter-name prefixes: train only these (e.g. 'memory' = "
+                         "MEMORY_PREFIXES: curator, seeker, condenser and the weaver's source embeddings) and "
+                         "freeze the rest of the model and the training-only heads at their --init values "
+                         "(default: train everything)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -113,7 +119,39 @@ def parse_args(argv=None):
         ap.error("give a budget: --steps and/or --minutes")
     if args.relational_weight > 0 and (args.dense_weight <= 0 or args.state_weight <= 0):
         ap.error("--relational-weight needs --state-weight and --dense-weight")
+    if args.train_only and not args.init:
+        ap.error("--train-only needs --init (what else would the frozen part hold?)")
     return args
+
+
+# The memory path of eq. 3-9: what --train-only memory trains on top of a
+# frozen stage-1 VLM and action expert, so that any change in behaviour is
+# the memory's (docs/TRAINING.md, "Seventh recipe").
+MEMORY_PREFIXES = ("curator.", "seeker.", "condenser.", "weaver.b_s", "weaver.b_l", "policy_memory.")
+
+
+def trainable_prefixes(spec):
+    """--train-only value -> tuple of prefixes ('' -> None: everything)."""
+    if not spec:
+        return None
+    out = []
+    for part in spec.split(","):
+        part = part.strip()
+        out.extend(MEMORY_PREFIXES if part == "memory" else (part,))
+    return tuple(out)
+
+
+def freeze_except(model, prefixes):
+    """requires_grad False on every parameter not under one of prefixes.
+    Returns the trainable parameters; refuses a spec that matches none."""
+    kept = []
+    for name, p in model.named_parameters():
+        p.requires_grad_(name.startswith(prefixes))
+        if p.requires_grad:
+            kept.append(p)
+    if not kept:
+        raise ValueError(f"--train-only {','.join(prefixes)}: matches no parameter of this variant")
+    return kept
 
 
 def learning_rate(args, it):
@@ -223,8 +261,18 @@ def main(argv=None):
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight)
-    params = (list(model.parameters()) + (list(readout.parameters()) if readout else []) +
-              (list(heads.parameters()) if heads is not None else []))
+    prefixes = trainable_prefixes(args.train_only)
+    try:
+        if prefixes is None:
+            params = (list(model.parameters()) + (list(readout.parameters()) if readout else []) +
+                      (list(heads.parameters()) if heads is not None else []))
+        else:  # the training-only heads stay as --init left them: they judge Z_action, not learn it
+            params = freeze_except(model, prefixes)
+            for extra in (readout, heads):
+                if extra is not None:
+                    extra.requires_grad_(False)
+    except ValueError as e:
+        sys.exit(f"train.py: {e}")
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows = 0, 0.0, []
     if state:
@@ -237,8 +285,10 @@ def main(argv=None):
         trainer.load(state["trainer"])
         it, elapsed0, rows = state["iteration"], state["elapsed_s"], state["rows"]
     n_params = sum(p.numel() for p in model.parameters())
+    n_trained = sum(p.numel() for p in params)
     n_steps = sum(len(e) for e in episodes)
-    print(f"train.py: variant {args.variant}, {n_params} parameters, {len(episodes)} episodes / {n_steps} steps, "
+    print(f"train.py: variant {args.variant}, {n_params} parameters ({n_trained} trained), "
+          f"{len(episodes)} episodes / {n_steps} steps, "
           f"W={args.window} B={args.streams} R={args.repeats}, from iteration {it}", file=sys.stderr, flush=True)
 
     stop = {"signal": None}
@@ -280,6 +330,7 @@ def main(argv=None):
         curves.plot([(args.variant, rows)], os.path.join(args.out, "loss.png"),
                     title=f"{args.variant}: diffusion eps-MSE ({args.data})")
     run = dict(args=vars(args), iterations=it, elapsed_s=round(elapsed, 1), parameters=n_params,
+               trained_parameters=n_trained,
                s_per_iteration=round(elapsed / it, 3) if it else None,
                final_loss_ema=curves.ema([r[2] for r in rows])[-1] if rows else None,
                interrupted=stop["signal"] is not None)
@@ -291,7 +342,9 @@ def main(argv=None):
                 (f"; {init_parts} initialised from {args.init}" if args.init else "") +
                 (f"; perception heads weight {args.state_weight}" if args.state_weight else "") +
                 (f"; dense heads weight {args.dense_weight}" if args.dense_weight else "") +
-                (f"; relational heads weight {args.relational_weight}" if args.relational_weight else ""))
+                (f"; relational heads weight {args.relational_weight}" if args.relational_weight else "") +
+                (f"; trained only {args.train_only} ({n_trained} parameters), the rest frozen at --init"
+                 if args.train_only else ""))
         export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
                       dict(iterations=it, data=args.data))
         loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))

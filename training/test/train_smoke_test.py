@@ -416,6 +416,25 @@ class CliTest(unittest.TestCase):
                                                "--relational-weight", "1")
         for k, v in st1c["relational"].items():  # the relational heads go on training in stage 2
             self.assertTrue(torch.equal(v, st2["perception_heads"]["relational." + k]), k)
+        # --train-only memory (the seventh recipe): two real optimizer steps move the memory path and nothing
+        # that stage 1c trained, nor the heads that judge Z_action.
+        mem_out = os.path.join(self.tmp.name, "memory_only")
+        train(mem_out, "--steps", "2", "--warmup", "1", "--lr", "1e-3", "--init", os.path.join(rel, "state.pt"),
+              "--train-only", "memory", "--state-weight", "1", "--dense-weight", "1", "--relational-weight", "1",
+              "--no-export")
+        st2m = torch.load(os.path.join(mem_out, "state.pt"))
+        for k, v in st1c["model"].items():
+            if not k.startswith(("curator.", "seeker.", "condenser.", "weaver.b_s", "weaver.b_l")):
+                self.assertTrue(torch.equal(v, st2m["model"][k]), k)
+        for k, v in st1c["relational"].items():
+            self.assertTrue(torch.equal(v, st2m["perception_heads"]["relational." + k]), k)
+        fresh = torch.load(os.path.join(self.tmp.name, "from_rel", "state.pt"))["model"]  # lr 0: the init values
+        for prefix in ("curator.", "seeker.", "condenser.short.", "condenser.long."):
+            self.assertTrue(any(not torch.equal(v, st2m["model"][k]) for k, v in fresh.items() if k.startswith(prefix)),
+                            f"--train-only memory trains {prefix}")
+        with self.assertRaises(AssertionError):
+            train(os.path.join(self.tmp.name, "memory_no_init"), "--steps", "1", "--no-export",
+                  "--train-only", "memory")
         # A stage-1c state is a whole memory-free model: export_run.py exports it as no_memory, and the C++
         # engine runs it; a state without the action expert is refused.
         r = subprocess.run([sys.executable, os.path.join(TRAINING, "export_run.py"), rel],

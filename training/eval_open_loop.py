@@ -9,7 +9,13 @@ config) is compared with the expert's chunk.
 
 Metrics per task and overall: MSE of the normalised six continuous
 dimensions over the 16-step chunk, the same for the first action only, and
-gripper agreement (binarised at 0.5, as the un-normalisation does).
+gripper agreement (binarised at 0.5, as the un-normalisation does). The
+chunk MSE is also split by whether the expert changed its plan at the step:
+"plan change" steps are the tenth of each episode's steps t >= 1 whose
+chunk differs most from the chunk of t-1 shifted by one step (what
+repeating the last decision would give). A policy that copies its history
+(the "copycat" failure, docs/RESULTS.md "Seventh recipe") gets better on the
+other steps and worse on these.
 
 Usage: /usr/bin/python3 training/eval_open_loop.py --checkpoint runs/full/checkpoint --data data/val \\
            [--episodes 20] [--out eval.json]
@@ -87,7 +93,9 @@ def evaluate(model, cfg, mode, episodes, norm, tok, seed=1):
         ids = tok.encode(ep.instruction)
         short, long_ = GradVault(cfg.memory.capacity), GradVault(cfg.memory.capacity)
         target = norm(ep.chunks)
-        acc = per_task.setdefault(ep.task, dict(steps=0, chunk_mse=0.0, first_mse=0.0, gripper_agree=0.0))
+        acc = per_task.setdefault(ep.task, dict(steps=0, chunk_mse=0.0, first_mse=0.0, gripper_agree=0.0,
+                                                change_steps=0, change_mse=0.0))
+        change = plan_changes(target)
         for t in range(len(ep)):
             z, extra = policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], ids)
             x = sample_chunk(model.action_expert, z, extra, seed * 1000003 + ei * 1009 + t,
@@ -97,16 +105,34 @@ def evaluate(model, cfg, mode, episodes, norm, tok, seed=1):
             acc["chunk_mse"] += float(err.mean())
             acc["first_mse"] += float(err[0].mean())
             acc["gripper_agree"] += float(((x[:, 6] >= 0.5) == (target[t][:, 6] >= 0.5)).float().mean())
-    total = dict(steps=0, chunk_mse=0.0, first_mse=0.0, gripper_agree=0.0)
+            if change[t]:
+                acc["change_steps"] += 1
+                acc["change_mse"] += float(err.mean())
+    total = dict(steps=0, chunk_mse=0.0, first_mse=0.0, gripper_agree=0.0, change_steps=0, change_mse=0.0)
     for a in per_task.values():
         for k in total:
             total[k] += a[k]
     out = {}
     for name, a in list(per_task.items()) + [("all", total)]:
         n = max(1, a["steps"])
+        nc, ns = max(1, a["change_steps"]), max(1, a["steps"] - a["change_steps"])
         out[name] = dict(steps=a["steps"], chunk_mse=a["chunk_mse"] / n, first_mse=a["first_mse"] / n,
-                         gripper_agree=a["gripper_agree"] / n)
+                         gripper_agree=a["gripper_agree"] / n, change_steps=a["change_steps"],
+                         change_mse=a["change_mse"] / nc, steady_mse=(a["chunk_mse"] - a["change_mse"]) / ns)
     return out
+
+
+def plan_changes(target, fraction=0.1):
+    """[T] bool: the steps t >= 1 whose expert chunk differs most from the
+    chunk of t-1 shifted by one step (the top `fraction` of the episode)."""
+    T = len(target)
+    flags = torch.zeros(T, dtype=torch.bool)
+    if T < 2:
+        return flags
+    d = ((target[1:, :-1, :6] - target[:-1, 1:, :6]) ** 2).mean(dim=(1, 2))  # [T-1]: step t = index + 1
+    k = max(1, int(round(fraction * len(d))))
+    flags[1 + torch.topk(d, k).indices] = True
+    return flags
 
 
 def main():
@@ -123,9 +149,11 @@ def main():
                                                                  "eval_open_loop.py")
     res = evaluate(model, cfg, mode, episodes, norm, tok, args.seed)
     print(f"{variant} ({args.checkpoint}) on {args.data}: {len(episodes)} episodes")
-    print(f"{'task':<12} {'steps':>6} {'chunk MSE':>10} {'a_t MSE':>10} {'gripper':>8}")
+    print(f"{'task':<12} {'steps':>6} {'chunk MSE':>10} {'a_t MSE':>10} {'gripper':>8} {'plan change':>12} "
+          f"{'other steps':>12}")
     for name, r in res.items():
-        print(f"{name:<12} {r['steps']:>6} {r['chunk_mse']:>10.4f} {r['first_mse']:>10.4f} {r['gripper_agree']:>8.3f}")
+        print(f"{name:<12} {r['steps']:>6} {r['chunk_mse']:>10.4f} {r['first_mse']:>10.4f} {r['gripper_agree']:>8.3f} "
+              f"{r['change_mse']:>12.4f} {r['steady_mse']:>12.4f}")
     if args.out:
         with open(args.out, "w") as f:
             json.dump(dict(variant=variant, checkpoint=args.checkpoint, data=args.data, results=res), f, indent=2)

@@ -550,6 +550,21 @@ class CliTest(unittest.TestCase):
         self.assertEqual(res["all"]["steps"], n)
         for k in ("chunk_mse", "first_mse", "gripper_agree"):
             self.assertTrue(0.0 <= res["all"][k] < 10.0, (k, res["all"][k]))
+        a = res["all"]  # the plan-change split partitions the steps
+        self.assertEqual(a["change_steps"], 1)  # round(0.1 * 2 candidate steps) -> at least one
+        self.assertAlmostEqual(a["change_mse"] + a["steady_mse"] * (n - 1), a["chunk_mse"] * n, places=5)
+
+
+class PlanChangeTest(unittest.TestCase):
+    def test_flags_the_step_where_the_shifted_chunk_stops_predicting(self):
+        import eval_open_loop
+        # A constant-velocity plan: chunk t is chunk t-1 shifted by one step, except that the plan turns at t = 7.
+        T, H = 20, 16
+        pos = lambda t, h: float(t + h) if t < 7 else float(-(t + h))
+        target = torch.tensor([[[pos(t, h)] * 7 for h in range(H)] for t in range(T)])
+        flags = eval_open_loop.plan_changes(target, fraction=0.05)
+        self.assertEqual(flags.nonzero().flatten().tolist(), [7])
+        self.assertFalse(bool(eval_open_loop.plan_changes(target[:1])[0]))
 
 
 if __name__ == "__main__":

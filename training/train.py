@@ -52,9 +52,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
-         "dense_weight", "relational_weight", "train_only")
+         "dense_weight", "relational_weight", "train_only", "tasks")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
-            "train_only": ""}  # absent from states of older runs
+            "train_only": "", "tasks": ""}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -100,6 +100,8 @@ def parse_args(argv=None):
                          "MEMORY_PREFIXES: curator, seeker, condenser and the weaver's source embeddings) and "
                          "freeze the rest of the model and the training-only heads at their --init values "
                          "(default: train everything)")
+    ap.add_argument("--tasks", default="",
+                    help="comma-separated task names: train on these tasks' episodes only (default: all)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -198,6 +200,11 @@ def main(argv=None):
     try:
         cfg, mode = apply_variant(load_config(args.config), args.variant)
         episodes = data.load_episodes(args.data, cfg.image_size, seed=args.seed)
+        if args.tasks:
+            keep = set(args.tasks.split(","))
+            episodes = [e for e in episodes if e.task in keep]
+            if not episodes:
+                raise ValueError(f"--tasks {args.tasks}: no such episode in {args.data}")
         stats = state["stats"] if state else choose_stats(args, episodes)
         norm = data.Normalizer(stats)
         tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens)

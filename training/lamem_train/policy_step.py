@@ -29,7 +29,8 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
     With a dict as trace, trace["x_t"] is set to X_t, trace["attn"] to the
     last LLM layer's attention rows of the action queries [heads, N_a, T]
     and trace["x_start"] to X_t's first index in the sequence (training-only
-    heads)."""
+    heads), and trace["retrieved"][vault name] to the retrieved units
+    (memory_probe.py)."""
     m = cfg.memory
     x = encode_image(model.vision, model.projector, image)
     if trace is not None:
@@ -45,6 +46,8 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
             if not use:
                 continue
             idx, _, _ = mem.top_k(q, vault, m.top_k)
+            if trace is not None:
+                trace.setdefault("retrieved", {})[name] = [vault.units[i] for i in idx]
             z = torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty
             outs[name] = z if mode == "raw_retrieval" else getattr(model.condenser, name)(q_t, z)
     probs = [] if trace is not None else None

@@ -5,7 +5,10 @@
     window of 3 steps every curator parameter gets a non-zero gradient; with
     a window of 1 (vaults detached after every step) none does;
   * GradVault merges average values, so both merged units get half the
-    gradient;
+    gradient, and each unit's per-step weights rebuild its value;
+  * train.py --tasks trains on the named tasks only and refuses a name with
+    no episode; memory_probe.py's bookkeeping (intro share, goal object,
+    pointer head from either kind of training state);
   * a 2-iteration CLI training run writes loss.csv / loss.png / run.json and
     a checkpoint directory that the C++ engine loads and runs
     (lamem-sim --inprocess --checkpoint <exported> --episodes 1 --steps 3);
@@ -206,6 +209,22 @@ class GradientTest(unittest.TestCase):
             self.assertEqual([a[k] for k in ids], [b[k] for k in ids])
             self.assertTrue(torch.equal(a["key"], b["key"]))
             self.assertTrue(torch.equal(a["value"], b["value"].detach()))
+
+    def test_grad_vault_step_weights_rebuild_every_value(self):
+        # memory_probe.py reads a unit's per-step weights "w" to tell how much of a retrieved value came from the
+        # intro: they must sum to 1 and reproduce the merged value as the weighted sum of the written values.
+        g = torch.Generator().manual_seed(5)
+        gv, written = GradVault(4), {}
+        for t in range(20):
+            written[t] = torch.randn(2, 8, generator=g) + (t // 5)
+            gv.append_mean_key(t, written[t])
+        self.assertGreater(gv.merges, 10)
+        self.assertTrue(any(len(u["w"]) > 2 for u in gv.units))
+        for u in gv.units:
+            self.assertEqual(sorted(u["w"]), list(range(u["first"], u["last"] + 1)))
+            self.assertAlmostEqual(sum(u["w"].values()), 1.0, places=6)
+            rebuilt = sum(w * written[s] for s, w in u["w"].items())
+            self.assertTrue(torch.allclose(rebuilt, u["value"], atol=1e-5), u["id"])
 
     def test_sampler_matches_the_reference_ddim(self):
         model, _ = make_trainer("full", window=1)
@@ -553,6 +572,56 @@ class CliTest(unittest.TestCase):
         a = res["all"]  # the plan-change split partitions the steps
         self.assertEqual(a["change_steps"], 1)  # round(0.1 * 2 candidate steps) -> at least one
         self.assertAlmostEqual(a["change_mse"] + a["steady_mse"] * (n - 1), a["chunk_mse"] * n, places=5)
+
+
+class TaskFilterTest(unittest.TestCase):
+    def test_tasks_keeps_only_the_named_tasks_and_refuses_an_unknown_one(self):
+        with tempfile.TemporaryDirectory() as d:
+            r = train(os.path.join(d, "cue"), "--steps", "1", "--no-export", "--tasks", "synthetic_corner_cue")
+            self.assertIn("2 episodes", r.stdout + r.stderr)
+            self.assertEqual(torch.load(os.path.join(d, "cue", "state.pt"))["args"]["tasks"], "synthetic_corner_cue")
+            with self.assertRaisesRegex(AssertionError, "--tasks pick_place: no such episode"):
+                train(os.path.join(d, "none"), "--steps", "1", "--no-export", "--tasks", "pick_place")
+
+
+class MemoryProbeTest(unittest.TestCase):
+    def test_intro_share_of_retrieved_units(self):
+        import memory_probe
+        units = [dict(first=0, last=3, w={0: 0.125, 1: 0.125, 2: 0.25, 3: 0.5}), dict(first=7, last=7, w={7: 1.0})]
+        hit, mass = memory_probe.intro_stats(units, [0, 1, 2])
+        self.assertEqual(hit, 1.0)
+        self.assertAlmostEqual(mass, (0.5 + 0.0) / 2)
+        self.assertEqual(memory_probe.intro_stats(units[1:], [0, 1, 2]), (0.0, 0.0))
+        self.assertEqual(memory_probe.intro_stats([], [0]), (0.0, 0.0))
+
+    def test_goal_object_follows_the_waypoint_and_skips_held_or_hidden(self):
+        import memory_probe
+        # Step.objects rows: kind, colour, u, v, x, y, top z, visible, held; Step.state[5:7] is the waypoint's x, y.
+        objects = torch.tensor([[1, 0, 0, 0, 0.10, 0.00, 0.02, 1, 0],
+                                [1, 0, 0, 0, -0.10, 0.00, 0.02, 1, 0],
+                                [0, 0, 0, 0, -0.11, 0.01, 0.04, 1, 1]])
+        state = torch.zeros(9)
+        state[5:7] = torch.tensor([-0.105, 0.0])
+        self.assertEqual(memory_probe.goal_object(objects, state), 1)  # the held block is nearer but skipped
+        objects[1, 7] = 0  # hidden
+        self.assertIsNone(memory_probe.goal_object(objects, state))
+        state[5:7] = torch.tensor([0.11, 0.0])
+        self.assertEqual(memory_probe.goal_object(objects, state), 0)
+
+    def test_pointer_head_loads_from_either_training_state(self):
+        import memory_probe
+        p = perception.GoalPointer(32)
+        with tempfile.TemporaryDirectory() as d:
+            a, b, c = (os.path.join(d, n) for n in ("pre.pt", "train.pt", "none.pt"))
+            torch.save(dict(pointer=p.state_dict()), a)
+            heads = torch.nn.ModuleDict({"pointer": p})
+            torch.save(dict(perception_heads=heads.state_dict()), b)
+            torch.save(dict(perception_heads=None), c)
+            for path in (a, b):
+                q = memory_probe.load_pointer(path, 32)
+                self.assertTrue(torch.equal(q.q.weight, p.q.weight))
+            with self.assertRaisesRegex(ValueError, "no goal pointer"):
+                memory_probe.load_pointer(c, 32)
 
 
 class PlanChangeTest(unittest.TestCase):

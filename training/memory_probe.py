@@ -1,0 +1,199 @@
+#!/usr/bin/python3
+"""Does the memory carry what a memory task needs? (docs/RESULTS.md, "Memory probe")
+
+Closed-loop success mixes memory with control. This probe asks the memory
+question alone, on the two tasks whose answer is shown only during the
+intro and never again: cue (which of three identical bowls the lamp lit)
+and hidden (which of the identical cups the ball rolled under). The
+checkpoint is driven along the expert's demonstrations, its vaults built
+from its own outputs step by step as at inference (policy_step.py), and at
+every step after the intro whose goal is one of the look-alike candidates
+(a bowl in cue, a cup in hidden) it measures, per vault:
+
+  retrieved   the seeker's top-K (eq. 7) includes a unit covering an intro step
+  intro mass  the weight of intro steps in the retrieved values, averaged
+              over the K units: a merged unit's value is the average of the
+              two it replaced (eq. 5), so it carries a weight per step
+              (GradVault "w"); 1 = every retrieved value is intro frames
+
+and, for Z_action, the candidate accuracy: how often the goal pointer
+(perception.py GoalPointer, a training-only head taken from a training
+state) reading Z_action ranks the right candidate's patch above the other
+candidates' patches. Chance is the mean of 1 / candidates. It is reported
+on three sets of steps:
+
+  in view     intro steps whose goal is a candidate: the answer is visible
+  decision    the first --decision-steps eligible steps after the intro:
+              the answer is gone and the arm has not yet moved towards it
+  later       every eligible step after the intro; along the expert's
+              trajectory the arm's approach gives the answer away, so a
+              memory-free model beats chance here (decision is the test)
+
+Reading it: retrieval that never reaches the intro blames the seeker or the
+merging; retrieval that does with the pointer at chance means the memory
+tokens do not bring the answer into Z_action.
+
+Usage: /usr/bin/python3 training/memory_probe.py --checkpoint runs/m1_full/checkpoint \\
+           --heads runs/dag2/state.pt --data data/probe_mem [--episodes 30] [--out probe.json]
+(--heads: a training/pretrain.py or train.py state.pt holding the pointer head.)
+"""
+
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lamem_train import runtime_env  # noqa: E402
+
+if __name__ == "__main__":
+    runtime_env.ensure()
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+
+import torch  # noqa: E402
+
+from eval_open_loop import load_inputs  # noqa: E402
+from lamem_train import perception, policy_step  # noqa: E402
+from lamem_train.grad_vault import GradVault  # noqa: E402
+
+# task -> kind of its look-alike candidates (world.h Kind; docs/DATA.md Step.objects)
+CANDIDATE_KIND = {"cue": 1, "hidden": 3}  # bowl, cup
+
+
+def load_pointer(path, hidden):
+    """The GoalPointer of a pretrain.py ("pointer") or train.py
+    ("perception_heads", prefix "pointer.") state."""
+    st = torch.load(path, map_location="cpu", weights_only=False)
+    sd = st.get("pointer")
+    if sd is None and st.get("perception_heads"):
+        sd = {k[len("pointer."):]: v for k, v in st["perception_heads"].items() if k.startswith("pointer.")}
+    if not sd:
+        raise ValueError(f"{path}: no goal pointer head (train with --dense-weight and --target vlm)")
+    p = perception.GoalPointer(hidden)
+    p.load_state_dict(sd)
+    p.eval()
+    return p
+
+
+def goal_object(objects, state):
+    """Index of the object the expert heads for at this step, or None (the
+    rule of perception.goal_pixels): nearest footprint to the waypoint within
+    GOAL_RADIUS, not held, visible."""
+    d = (objects[:, 4:6] - state[5:7]).norm(dim=-1)
+    d = d.masked_fill((objects[:, 8] > 0.5) | (objects[:, 7] < 0.5), float("inf"))
+    best = int(d.argmin())
+    return best if float(d[best]) < perception.GOAL_RADIUS else None
+
+
+def intro_stats(units, intro):
+    """(any unit covers an intro step, mean intro weight) of retrieved units."""
+    if not units:
+        return 0.0, 0.0
+    hit = any(u["first"] <= intro[-1] for u in units) if intro else False
+    mass = sum(sum(w for s, w in u["w"].items() if s in intro) for u in units) / len(units)
+    return float(hit), mass
+
+
+@torch.no_grad()
+def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3):
+    grid = cfg.image_size // cfg.vision[0].patch
+    out = {}
+    for ep in episodes:
+        kind = CANDIDATE_KIND.get(ep.task)
+        if kind is None:
+            continue
+        if ep.objects is None or ep.states is None:
+            raise ValueError(f"{ep.task}/{ep.seed}: recorded without Step.objects/Step.state")
+        acc = out.setdefault(ep.task, dict(episodes=0, steps=0, candidate=0.0, chance=0.0,
+                                           short_retrieved=0.0, short_intro_mass=0.0,
+                                           long_retrieved=0.0, long_intro_mass=0.0,
+                                           decision_steps=0, decision=0.0, decision_chance=0.0,
+                                           intro_steps=0, intro=0.0, intro_chance=0.0))
+        acc["episodes"] += 1
+        ids = tok.encode(ep.instruction)
+        short, long_ = GradVault(cfg.memory.capacity), GradVault(cfg.memory.capacity)
+        intro = {t for t in range(len(ep)) if bool(ep.in_intro[t])}
+        intro_sorted = sorted(intro)
+        seen = 0  # eligible steps after the intro so far
+        for t in range(len(ep)):
+            trace = {}
+            z, _ = policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], ids, trace)
+            obj = ep.objects[t]
+            g = goal_object(obj, ep.states[t])
+            if g is None or int(obj[g, 0]) != kind:
+                continue
+            cands = [i for i in range(len(obj)) if int(obj[i, 0]) == kind and obj[i, 7] > 0.5 and obj[i, 8] < 0.5]
+            if len(cands) < 2:
+                continue
+            cells, _ = perception._cell(obj[cands, 2:4], cfg.image_size, grid)
+            logits = pointer(z[None], trace["x_t"][None])[0]
+            pick = cands[int(logits[cells].argmax())]
+            if t in intro:  # the answer is in view: what Z_action knows when it can see it
+                acc["intro_steps"] += 1
+                acc["intro"] += float(pick == g)
+                acc["intro_chance"] += 1.0 / len(cands)
+                continue
+            if seen < decision_steps:
+                acc["decision_steps"] += 1
+                acc["decision"] += float(pick == g)
+                acc["decision_chance"] += 1.0 / len(cands)
+            seen += 1
+            acc["steps"] += 1
+            acc["candidate"] += float(pick == g)
+            acc["chance"] += 1.0 / len(cands)
+            for name in ("short", "long"):
+                hit, mass = intro_stats(trace.get("retrieved", {}).get(name, []), intro_sorted)
+                acc[name + "_retrieved"] += hit
+                acc[name + "_intro_mass"] += mass
+    for a in out.values():
+        for k in a:
+            if k.startswith("decision") and k != "decision_steps":
+                a[k] /= max(1, a["decision_steps"])
+            elif k.startswith("intro") and k != "intro_steps":
+                a[k] /= max(1, a["intro_steps"])
+            elif k not in ("episodes", "steps", "decision_steps", "intro_steps"):
+                a[k] /= max(1, a["steps"])
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--checkpoint", required=True)
+    ap.add_argument("--heads", required=True, help="state.pt with the goal pointer head")
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--episodes", type=int, default=0, help="first N episodes only (0: all)")
+    ap.add_argument("--decision-steps", type=int, default=3,
+                    help="eligible steps right after the intro counted as the decision (before the expert's own "
+                         "motion towards the answer gives it away)")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", default="")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    model, cfg, mode, variant, _, tok, episodes = load_inputs(args.checkpoint, args.data, args.episodes,
+                                                              "memory_probe.py")
+    try:
+        pointer = load_pointer(args.heads, cfg.llm.hidden)
+        res = probe(model, cfg, mode, pointer, episodes, tok, args.decision_steps)
+    except (OSError, ValueError, KeyError, RuntimeError) as e:
+        sys.exit(f"memory_probe.py: {type(e).__name__}: {e}")
+    if not res:
+        sys.exit(f"memory_probe.py: {args.data} holds no {'/'.join(CANDIDATE_KIND)} episode")
+    print(f"{variant} ({args.checkpoint}) on {args.data}, pointer from {args.heads}")
+    print("candidate accuracy of the goal pointer on Z_action (chance in brackets): in view = intro steps, "
+          f"decision = the first {args.decision_steps} steps after it, later = every step after it")
+    print(f"{'task':<8} {'eps':>4} {'in view':>14} {'decision':>14} {'later':>14} {'steps':>6} "
+          f"{'short hit':>10} {'short mass':>11} {'long hit':>9} {'long mass':>10}")
+    for task, r in res.items():
+        cell = lambda a, c: f"{a:.3f} [{c:.2f}]"
+        print(f"{task:<8} {r['episodes']:>4} {cell(r['intro'], r['intro_chance']):>14} "
+              f"{cell(r['decision'], r['decision_chance']):>14} {cell(r['candidate'], r['chance']):>14} "
+              f"{r['steps']:>6} {r['short_retrieved']:>10.3f} {r['short_intro_mass']:>11.3f} "
+              f"{r['long_retrieved']:>9.3f} {r['long_intro_mass']:>10.3f}")
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump(dict(variant=variant, checkpoint=args.checkpoint, heads=args.heads, data=args.data,
+                           results=res), f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

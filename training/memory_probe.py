@@ -29,6 +29,16 @@ on three sets of steps:
               trajectory the arm's approach gives the answer away, so a
               memory-free model beats chance here (decision is the test)
 
+With a training state from train.py --memory-pointer-weight as --heads,
+it also gives the decision accuracy of that run's memory pointer, which
+reads the condensed memory tokens [M_short; M_long] directly: whether the
+memory path carries the answer at all, whatever the LLM does with it.
+
+Two more columns say whether the weaver listens to the memory at all (on
+the "later" steps): mem attn, the action queries' last-layer attention mass
+on the memory tokens of S_t (eq. 9), and Z shift, |Z_action - Z_action
+without the memory tokens| / |Z_action without them|.
+
 Reading it: retrieval that never reaches the intro blames the seeker or the
 merging; retrieval that does with the pointer at chance means the memory
 tokens do not bring the answer into Z_action.
@@ -60,14 +70,16 @@ from lamem_train.grad_vault import GradVault  # noqa: E402
 CANDIDATE_KIND = {"cue": 1, "hidden": 3}  # bowl, cup
 
 
-def load_pointer(path, hidden):
-    """The GoalPointer of a pretrain.py ("pointer") or train.py
-    ("perception_heads", prefix "pointer.") state."""
+def load_pointer(path, hidden, name="pointer", required=True):
+    """A GoalPointer of a pretrain.py (key `name`) or train.py
+    ("perception_heads", prefix `name`.) state; None if absent and not required."""
     st = torch.load(path, map_location="cpu", weights_only=False)
-    sd = st.get("pointer")
+    sd = st.get(name)
     if sd is None and st.get("perception_heads"):
-        sd = {k[len("pointer."):]: v for k, v in st["perception_heads"].items() if k.startswith("pointer.")}
+        sd = {k[len(name) + 1:]: v for k, v in st["perception_heads"].items() if k.startswith(name + ".")}
     if not sd:
+        if not required:
+            return None
         raise ValueError(f"{path}: no goal pointer head (train with --dense-weight and --target vlm)")
     p = perception.GoalPointer(hidden)
     p.load_state_dict(sd)
@@ -95,7 +107,7 @@ def intro_stats(units, intro):
 
 
 @torch.no_grad()
-def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3):
+def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_pointer=None):
     grid = cfg.image_size // cfg.vision[0].patch
     out = {}
     for ep in episodes:
@@ -108,7 +120,8 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3):
                                            short_retrieved=0.0, short_intro_mass=0.0,
                                            long_retrieved=0.0, long_intro_mass=0.0,
                                            decision_steps=0, decision=0.0, decision_chance=0.0,
-                                           intro_steps=0, intro=0.0, intro_chance=0.0))
+                                           intro_steps=0, intro=0.0, intro_chance=0.0,
+                                           mem_attention=0.0, z_shift=0.0, memory_decision=0.0))
         acc["episodes"] += 1
         ids = tok.encode(ep.instruction)
         short, long_ = GradVault(cfg.memory.capacity), GradVault(cfg.memory.capacity)
@@ -137,8 +150,17 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3):
                 acc["decision_steps"] += 1
                 acc["decision"] += float(pick == g)
                 acc["decision_chance"] += 1.0 / len(cands)
+                if memory_pointer is not None and trace.get("memory") is not None:
+                    m_logits = memory_pointer(trace["memory"][None], trace["x_t"][None])[0]
+                    acc["memory_decision"] += float(cands[int(m_logits[cells].argmax())] == g)
             seen += 1
             acc["steps"] += 1
+            # How much the weaver listens to the memory at all: the action queries' last-layer attention on the
+            # memory tokens (positions 1 .. x_start-1 of S_t, eq. 9), and how far Z_action moves without them.
+            acc["mem_attention"] += float(trace["attn"][:, :, 1:trace["x_start"]].sum(-1).mean())
+            if trace["x_start"] > 1:
+                z0 = model.weaver(model.llm, ids, trace["x_t"], None, None)
+                acc["z_shift"] += float((z - z0).norm() / z0.norm())
             acc["candidate"] += float(pick == g)
             acc["chance"] += 1.0 / len(cands)
             for name in ("short", "long"):
@@ -173,7 +195,8 @@ def main():
                                                               "memory_probe.py")
     try:
         pointer = load_pointer(args.heads, cfg.llm.hidden)
-        res = probe(model, cfg, mode, pointer, episodes, tok, args.decision_steps)
+        memory_pointer = load_pointer(args.heads, cfg.llm.hidden, "memory_pointer", required=False)
+        res = probe(model, cfg, mode, pointer, episodes, tok, args.decision_steps, memory_pointer)
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"memory_probe.py: {type(e).__name__}: {e}")
     if not res:
@@ -182,13 +205,17 @@ def main():
     print("candidate accuracy of the goal pointer on Z_action (chance in brackets): in view = intro steps, "
           f"decision = the first {args.decision_steps} steps after it, later = every step after it")
     print(f"{'task':<8} {'eps':>4} {'in view':>14} {'decision':>14} {'later':>14} {'steps':>6} "
-          f"{'short hit':>10} {'short mass':>11} {'long hit':>9} {'long mass':>10}")
+          f"{'short hit':>10} {'short mass':>11} {'long hit':>9} {'long mass':>10} {'mem attn':>9} {'Z shift':>8}")
+    if memory_pointer is not None:
+        print("decision accuracy of the memory pointer (train.py --memory-pointer-weight) on [M_short; M_long]: " +
+              ", ".join(f"{t} {r['memory_decision']:.3f}" for t, r in res.items()))
     for task, r in res.items():
         cell = lambda a, c: f"{a:.3f} [{c:.2f}]"
         print(f"{task:<8} {r['episodes']:>4} {cell(r['intro'], r['intro_chance']):>14} "
               f"{cell(r['decision'], r['decision_chance']):>14} {cell(r['candidate'], r['chance']):>14} "
               f"{r['steps']:>6} {r['short_retrieved']:>10.3f} {r['short_intro_mass']:>11.3f} "
-              f"{r['long_retrieved']:>9.3f} {r['long_intro_mass']:>10.3f}")
+              f"{r['long_retrieved']:>9.3f} {r['long_intro_mass']:>10.3f} {r['mem_attention']:>9.3f} "
+              f"{r['z_shift']:>8.3f}")
     if args.out:
         with open(args.out, "w") as f:
             json.dump(dict(variant=variant, checkpoint=args.checkpoint, heads=args.heads, data=args.data,

@@ -52,9 +52,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
-         "dense_weight", "relational_weight", "train_only", "tasks")
+         "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
-            "train_only": "", "tasks": ""}  # absent from states of older runs
+            "train_only": "", "tasks": "", "memory_pointer_weight": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -95,6 +95,10 @@ def parse_args(argv=None):
     ap.add_argument("--relational-weight", type=float, default=0.0,
                     help="with --dense-weight: weight of the relational terms (lamem_train/relational.py: where "
                          "the goal is relative to the fingertip, from Z_action; 0 = off)")
+    ap.add_argument("--memory-pointer-weight", type=float, default=0.0,
+                    help="with --dense-weight: weight of a training-only goal pointer read from the condensed "
+                         "memory tokens [M_short; M_long] (perception.GoalPointer, always trained): a direct signal "
+                         "for the memory path to carry where the goal is (docs/TRAINING.md; 0 = off)")
     ap.add_argument("--train-only", default="",
                     help="comma-separated parameter-name prefixes: train only these (e.g. 'memory' = "
                          "MEMORY_PREFIXES: curator, seeker, condenser and the weaver's source embeddings) and "
@@ -121,6 +125,10 @@ def parse_args(argv=None):
         ap.error("give a budget: --steps and/or --minutes")
     if args.relational_weight > 0 and (args.dense_weight <= 0 or args.state_weight <= 0):
         ap.error("--relational-weight needs --state-weight and --dense-weight")
+    if args.memory_pointer_weight > 0 and (args.dense_weight <= 0 or args.state_weight <= 0):
+        ap.error("--memory-pointer-weight needs --state-weight and --dense-weight")
+    if args.memory_pointer_weight > 0 and args.variant == "no_memory":
+        ap.error("--memory-pointer-weight needs a variant with memory")
     if args.train_only and not args.init:
         ap.error("--train-only needs --init (what else would the frozen part hold?)")
     return args
@@ -252,6 +260,8 @@ def main(argv=None):
                 if args.relational_weight > 0:
                     heads["relational"] = relational.Relational(cfg.llm.hidden, cfg.llm.n_action_queries,
                                                                 cfg.image_size // cfg.vision[0].patch)
+                if args.memory_pointer_weight > 0:
+                    heads["memory_pointer"] = perception.GoalPointer(cfg.llm.hidden)
                 for name in ("patches", "pointer", "relational"):
                     if name not in heads:
                         continue
@@ -267,7 +277,8 @@ def main(argv=None):
         sys.exit(f"train.py: {type(e).__name__}: {e}")
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
-                      args.state_weight, dense_targets, args.dense_weight, args.relational_weight)
+                      args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
+                      args.memory_pointer_weight)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:
@@ -278,6 +289,9 @@ def main(argv=None):
             for extra in (readout, heads):
                 if extra is not None:
                     extra.requires_grad_(False)
+            if heads is not None and "memory_pointer" in heads:  # new with this run: nothing to keep
+                heads["memory_pointer"].requires_grad_(True)
+                params += list(heads["memory_pointer"].parameters())
     except ValueError as e:
         sys.exit(f"train.py: {e}")
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)

@@ -29,8 +29,9 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
     With a dict as trace, trace["x_t"] is set to X_t, trace["attn"] to the
     last LLM layer's attention rows of the action queries [heads, N_a, T]
     and trace["x_start"] to X_t's first index in the sequence (training-only
-    heads), and trace["retrieved"][vault name] to the retrieved units
-    (memory_probe.py)."""
+    heads), trace["retrieved"][vault name] to the retrieved units
+    (memory_probe.py) and trace["memory"] to [M_short; M_long] (the
+    retrieved units themselves for raw_retrieval; None without memory)."""
     m = cfg.memory
     x = encode_image(model.vision, model.projector, image)
     if trace is not None:
@@ -50,6 +51,9 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
                 trace.setdefault("retrieved", {})[name] = [vault.units[i] for i in idx]
             z = torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty
             outs[name] = z if mode == "raw_retrieval" else getattr(model.condenser, name)(q_t, z)
+    if trace is not None:
+        mem_tokens = [outs[k] for k in ("short", "long") if outs[k] is not None]
+        trace["memory"] = torch.cat(mem_tokens, 0) if mem_tokens else None
     probs = [] if trace is not None else None
     if mode is None:
         z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs)

@@ -80,7 +80,7 @@ class Trainer:
 
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
-                 dense_targets=None, dense_weight=0.0, relational_weight=0.0):
+                 dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
@@ -89,6 +89,8 @@ class Trainer:
         # with a "relational" head (relational.py) too, weighted by relational_weight (targets need "uv")
         self.dense_targets, self.dense_weight = dense_targets, dense_weight
         self.relational_weight = relational_weight
+        # and, with memory_pointer_weight, "memory_pointer" (GoalPointer from [M_short; M_long] instead of Z_action)
+        self.memory_pointer_weight = memory_pointer_weight
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
         self.order = EpisodeOrder(len(episodes), seed)
@@ -118,6 +120,9 @@ class Trainer:
                 x = trace["x_t"][None]
                 loss_t = loss_t + self.dense_weight * (self.perception_heads["patches"].loss(x, tg) +
                                                        self.perception_heads["pointer"].loss(z[None], x, tg["goal"]))
+                if self.memory_pointer_weight > 0 and trace["memory"] is not None:
+                    loss_t = loss_t + self.memory_pointer_weight * self.perception_heads["memory_pointer"].loss(
+                        trace["memory"][None], x, tg["goal"])
                 if self.relational_weight > 0:
                     loss_t = loss_t + self.relational_weight * self.perception_heads["relational"].loss(
                         x, z[None], trace["attn"][None], trace["x_start"], tg["uv"], tg["goal"], tg["tip"])

@@ -7,7 +7,7 @@
   * GradVault merges average values, so both merged units get half the
     gradient, and each unit's per-step weights rebuild its value;
   * train.py --tasks trains on the named tasks only and refuses a name with
-    no episode; memory_probe.py's bookkeeping (intro share, goal object,
+    no episode; --memory-pointer-weight adds its trained head and its loss; memory_probe.py's bookkeeping (intro share, goal object,
     pointer head from either kind of training state);
   * a 2-iteration CLI training run writes loss.csv / loss.png / run.json and
     a checkpoint directory that the C++ engine loads and runs
@@ -574,7 +574,19 @@ class CliTest(unittest.TestCase):
         self.assertAlmostEqual(a["change_mse"] + a["steady_mse"] * (n - 1), a["chunk_mse"] * n, places=5)
 
 
-class TaskFilterTest(unittest.TestCase):
+class TrainOptionsTest(unittest.TestCase):
+    def test_memory_pointer_adds_a_trained_head_and_its_loss(self):
+        with tempfile.TemporaryDirectory() as d:
+            base = ("--steps", "1", "--no-export", "--state-weight", "1", "--dense-weight", "1")
+            train(os.path.join(d, "a"), *base)
+            train(os.path.join(d, "b"), *base, "--memory-pointer-weight", "1")
+            first = lambda run: float(open(os.path.join(d, run, "loss.csv")).read().splitlines()[1].split(",")[2])
+            self.assertGreater(first("b"), first("a"))  # same draws; one more cross-entropy term (> 0)
+            heads = torch.load(os.path.join(d, "b", "state.pt"))["perception_heads"]
+            self.assertIn("memory_pointer.q.weight", heads)
+            self.assertNotIn("memory_pointer.q.weight", torch.load(os.path.join(d, "a", "state.pt"))["perception_heads"])
+            with self.assertRaisesRegex(AssertionError, "needs a variant with memory"):
+                train(os.path.join(d, "c"), *base, "--memory-pointer-weight", "1", "--variant", "no_memory")
     def test_tasks_keeps_only_the_named_tasks_and_refuses_an_unknown_one(self):
         with tempfile.TemporaryDirectory() as d:
             r = train(os.path.join(d, "cue"), "--steps", "1", "--no-export", "--tasks", "synthetic_corner_cue")

@@ -20,9 +20,9 @@ and, for Z_action, the candidate accuracy: how often the goal pointer
 (perception.py GoalPointer, a training-only head taken from a training
 state) reading Z_action ranks the right candidate's patch above the other
 candidates' patches. Chance is the mean of 1 / candidates. It is reported
-on three sets of steps:
+on two sets of steps (during the intro the expert's goal is never a
+candidate):
 
-  in view     intro steps whose goal is a candidate: the answer is visible
   decision    the first --decision-steps eligible steps after the intro:
               the answer is gone and the arm has not yet moved towards it
   later       every eligible step after the intro; along the expert's
@@ -120,7 +120,6 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
                                            short_retrieved=0.0, short_intro_mass=0.0,
                                            long_retrieved=0.0, long_intro_mass=0.0,
                                            decision_steps=0, decision=0.0, decision_chance=0.0,
-                                           intro_steps=0, intro=0.0, intro_chance=0.0,
                                            mem_attention=0.0, z_shift=0.0, memory_decision=0.0))
         acc["episodes"] += 1
         ids = tok.encode(ep.instruction)
@@ -141,10 +140,7 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
             cells, _ = perception._cell(obj[cands, 2:4], cfg.image_size, grid)
             logits = pointer(z[None], trace["x_t"][None])[0]
             pick = cands[int(logits[cells].argmax())]
-            if t in intro:  # the answer is in view: what Z_action knows when it can see it
-                acc["intro_steps"] += 1
-                acc["intro"] += float(pick == g)
-                acc["intro_chance"] += 1.0 / len(cands)
+            if t in intro:
                 continue
             if seen < decision_steps:
                 acc["decision_steps"] += 1
@@ -171,9 +167,7 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
         for k in a:
             if k.startswith("decision") and k != "decision_steps":
                 a[k] /= max(1, a["decision_steps"])
-            elif k.startswith("intro") and k != "intro_steps":
-                a[k] /= max(1, a["intro_steps"])
-            elif k not in ("episodes", "steps", "decision_steps", "intro_steps"):
+            elif k not in ("episodes", "steps", "decision_steps"):
                 a[k] /= max(1, a["steps"])
     return out
 
@@ -202,16 +196,16 @@ def main():
     if not res:
         sys.exit(f"memory_probe.py: {args.data} holds no {'/'.join(CANDIDATE_KIND)} episode")
     print(f"{variant} ({args.checkpoint}) on {args.data}, pointer from {args.heads}")
-    print("candidate accuracy of the goal pointer on Z_action (chance in brackets): in view = intro steps, "
-          f"decision = the first {args.decision_steps} steps after it, later = every step after it")
-    print(f"{'task':<8} {'eps':>4} {'in view':>14} {'decision':>14} {'later':>14} {'steps':>6} "
+    print("candidate accuracy of the goal pointer on Z_action (chance in brackets): decision = the first "
+          f"{args.decision_steps} eligible steps after the intro, later = every eligible step after it")
+    print(f"{'task':<8} {'eps':>4} {'decision':>14} {'later':>14} {'steps':>6} "
           f"{'short hit':>10} {'short mass':>11} {'long hit':>9} {'long mass':>10} {'mem attn':>9} {'Z shift':>8}")
     if memory_pointer is not None:
         print("decision accuracy of the memory pointer (train.py --memory-pointer-weight) on [M_short; M_long]: " +
               ", ".join(f"{t} {r['memory_decision']:.3f}" for t, r in res.items()))
     for task, r in res.items():
         cell = lambda a, c: f"{a:.3f} [{c:.2f}]"
-        print(f"{task:<8} {r['episodes']:>4} {cell(r['intro'], r['intro_chance']):>14} "
+        print(f"{task:<8} {r['episodes']:>4} "
               f"{cell(r['decision'], r['decision_chance']):>14} {cell(r['candidate'], r['chance']):>14} "
               f"{r['steps']:>6} {r['short_retrieved']:>10.3f} {r['short_intro_mass']:>11.3f} "
               f"{r['long_retrieved']:>9.3f} {r['long_intro_mass']:>10.3f} {r['mem_attention']:>9.3f} "

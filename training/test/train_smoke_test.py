@@ -8,7 +8,8 @@
     gradient, and each unit's per-step weights rebuild its value;
   * train.py --tasks trains on the named tasks only and refuses a name with
     no episode; --memory-pointer-weight adds its trained head and its loss; memory_probe.py's bookkeeping (intro share, goal object,
-    pointer head from either kind of training state);
+    pointer head from either kind of training state); answer_probe.py's
+    linear probe reads a linearly coded answer and not noise;
   * a 2-iteration CLI training run writes loss.csv / loss.png / run.json and
     a checkpoint directory that the C++ engine loads and runs
     (lamem-sim --inprocess --checkpoint <exported> --episodes 1 --steps 3);
@@ -634,6 +635,19 @@ class MemoryProbeTest(unittest.TestCase):
                 self.assertTrue(torch.equal(q.q.weight, p.q.weight))
             with self.assertRaisesRegex(ValueError, "no goal pointer"):
                 memory_probe.load_pointer(c, 32)
+
+
+class AnswerProbeTest(unittest.TestCase):
+    def test_linear_probe_reads_a_linear_answer_and_not_noise(self):
+        import answer_probe
+        g = torch.Generator().manual_seed(7)
+        y = torch.randint(0, 3, (150,), generator=g)
+        x = torch.randn(150, 40, generator=g)
+        x_coded = x.clone()
+        x_coded[:, :3] += 4.0 * torch.nn.functional.one_hot(y, 3)  # the answer, linearly readable
+        self.assertGreater(answer_probe.fit_score(x_coded, y, 3, 100), 0.85)
+        self.assertLess(answer_probe.fit_score(x, y, 3, 100), 0.6)  # labels independent of x: about 1/3
+        self.assertTrue(math.isnan(answer_probe.fit_score(torch.zeros(150, 4), y, 3, 100)))  # a stage that is absent
 
 
 class PlanChangeTest(unittest.TestCase):

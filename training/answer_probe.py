@@ -41,12 +41,11 @@ from lamem_train import runtime_env  # noqa: E402
 if __name__ == "__main__":
     runtime_env.ensure()
 
-import argparse  # noqa: E402
 import json  # noqa: E402
 
 import torch  # noqa: E402
 
-from eval_open_loop import load_inputs  # noqa: E402
+from eval_open_loop import load_inputs, tool_arguments  # noqa: E402
 from lamem_train import perception, policy_step  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from memory_probe import CANDIDATE_KIND, goal_object  # noqa: E402
@@ -127,12 +126,8 @@ def fit_score(x, y, n_classes, n_train, l2=1e-2):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--checkpoint", required=True)
-    ap.add_argument("--data", required=True)
+    ap = tool_arguments()
     ap.add_argument("--train", type=int, default=100, help="episodes per task to fit on; the rest are scored")
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", default="")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     model, cfg, mode, variant, _, tok, episodes = load_inputs(args.checkpoint, args.data, 0, "answer_probe.py")

@@ -135,14 +135,21 @@ def plan_changes(target, fraction=0.1):
     return flags
 
 
-def main():
+def tool_arguments():
+    """The arguments every evaluation tool over demonstrations takes (this
+    one, memory_probe.py, answer_probe.py); each adds its own."""
     ap = argparse.ArgumentParser()
-    ap.add_argument("--checkpoint", required=True)
-    ap.add_argument("--data", required=True)
+    ap.add_argument("--checkpoint", required=True, help="an exported checkpoint directory")
+    ap.add_argument("--data", required=True, help="demonstration file or directory (docs/DATA.md)")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", default="", help="also write the results as JSON here")
+    return ap
+
+
+def main():
+    ap = tool_arguments()
     ap.add_argument("--episodes", type=int, default=0, help="first N episodes only (0: all)")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", default="")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     model, cfg, mode, variant, norm, tok, episodes = load_inputs(args.checkpoint, args.data, args.episodes,

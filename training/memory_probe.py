@@ -57,12 +57,11 @@ from lamem_train import runtime_env  # noqa: E402
 if __name__ == "__main__":
     runtime_env.ensure()
 
-import argparse  # noqa: E402
 import json  # noqa: E402
 
 import torch  # noqa: E402
 
-from eval_open_loop import load_inputs  # noqa: E402
+from eval_open_loop import load_inputs, tool_arguments  # noqa: E402
 from lamem_train import perception, policy_step  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 
@@ -173,16 +172,12 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--checkpoint", required=True)
+    ap = tool_arguments()
     ap.add_argument("--heads", required=True, help="state.pt with the goal pointer head")
-    ap.add_argument("--data", required=True)
     ap.add_argument("--episodes", type=int, default=0, help="first N episodes only (0: all)")
     ap.add_argument("--decision-steps", type=int, default=3,
                     help="eligible steps right after the intro counted as the decision (before the expert's own "
                          "motion towards the answer gives it away)")
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", default="")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     model, cfg, mode, variant, _, tok, episodes = load_inputs(args.checkpoint, args.data, args.episodes,

@@ -47,8 +47,8 @@ import torch  # noqa: E402
 
 from eval_open_loop import load_inputs, tool_arguments  # noqa: E402
 from lamem_train import perception, policy_step  # noqa: E402
+from lamem_train.decision import CANDIDATE_KIND, goal_object  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
-from memory_probe import CANDIDATE_KIND, goal_object  # noqa: E402
 
 FEATURES = ("intro X_t", "intro X_t mean", "intro C_s", "retrieved short", "retrieved long", "M_short", "M_long", "Z_action", "decision X_t")
 

@@ -63,10 +63,8 @@ import torch  # noqa: E402
 
 from eval_open_loop import load_inputs, tool_arguments  # noqa: E402
 from lamem_train import perception, policy_step  # noqa: E402
+from lamem_train.decision import CANDIDATE_KIND, candidates  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
-
-# task -> kind of its look-alike candidates (world.h Kind; docs/DATA.md Step.objects)
-CANDIDATE_KIND = {"cue": 1, "hidden": 3}  # bowl, cup
 
 
 def load_pointer(path, hidden, name="pointer", required=True):
@@ -84,16 +82,6 @@ def load_pointer(path, hidden, name="pointer", required=True):
     p.load_state_dict(sd)
     p.eval()
     return p
-
-
-def goal_object(objects, state):
-    """Index of the object the expert heads for at this step, or None (the
-    rule of perception.goal_pixels): nearest footprint to the waypoint within
-    GOAL_RADIUS, not held, visible."""
-    d = (objects[:, 4:6] - state[5:7]).norm(dim=-1)
-    d = d.masked_fill((objects[:, 8] > 0.5) | (objects[:, 7] < 0.5), float("inf"))
-    best = int(d.argmin())
-    return best if float(d[best]) < perception.GOAL_RADIUS else None
 
 
 def intro_stats(units, intro):
@@ -129,13 +117,11 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
         for t in range(len(ep)):
             trace = {}
             z, _ = policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], ids, trace)
+            found = candidates(ep, t)
+            if found is None:
+                continue
+            g, cands = found
             obj = ep.objects[t]
-            g = goal_object(obj, ep.states[t])
-            if g is None or int(obj[g, 0]) != kind:
-                continue
-            cands = [i for i in range(len(obj)) if int(obj[i, 0]) == kind and obj[i, 7] > 0.5 and obj[i, 8] < 0.5]
-            if len(cands) < 2:
-                continue
             cells, _ = perception._cell(obj[cands, 2:4], cfg.image_size, grid)
             logits = pointer(z[None], trace["x_t"][None])[0]
             pick = cands[int(logits[cells].argmax())]

@@ -41,7 +41,7 @@ import torch  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import curves, data, export, perception, relational, run_dir  # noqa: E402
+from lamem_train import curves, data, decision, export, perception, relational, run_dir  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -52,9 +52,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # Settings a resumed run must share with the run it continues.
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
-         "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight")
+         "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
+         "decision_only", "decision_steps")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
-            "train_only": "", "tasks": "", "memory_pointer_weight": 0.0}  # absent from states of older runs
+            "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
+            "decision_only": False, "decision_steps": 3}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -106,6 +108,13 @@ def parse_args(argv=None):
                          "(default: train everything)")
     ap.add_argument("--tasks", default="",
                     help="comma-separated task names: train on these tasks' episodes only (default: all)")
+    ap.add_argument("--decision-weight", type=float, default=1.0,
+                    help="scale of the loss at a memory task's decision steps (lamem_train/decision.py: the first "
+                         "--decision-steps steps after cue's or hidden's intro whose goal is a look-alike)")
+    ap.add_argument("--decision-only", action="store_true",
+                    help="train on the decision steps alone: each window is an episode's prefix up to its last "
+                         "decision step, the earlier steps only build the vaults; episodes without one are dropped")
+    ap.add_argument("--decision-steps", type=int, default=3, help="decision steps per episode")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -129,6 +138,8 @@ def parse_args(argv=None):
         ap.error("--memory-pointer-weight needs --state-weight and --dense-weight")
     if args.memory_pointer_weight > 0 and args.variant == "no_memory":
         ap.error("--memory-pointer-weight needs a variant with memory")
+    if args.decision_weight < 0 or args.decision_steps < 1:
+        ap.error("--decision-weight must be >= 0 and --decision-steps >= 1")
     if args.train_only and not args.init:
         ap.error("--train-only needs --init (what else would the frozen part hold?)")
     return args
@@ -213,6 +224,19 @@ def main(argv=None):
             episodes = [e for e in episodes if e.task in keep]
             if not episodes:
                 raise ValueError(f"--tasks {args.tasks}: no such episode in {args.data}")
+        decisions = None
+        if args.decision_weight != 1.0 or args.decision_only:
+            decisions = [decision.decision_steps(e, args.decision_steps) for e in episodes]
+            if args.decision_only:
+                keep = [i for i, d in enumerate(decisions) if d]
+                if not keep:
+                    raise ValueError(f"--decision-only: no episode of {args.data} has a decision step "
+                                     f"(only {'/'.join(decision.CANDIDATE_KIND)} do)")
+                episodes, decisions = [episodes[i] for i in keep], [decisions[i] for i in keep]
+                longest = max(d[-1] + 1 for d in decisions)
+                if longest > args.window:
+                    raise ValueError(f"--decision-only: a prefix up to the last decision step is {longest} steps, "
+                                     f"--window is {args.window}")
         stats = state["stats"] if state else choose_stats(args, episodes)
         norm = data.Normalizer(stats)
         tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens)
@@ -278,7 +302,7 @@ def main(argv=None):
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
-                      args.memory_pointer_weight)
+                      args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:
@@ -364,6 +388,8 @@ def main(argv=None):
                 (f"; perception heads weight {args.state_weight}" if args.state_weight else "") +
                 (f"; dense heads weight {args.dense_weight}" if args.dense_weight else "") +
                 (f"; relational heads weight {args.relational_weight}" if args.relational_weight else "") +
+                (f"; decision steps weight {args.decision_weight}" if args.decision_weight != 1.0 else "") +
+                ("; decision steps only" if args.decision_only else "") +
                 (f"; trained only {args.train_only} ({n_trained} parameters), the rest frozen at --init"
                  if args.train_only else ""))
         export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,

@@ -14,7 +14,9 @@ Inside the window a value written at step t and read at step t' > t is
 part of the graph, so the loss at t' trains C_s (curator.*) and, through
 H_action in the long vault, the step-t VLM. Top-K selection is not
 differentiated. A window stops at the end of an episode; the stream then
-starts the next episode from the data order with empty vaults.
+starts the next episode from the data order with empty vaults. The loss at
+a memory task's decision steps (decision.py) may be weighted, or taken
+there alone (train.py --decision-weight, --decision-only).
 
 Not thread-safe.
 """
@@ -80,7 +82,8 @@ class Trainer:
 
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
-                 dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0):
+                 dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
+                 decisions=None, decision_weight=1.0, decision_only=False):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
@@ -91,6 +94,11 @@ class Trainer:
         self.relational_weight = relational_weight
         # and, with memory_pointer_weight, "memory_pointer" (GoalPointer from [M_short; M_long] instead of Z_action)
         self.memory_pointer_weight = memory_pointer_weight
+        # decision.py: per-episode decision steps (sorted lists), whose step loss is scaled by decision_weight;
+        # with decision_only the loss is taken at them alone, and a window is an episode's prefix up to the last
+        # of them (steps before it only build the vaults), so every iteration starts a new episode
+        self.decisions = decisions
+        self.decision_weight, self.decision_only = decision_weight, decision_only
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
         self.order = EpisodeOrder(len(episodes), seed)
@@ -98,14 +106,20 @@ class Trainer:
         self.seed = seed
 
     def _window(self, s, gen):
-        if s.episode is None or s.t >= len(self.episodes[s.episode]):
+        if self.decision_only or s.episode is None or s.t >= len(self.episodes[s.episode]):
             s.start(self.order.next())
         ep = self.episodes[s.episode]
-        losses = []
-        while len(losses) < self.window and s.t < len(ep):
+        dec = set(self.decisions[s.episode]) if self.decisions is not None else set()
+        end = max(dec) + 1 if self.decision_only else len(ep)
+        losses, steps = [], 0
+        while (self.decision_only or steps < self.window) and s.t < end:
             trace = {}
             z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
                                         self.prompts[s.episode], trace)
+            steps += 1
+            if self.decision_only and s.t not in dec:
+                s.t += 1
+                continue
             a0 = self.targets[s.episode][s.t]
             loss_t = diffusion_loss(self.model.action_expert, self.abar, a0, z, extra, gen, self.repeats,
                                     self.p_uncond)
@@ -126,9 +140,9 @@ class Trainer:
                 if self.relational_weight > 0:
                     loss_t = loss_t + self.relational_weight * self.perception_heads["relational"].loss(
                         x, z[None], trace["attn"][None], trace["x_start"], tg["uv"], tg["goal"], tg["tip"])
-            losses.append(loss_t)
+            losses.append(loss_t * (self.decision_weight if s.t in dec else 1.0))
             s.t += 1
-        return torch.stack(losses).mean(), len(losses)
+        return torch.stack(losses).mean(), steps
 
     def iteration(self, it):
         """Forward + backward of one window per stream (gradients accumulate

@@ -56,7 +56,7 @@ except ImportError:
 from lamem_ref.action_expert import alphas_cumprod, ddim_sample  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import data, perception, relational  # noqa: E402
+from lamem_train import data, decision, perception, relational  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from lamem_train.sampling import sample_chunk  # noqa: E402
@@ -67,7 +67,8 @@ from lamem_train.variants import apply_variant  # noqa: E402
 TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 
-def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0):
+def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0, decisions=None,
+                 decision_weight=1.0, decision_only=False):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
     eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
@@ -79,7 +80,8 @@ def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0
              if state_weight > 0 else None)
     tr = Trainer(model, cfg, mode, eps, [tok.encode(e.instruction) for e in eps], [norm(e.chunks) for e in eps],
                  abar, window, 1, 2, 0.0, 0, readout, aux_weight, heads,
-                 [perception.targets(e.states) for e in eps], state_weight)
+                 [perception.targets(e.states) for e in eps], state_weight,
+                 decisions=decisions, decision_weight=decision_weight, decision_only=decision_only)
     return model, tr
 
 
@@ -596,6 +598,63 @@ class TrainOptionsTest(unittest.TestCase):
             with self.assertRaisesRegex(AssertionError, "--tasks pick_place: no such episode"):
                 train(os.path.join(d, "none"), "--steps", "1", "--no-export", "--tasks", "pick_place")
 
+    def test_decision_only_refuses_data_without_a_memory_task(self):
+        with tempfile.TemporaryDirectory() as d:
+            with self.assertRaisesRegex(AssertionError, "--decision-only: no episode of synthetic:2 has a decision"):
+                train(os.path.join(d, "a"), "--steps", "1", "--no-export", "--decision-only")
+
+
+class DecisionStepsTest(unittest.TestCase):
+    def test_the_weight_scales_only_the_decision_steps(self):
+        # One 4-step window, step 1 a decision step: the window loss is (l0 + w l1 + l2 + l3) / 4, so with the same
+        # draws L(3) - L(1) = 2 (L(1) - L(0)) exactly (up to float rounding).
+        loss = {w: make_trainer("full", window=4, decisions=[[1]], decision_weight=w)[1].iteration(0)[0]
+                for w in (0.0, 1.0, 3.0)}
+        self.assertGreater(loss[1.0] - loss[0.0], 0.0)
+        self.assertAlmostEqual(loss[3.0] - loss[1.0], 2 * (loss[1.0] - loss[0.0]), places=5)
+
+    def test_decision_only_trains_on_each_episode_prefix_alone(self):
+        model, tr = make_trainer("full", window=1, n_episodes=2, decisions=[[3], [5, 6]], decision_only=True)
+        seen = []
+        for it in range(3):
+            loss, steps = tr.iteration(it)
+            s = tr.streams[0]
+            seen.append(s.episode)
+            self.assertEqual(steps, [4, 7][s.episode])  # the prefix up to the last decision step, whatever W
+            self.assertEqual(s.t, steps)
+            self.assertEqual(len(s.short.units), min(steps, tr.cfg.memory.capacity))  # every step wrote
+        self.assertEqual(sorted(seen[:2]), [0, 1])  # a new episode every iteration
+        # The loss at step 3 alone: a curator gradient means steps 0-2 were forwarded through the vault.
+        self.assertTrue(any(v is not None and float(v.abs().sum()) > 0 for v in grads(model, "curator.").values()))
+
+    def test_decision_steps_are_the_first_look_alike_steps_after_the_intro(self):
+        # hidden-like episode: two cups (kind 3) and a ball; intro = steps 0-1; the waypoint reaches cup 1 from
+        # step 3 on.
+        T = 7
+        objects = torch.tensor([[3, 0, 10, 10, 0.10, 0.0, 0.05, 1, 0],
+                                [3, 0, 50, 10, -0.10, 0.0, 0.05, 1, 0],
+                                [2, 0, 30, 10, 0.00, 0.1, 0.02, 1, 0]], dtype=torch.float32).repeat(T, 1, 1)
+        states = torch.zeros(T, 9)
+        states[:, 5:7] = torch.tensor([0.0, 0.1])  # at the ball: not a candidate
+        states[3:, 5:7] = torch.tensor([-0.10, 0.0])
+        states[0, 5:7] = torch.tensor([-0.10, 0.0])  # a candidate goal during the intro does not count
+
+        class Ep:
+            task, seed = "hidden", 0
+            in_intro = torch.tensor([True, True] + [False] * (T - 2))
+
+            def __len__(self):
+                return T
+        ep = Ep()
+        ep.objects, ep.states = objects, states
+        self.assertEqual(decision.decision_steps(ep, 3), [3, 4, 5])
+        self.assertEqual(decision.decision_steps(ep, 1), [3])
+        ep.objects = objects.clone()
+        ep.objects[4:, 0, 7] = 0  # one cup out of view from step 4: a single candidate is not a choice
+        self.assertEqual(decision.decision_steps(ep, 3), [3])
+        ep.task = "pick_place"
+        self.assertEqual(decision.decision_steps(ep, 3), [])
+
 
 class MemoryProbeTest(unittest.TestCase):
     def test_intro_share_of_retrieved_units(self):
@@ -608,18 +667,17 @@ class MemoryProbeTest(unittest.TestCase):
         self.assertEqual(memory_probe.intro_stats([], [0]), (0.0, 0.0))
 
     def test_goal_object_follows_the_waypoint_and_skips_held_or_hidden(self):
-        import memory_probe
         # Step.objects rows: kind, colour, u, v, x, y, top z, visible, held; Step.state[5:7] is the waypoint's x, y.
         objects = torch.tensor([[1, 0, 0, 0, 0.10, 0.00, 0.02, 1, 0],
                                 [1, 0, 0, 0, -0.10, 0.00, 0.02, 1, 0],
                                 [0, 0, 0, 0, -0.11, 0.01, 0.04, 1, 1]])
         state = torch.zeros(9)
         state[5:7] = torch.tensor([-0.105, 0.0])
-        self.assertEqual(memory_probe.goal_object(objects, state), 1)  # the held block is nearer but skipped
+        self.assertEqual(decision.goal_object(objects, state), 1)  # the held block is nearer but skipped
         objects[1, 7] = 0  # hidden
-        self.assertIsNone(memory_probe.goal_object(objects, state))
+        self.assertIsNone(decision.goal_object(objects, state))
         state[5:7] = torch.tensor([0.11, 0.0])
-        self.assertEqual(memory_probe.goal_object(objects, state), 0)
+        self.assertEqual(decision.goal_object(objects, state), 0)
 
     def test_pointer_head_loads_from_either_training_state(self):
         import memory_probe

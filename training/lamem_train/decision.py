@@ -1,0 +1,59 @@
+"""The decision steps of a memory task (docs/TRAINING.md, "Ninth recipe").
+
+In cue and hidden the answer (which of the look-alike candidates is the
+goal) is shown only during the intro. Right after it the answer is gone
+from the frame and the arm has not yet moved towards it, so the first few
+steps whose goal is a candidate are the only ones where nothing but the
+memory can tell the policy where to go. Later steps are answered by the
+arm's own approach (the copycat shortcut, RESULTS.md "Seventh recipe").
+
+memory_probe.py scores a model on these steps; train.py --decision-weight
+weights the loss on them and --decision-only trains on them alone.
+
+Pure functions of a recorded episode; thread-safe.
+"""
+
+from . import perception
+
+# task -> kind of its look-alike candidates (world.h Kind; docs/DATA.md Step.objects)
+CANDIDATE_KIND = {"cue": 1, "hidden": 3}  # bowl, cup
+
+
+def goal_object(objects, state):
+    """Index of the object the expert heads for at this step, or None (the
+    rule of perception.goal_pixels): nearest footprint to the waypoint within
+    GOAL_RADIUS, not held, visible."""
+    d = (objects[:, 4:6] - state[5:7]).norm(dim=-1)
+    d = d.masked_fill((objects[:, 8] > 0.5) | (objects[:, 7] < 0.5), float("inf"))
+    best = int(d.argmin())
+    return best if float(d[best]) < perception.GOAL_RADIUS else None
+
+
+def candidates(ep, t):
+    """(goal index, candidate indices) at step t if the expert's goal is one
+    of at least two visible, unheld look-alikes; else None."""
+    kind = CANDIDATE_KIND.get(ep.task)
+    if kind is None:
+        return None
+    obj = ep.objects[t]
+    g = goal_object(obj, ep.states[t])
+    if g is None or int(obj[g, 0]) != kind:
+        return None
+    cands = [i for i in range(len(obj)) if int(obj[i, 0]) == kind and obj[i, 7] > 0.5 and obj[i, 8] < 0.5]
+    return (g, cands) if len(cands) >= 2 else None
+
+
+def decision_steps(ep, n=3):
+    """The first n eligible steps after the intro (sorted list; empty for a
+    task without look-alike candidates)."""
+    if ep.task not in CANDIDATE_KIND:
+        return []
+    if ep.objects is None or ep.states is None:
+        raise ValueError(f"{ep.task}/{ep.seed}: recorded without Step.objects/Step.state")
+    out = []
+    for t in range(len(ep)):
+        if len(out) == n:
+            break
+        if not bool(ep.in_intro[t]) and candidates(ep, t) is not None:
+            out.append(t)
+    return out

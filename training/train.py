@@ -191,6 +191,17 @@ def choose_stats(args, episodes):
     return data.default_statistics(args.data, episodes)
 
 
+def init_head(init, name):
+    """The state dict of training-only head `name` in an --init state, or
+    None: a pretrain.py state keeps each head under its own key (x_t's as
+    "readout", z_action's as "readout_z"), a train.py state (a second stage
+    on top of a first) all of them in "perception_heads", prefixed."""
+    if init.get("perception_heads") is not None:
+        sd = {k[len(name) + 1:]: v for k, v in init["perception_heads"].items() if k.startswith(name + ".")}
+        return sd or None
+    return init.get({"x_t": "readout", "z_action": "readout_z"}.get(name, name))
+
+
 def export_init_parts(init_model):
     """What a pretrain.py state hands stage 2, for the export note."""
     parts = ["vision towers", "projector"]
@@ -272,9 +283,10 @@ def main(argv=None):
             if args.init and not state:
                 if init["args"].get("target", "state") not in ("state", "vlm"):
                     raise ValueError(f"--init {args.init}: its readout regresses {init['args']['target']}, not the state")
-                heads["x_t"].load_state_dict(init["readout"])
-                if init.get("readout_z") is not None:
-                    heads["z_action"].load_state_dict(init["readout_z"])
+                for name in ("x_t", "z_action"):
+                    sd = init_head(init, name)
+                    if sd is not None:
+                        heads[name].load_state_dict(sd)
             state_targets = [perception.targets(e.states) for e in episodes]
             if args.dense_weight > 0:
                 if any(e.objects is None for e in episodes):
@@ -286,11 +298,11 @@ def main(argv=None):
                                                                 cfg.image_size // cfg.vision[0].patch)
                 if args.memory_pointer_weight > 0:
                     heads["memory_pointer"] = perception.GoalPointer(cfg.llm.hidden)
-                for name in ("patches", "pointer", "relational"):
+                for name in ("patches", "pointer", "relational", "memory_pointer"):
                     if name not in heads:
                         continue
-                    if args.init and not state and init.get(name) is not None:
-                        heads[name].load_state_dict(init[name])
+                    if args.init and not state and init_head(init, name) is not None:
+                        heads[name].load_state_dict(init_head(init, name))
                 grid = cfg.image_size // cfg.vision[0].patch
                 dense_targets = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid, e.states)
                                  for e in episodes]
@@ -313,7 +325,7 @@ def main(argv=None):
             for extra in (readout, heads):
                 if extra is not None:
                     extra.requires_grad_(False)
-            if heads is not None and "memory_pointer" in heads:  # new with this run: nothing to keep
+            if heads is not None and "memory_pointer" in heads:  # always trained (--init may have started it)
                 heads["memory_pointer"].requires_grad_(True)
                 params += list(heads["memory_pointer"].parameters())
     except ValueError as e:

@@ -598,6 +598,19 @@ class TrainOptionsTest(unittest.TestCase):
             with self.assertRaisesRegex(AssertionError, "--tasks pick_place: no such episode"):
                 train(os.path.join(d, "none"), "--steps", "1", "--no-export", "--tasks", "pick_place")
 
+    def test_a_train_state_seeds_a_second_stage_with_its_model_and_heads(self):
+        with tempfile.TemporaryDirectory() as d:
+            heads = ("--state-weight", "1", "--dense-weight", "1", "--memory-pointer-weight", "1")
+            train(os.path.join(d, "a"), "--steps", "1", "--no-export", *heads)
+            # lr 0: the second stage's one step changes nothing, so it must hold exactly what --init gave it
+            train(os.path.join(d, "b"), "--steps", "1", "--no-export", "--lr", "0", "--init",
+                  os.path.join(d, "a", "state.pt"), "--train-only", "memory", *heads)
+            a, b = (torch.load(os.path.join(d, r, "state.pt")) for r in ("a", "b"))
+            for part in ("model", "perception_heads"):
+                self.assertEqual(a[part].keys(), b[part].keys())
+                for k in a[part]:
+                    self.assertTrue(torch.equal(a[part][k], b[part][k]), f"{part} {k}")
+
     def test_decision_only_refuses_data_without_a_memory_task(self):
         with tempfile.TemporaryDirectory() as d:
             with self.assertRaisesRegex(AssertionError, "--decision-only: no episode of synthetic:2 has a decision"):

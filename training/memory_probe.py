@@ -149,12 +149,22 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
                 acc[name + "_retrieved"] += hit
                 acc[name + "_intro_mass"] += mass
     for a in out.values():
-        for k in a:
-            if k.startswith("decision") and k != "decision_steps":
-                a[k] /= max(1, a["decision_steps"])
-            elif k not in ("episodes", "steps", "decision_steps"):
-                a[k] /= max(1, a["steps"])
+        averages(a)
     return out
+
+
+COUNTS = ("episodes", "steps", "decision_steps")
+PER_DECISION = ("decision", "decision_chance", "memory_decision")  # the rest are per "later" step
+
+
+def averages(acc):
+    """Turns one task's sums into means in place: PER_DECISION over the
+    decision steps, every other sum over all eligible steps after the intro."""
+    for k in acc:
+        if k in PER_DECISION:
+            acc[k] /= max(1, acc["decision_steps"])
+        elif k not in COUNTS:
+            acc[k] /= max(1, acc["steps"])
 
 
 def main():

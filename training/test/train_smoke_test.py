@@ -679,6 +679,15 @@ class MemoryProbeTest(unittest.TestCase):
         self.assertEqual(memory_probe.intro_stats(units[1:], [0, 1, 2]), (0.0, 0.0))
         self.assertEqual(memory_probe.intro_stats([], [0]), (0.0, 0.0))
 
+    def test_decision_sums_are_averaged_over_the_decision_steps(self):
+        import memory_probe
+        acc = dict(episodes=2, steps=20, decision_steps=4, decision=2.0, decision_chance=4 / 3, memory_decision=3.0,
+                   candidate=10.0, mem_attention=1.0)
+        memory_probe.averages(acc)
+        self.assertEqual((acc["decision"], acc["memory_decision"], acc["candidate"]), (0.5, 0.75, 0.5))
+        self.assertAlmostEqual(acc["decision_chance"], 1 / 3)
+        self.assertEqual((acc["episodes"], acc["steps"], acc["decision_steps"], acc["mem_attention"]), (2, 20, 4, 0.05))
+
     def test_goal_object_follows_the_waypoint_and_skips_held_or_hidden(self):
         # Step.objects rows: kind, colour, u, v, x, y, top z, visible, held; Step.state[5:7] is the waypoint's x, y.
         objects = torch.tensor([[1, 0, 0, 0, 0.10, 0.00, 0.02, 1, 0],

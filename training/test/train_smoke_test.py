@@ -669,6 +669,30 @@ class DecisionStepsTest(unittest.TestCase):
         self.assertEqual(decision.decision_steps(ep, 3), [])
 
 
+class MemoryDrillTest(unittest.TestCase):
+    def test_the_decision_loss_trains_the_whole_short_term_path(self):
+        import memory_drill
+        cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), "full")
+        model = build(cfg, mode, 0)
+        gen = torch.Generator().manual_seed(1)
+        p = (cfg.image_size // cfg.vision[0].patch) ** 2
+        ep = ([torch.randn(p, cfg.llm.hidden, generator=gen) for _ in range(6)],
+              torch.randn(3, cfg.llm.hidden, generator=gen),
+              [(4, torch.tensor([1, 20, 40]), 2), (5, torch.tensor([1, 20, 40]), 2)])
+        for tokens in (4, 0):
+            drill = memory_drill.Drill(model, cfg, tokens)
+            for q in drill.params:
+                q.grad = None
+            loss, hits = drill.episode(ep)
+            self.assertEqual(len(hits), 2)
+            self.assertTrue(math.isfinite(float(loss)) and float(loss) > 0)
+            loss.backward()
+            parts = [drill.seeker, drill.former, drill.pointer] + ([drill.curator] if tokens else [])
+            for part in parts:  # the curator only through the vault values written at steps 0-3
+                self.assertTrue(any(q.grad is not None and float(q.grad.abs().sum()) > 0 for q in part.parameters()))
+            self.assertEqual(drill.curator is None, tokens == 0)
+
+
 class MemoryProbeTest(unittest.TestCase):
     def test_intro_share_of_retrieved_units(self):
         import memory_probe

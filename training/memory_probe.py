@@ -63,7 +63,7 @@ import torch  # noqa: E402
 
 from eval_open_loop import load_inputs, tool_arguments  # noqa: E402
 from lamem_train import perception, policy_step  # noqa: E402
-from lamem_train.decision import CANDIDATE_KIND, candidates  # noqa: E402
+from lamem_train.decision import CANDIDATE_KIND, candidates, decision_steps  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 
 
@@ -94,15 +94,13 @@ def intro_stats(units, intro):
 
 
 @torch.no_grad()
-def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_pointer=None):
+def probe(model, cfg, mode, pointer, episodes, tok, n_decision=3, memory_pointer=None):
     grid = cfg.image_size // cfg.vision[0].patch
     out = {}
     for ep in episodes:
-        kind = CANDIDATE_KIND.get(ep.task)
-        if kind is None:
+        if ep.task not in CANDIDATE_KIND:
             continue
-        if ep.objects is None or ep.states is None:
-            raise ValueError(f"{ep.task}/{ep.seed}: recorded without Step.objects/Step.state")
+        dec = set(decision_steps(ep, n_decision))  # raises without Step.objects/Step.state
         acc = out.setdefault(ep.task, dict(episodes=0, steps=0, candidate=0.0, chance=0.0,
                                            short_retrieved=0.0, short_intro_mass=0.0,
                                            long_retrieved=0.0, long_intro_mass=0.0,
@@ -113,7 +111,6 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
         short, long_ = GradVault(cfg.memory.capacity), GradVault(cfg.memory.capacity)
         intro = {t for t in range(len(ep)) if bool(ep.in_intro[t])}
         intro_sorted = sorted(intro)
-        seen = 0  # eligible steps after the intro so far
         for t in range(len(ep)):
             trace = {}
             z, _ = policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], ids, trace)
@@ -127,14 +124,13 @@ def probe(model, cfg, mode, pointer, episodes, tok, decision_steps=3, memory_poi
             pick = cands[int(logits[cells].argmax())]
             if t in intro:
                 continue
-            if seen < decision_steps:
+            if t in dec:
                 acc["decision_steps"] += 1
                 acc["decision"] += float(pick == g)
                 acc["decision_chance"] += 1.0 / len(cands)
                 if memory_pointer is not None and trace.get("memory") is not None:
                     m_logits = memory_pointer(trace["memory"][None], trace["x_t"][None])[0]
                     acc["memory_decision"] += float(cands[int(m_logits[cells].argmax())] == g)
-            seen += 1
             acc["steps"] += 1
             # How much the weaver listens to the memory at all: the action queries' last-layer attention on the
             # memory tokens (positions 1 .. x_start-1 of S_t, eq. 9), and how far Z_action moves without them.

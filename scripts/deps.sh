@@ -10,7 +10,7 @@ PKGS=(
   cyclonedds-dev cyclonedds-tools
   libeigen3-dev libopencv-dev libprotobuf-dev protobuf-compiler
   libspdlog-dev libgtest-dev nlohmann-json3-dev libcli11-dev libsqlite3-dev
-  libdnnl-dev libsentencepiece-dev sentencepiece
+  libdnnl-dev ocl-icd-opencl-dev libsentencepiece-dev sentencepiece  # dnnl-config.cmake needs OpenCL (a Recommends only)
   # training/ and the fixture checks: the PyTorch reference (Debian's torch only)
   python3 python3-torch python3-numpy python3-matplotlib python3-sentencepiece libopenblas0-openmp
 )

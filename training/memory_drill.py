@@ -33,6 +33,7 @@ if __name__ == "__main__":
 
 import argparse  # noqa: E402
 import dataclasses  # noqa: E402
+import math  # noqa: E402
 import time  # noqa: E402
 
 import torch  # noqa: E402
@@ -41,7 +42,10 @@ from eval_open_loop import load_inputs  # noqa: E402
 from lamem_ref import memory as mem  # noqa: E402
 from lamem_ref.vision import encode_image  # noqa: E402
 from lamem_train import decision, perception  # noqa: E402
+from lamem_train.build_model import sincos_2d  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
+
+LIT_STEPS = 4  # cue's lamp is on during steps 0-3 of its intro (services/tabletop/tasks/cue.cc kLit)
 
 
 @torch.no_grad()
@@ -67,41 +71,107 @@ def cache(model, cfg, tok, episodes, task):
     return out
 
 
+def add_position(data, scale):
+    """X_t + scale * a sine-cosine code whose rows have the tokens' mean norm,
+    in place: what the drill's read-out gains if every token said where it is."""
+    x0 = data[0][0][0]
+    pe = sincos_2d(math.isqrt(x0.shape[0]), x0.shape[1])
+    norm = torch.cat([x for xs, _, _ in data for x in xs[:1]]).norm(dim=-1).mean()
+    pe = pe * (scale * norm / pe.norm(dim=-1).mean())
+    for xs, _, _ in data:
+        xs[:] = [x + pe for x in xs]
+
+
+def cached(args, model, cfg, tok, episodes, data):
+    """cache() of these episodes, read from / written to --cache when given."""
+    if not args.cache:
+        return cache(model, cfg, tok, episodes, args.task)
+    tag = "_".join(os.path.basename(os.path.normpath(p)) for p in (args.checkpoint, data)) + f"_{args.task}.pt"
+    path = os.path.join(args.cache, tag)
+    stamp = [os.path.getmtime(os.path.join(args.checkpoint, "model.safetensors")), os.path.getmtime(data), len(episodes)]
+    if os.path.exists(path):
+        saved = torch.load(path)
+        if saved["stamp"] == stamp:
+            return saved["items"]
+    items = cache(model, cfg, tok, episodes, args.task)
+    os.makedirs(args.cache, exist_ok=True)
+    torch.save(dict(stamp=stamp, items=items), path)
+    return items
+
+
+class Lookup(torch.nn.Module):
+    """A read-out in which every patch of the current frame looks its own
+    evidence up in the memory tokens (one attention head, patch -> memory),
+    as X_t's tokens can in the weaver's causal sequence, where the memory
+    tokens come first (eq. 9): logits_p = w . softmax(q(x_p) k(M)^T / sqrt d) v(M).
+    The GoalPointer instead asks the mean of the memory tokens for one
+    vector and compares it with every patch."""
+
+    def __init__(self, dim, d=64):
+        super().__init__()
+        self.q, self.k, self.v = (torch.nn.Linear(dim, d) for _ in range(3))
+        self.w = torch.nn.Linear(d, 1)
+        self.scale = d ** -0.5
+
+    def forward(self, m, x):
+        """m [B, L, C], x [B, P, C] -> logits [B, P]."""
+        a = torch.softmax(torch.einsum("bpd,bld->bpl", self.q(x), self.k(m)) * self.scale, -1)
+        return self.w(torch.einsum("bpl,bld->bpd", a, self.v(m)))[..., 0]
+
+
 class Drill:
-    def __init__(self, model, cfg, tokens):
+    def __init__(self, model, cfg, tokens, top_k=None, oracle=False, readout="pointer", former="checkpoint",
+                 slot_std=0.02):
         self.cfg = cfg
+        self.use_former = former != "none"
+        self.top_k = top_k or cfg.memory.top_k
+        self.oracle = oracle
         self.seeker, self.former = model.seeker, model.condenser.short
+        if former == "fresh":
+            self.former = mem.Former(model.curator.cfg, cfg.memory.n_short_latents)
+            with torch.no_grad():
+                self.former.slots.normal_(0.0, slot_std)
         self.curator = None
         if tokens:
             self.curator = mem.Curator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens))
             if tokens == cfg.memory.n_short_tokens:
                 self.curator.load_state_dict(model.curator.state_dict())
-        self.pointer = perception.GoalPointer(cfg.llm.hidden)
-        self.params = (list(self.seeker.parameters()) + list(self.former.parameters()) +
+        self.pointer = perception.GoalPointer(cfg.llm.hidden) if readout == "pointer" else Lookup(cfg.llm.hidden)
+        self.params = (list(self.seeker.parameters()) + (list(self.former.parameters()) if self.use_former else []) +
                        list(self.pointer.parameters()) + (list(self.curator.parameters()) if self.curator else []))
 
     def episode(self, ep):
-        """-> (mean candidate cross-entropy over the decision steps, hits)."""
+        """-> (mean candidate cross-entropy over the decision steps, hits,
+        share of the lit steps' weight in the retrieved values per decision)."""
         xs, instr, items = ep
         vault = GradVault(self.cfg.memory.capacity)
         dec = {t: (c, g) for t, c, g in items}
-        losses, hits = [], []
+        losses, hits, lit = [], [], []
         for t, x in enumerate(xs):
             if t in dec:
                 q_t = self.seeker(x, instr)
-                idx, _, _ = mem.top_k(mem.row_mean(q_t.detach()), vault, self.cfg.memory.top_k)
-                m = self.former(q_t, torch.cat([vault.units[i]["value"] for i in idx], 0))
+                if self.oracle:   # the lit intro frame's unit alone, no vault, no retrieval
+                    units = [dict(value=self.curator(xs[0]) if self.curator else xs[0], w={0: 1.0})]
+                else:
+                    idx, _, _ = mem.top_k(mem.row_mean(q_t.detach()), vault, min(self.top_k, len(vault.units)))
+                    units = [vault.units[i] for i in idx]
+                z = torch.cat([u["value"] for u in units], 0)
+                m = self.former(q_t, z) if self.use_former else z
+                lit.append(sum(w for u in units for s, w in u["w"].items() if s < LIT_STEPS) / len(units))
                 cells, g = dec[t]
                 logits = self.pointer(m[None], x[None])[0][cells]
                 losses.append(torch.nn.functional.cross_entropy(logits[None], torch.tensor([g])))
                 hits.append(int(logits.argmax()) == g)
             vault.append_mean_key(t, self.curator(x) if self.curator else x)
-        return torch.stack(losses).mean(), hits
+        return torch.stack(losses).mean(), hits, lit
 
     @torch.no_grad()
     def accuracy(self, data):
-        hits = [h for ep in data for h in self.episode(ep)[1]]
-        return sum(hits) / max(1, len(hits))
+        """-> (candidate accuracy, mean lit-step share of the retrieved values)."""
+        runs = [self.episode(ep) for ep in data]
+        hits = [h for r in runs for h in r[1]]
+        lit = [v for r in runs for v in r[2]]
+        return sum(hits) / max(1, len(hits)), sum(lit) / max(1, len(lit))
 
 
 def main():
@@ -111,8 +181,21 @@ def main():
     ap.add_argument("--test", required=True, help="held-out demonstrations")
     ap.add_argument("--task", default="cue", choices=sorted(decision.CANDIDATE_KIND))
     ap.add_argument("--tokens", type=int, default=4, help="curator N_s (a square), 0: store X_t itself")
+    ap.add_argument("--top-k", type=int, default=0, help="units retrieved (0: the checkpoint's K; >= L: all)")
+    ap.add_argument("--oracle", action="store_true",
+                    help="F_v reads the lit intro frame's unit alone (no vault): can F_v and the pointer bind at all?")
+    ap.add_argument("--readout", default="pointer", choices=("pointer", "lookup"),
+                    help="pointer: perception.GoalPointer from the memory tokens' mean; lookup: each patch attends "
+                         "to the memory tokens (Lookup)")
+    ap.add_argument("--former", default="checkpoint", choices=("checkpoint", "fresh", "none"),
+                    help="F_v: the checkpoint's, a freshly initialised one, or none (the read-out sees the retrieved "
+                         "units themselves)")
+    ap.add_argument("--slot-std", type=float, default=0.02, help="with --former fresh: std of the slots' init T_s")
     ap.add_argument("--epochs", type=int, default=6)
     ap.add_argument("--lr", type=float, default=3e-4)
+    ap.add_argument("--position", type=float, default=0.0,
+                    help="add a fixed 2-D sine-cosine code of this relative size to every cached X_t")
+    ap.add_argument("--cache", help="directory for the cached X_t (reused when the checkpoint, data and task match)")
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -120,26 +203,32 @@ def main():
     model, cfg, _, _, _, tok, train_eps = load_inputs(args.checkpoint, args.train, 0, "memory_drill.py")
     test_eps = load_inputs(args.checkpoint, args.test, 0, "memory_drill.py")[-1]
     t0 = time.time()
-    train, test = cache(model, cfg, tok, train_eps, args.task), cache(model, cfg, tok, test_eps, args.task)
+    train, test = (cached(args, model, cfg, tok, eps, path) for eps, path in ((train_eps, args.train), (test_eps, args.test)))
     if not train or not test:
         sys.exit(f"memory_drill.py: no {args.task} episode with a decision step in --train or --test")
+    if args.position:
+        for d in (train, test):
+            add_position(d, args.position)
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
-    drill = Drill(model, cfg, args.tokens)
+    drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std)
     opt = torch.optim.AdamW(drill.params, lr=args.lr, weight_decay=0.01)
-    print(f"epoch 0: held-out candidate accuracy {drill.accuracy(test):.3f}", flush=True)
+    acc, lit = drill.accuracy(test)
+    print(f"epoch 0: held-out candidate accuracy {acc:.3f}, lit steps' share of the retrieved values {lit:.3f}",
+          flush=True)
     gen = torch.Generator().manual_seed(0)
     for e in range(args.epochs):
         t0, total = time.time(), 0.0
         for i in torch.randperm(len(train), generator=gen).tolist():
-            loss, _ = drill.episode(train[i])
+            loss = drill.episode(train[i])[0]
             opt.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(drill.params, 1.0)
             opt.step()
             total += float(loss)
+        acc, _ = drill.accuracy(test)
         print(f"epoch {e + 1}: train loss {total / len(train):.3f} (ln 3 = 1.099), held-out candidate accuracy "
-              f"{drill.accuracy(test):.3f} ({time.time() - t0:.0f} s)", flush=True)
+              f"{acc:.3f} ({time.time() - t0:.0f} s)", flush=True)
 
 
 if __name__ == "__main__":

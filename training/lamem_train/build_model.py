@@ -1,5 +1,7 @@
 """Builds the model for a training variant and its training init."""
 
+import math
+
 import torch
 import torch.nn as nn
 
@@ -13,7 +15,16 @@ def build(cfg, mode, seed):
     Init: PyTorch defaults, then N(0, 0.02) for the learned tokens and
     position tables the reference leaves at zero (class/register tokens,
     ViT positions, action queries, DiT positions, null condition), so no two
-    tokens start identical. Deterministic in seed."""
+    tokens start identical. Deterministic in seed.
+
+    The ViTs' patch rows of pos_embed start from a fixed 2-D sine-cosine
+    table (sincos_2d), not from N(0, 0.02): a table that small next to the
+    patch embeddings (std about 0.5) stayed small through training, and the
+    towers' tokens did not say where they were (a linear read-out of a token's
+    column from X_t: R^2 0.04 on tiny-tabletop). Three identical bowls then
+    look the same to every reader, and no memory can say which one was lit
+    (docs/RESULTS.md, "Tenth recipe"). The table stays a learned parameter,
+    so checkpoints and the C++ encoder are unchanged."""
     torch.manual_seed(seed)
     model = LaMemVLA(cfg, with_memory=True)
     if mode is not None:
@@ -27,4 +38,20 @@ def build(cfg, mode, seed):
             if leaf in ("cls_token", "reg_token", "pos_embed", "action_queries", "positional_embedding",
                         "uncondition"):
                 p.copy_(torch.randn(p.shape, generator=g) * 0.02)
+        for vit in model.vision:
+            grid = vit.grid
+            vit.pos_embed[0, -grid * grid:] = sincos_2d(grid, vit.pos_embed.shape[-1])  # patch rows follow the class row
     return model
+
+
+def sincos_2d(grid, dim):
+    """[grid*grid, dim] fixed 2-D sine-cosine position code, patches in raster
+    order (as in MAE: a quarter of the channels each for sin/cos of the row and
+    of the column, geometric frequencies from 1 to 1/10000). Entries in [-1, 1]."""
+    q = dim // 4
+    assert 4 * q == dim, f"sincos_2d needs a width divisible by 4, got {dim}"
+    freq = torch.exp(-math.log(10000.0) * torch.arange(q, dtype=torch.float32) / q)
+    r, c = torch.meshgrid(torch.arange(grid, dtype=torch.float32), torch.arange(grid, dtype=torch.float32),
+                          indexing="ij")
+    ang_r, ang_c = r.reshape(-1, 1) * freq, c.reshape(-1, 1) * freq
+    return torch.cat([ang_r.sin(), ang_r.cos(), ang_c.sin(), ang_c.cos()], 1)

@@ -669,6 +669,31 @@ class DecisionStepsTest(unittest.TestCase):
         self.assertEqual(decision.decision_steps(ep, 3), [])
 
 
+class BuildInitTest(unittest.TestCase):
+    def test_vit_tokens_say_where_they_are_at_init(self):
+        """The sine-cosine pos_embed init: a linear read-out fitted on the
+        tokens of 12 noise images finds each token's row and column in a 13th
+        (R^2 about 0.92; the old N(0, 0.02) init gave below 0)."""
+        from lamem_ref.vision import encode_image
+        cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), "full")
+        model = build(cfg, mode, 0)
+        gen = torch.Generator().manual_seed(0)
+        with torch.no_grad():
+            xs = [encode_image(model.vision, model.projector,
+                               torch.randint(0, 256, (cfg.image_size, cfg.image_size, 3), generator=gen,
+                                             dtype=torch.uint8)) for _ in range(13)]
+        grid = cfg.image_size // cfg.vision[0].patch
+        idx = torch.arange(grid * grid)
+        rc = torch.stack([idx // grid, idx % grid], -1).float()
+        ones = torch.ones(grid * grid, 1)
+        sol = torch.linalg.lstsq(torch.cat([torch.cat(xs[:12]), ones.repeat(12, 1)], 1), rc.repeat(12, 1)).solution
+        pred = torch.cat([xs[12], ones], 1) @ sol
+        r2 = 1 - ((pred - rc) ** 2).mean(0) / rc.var(0)
+        self.assertGreater(float(r2.min()), 0.8, f"R^2 row/column {r2.tolist()}")
+        for vit in model.vision:  # the table is still a parameter (training may move it)
+            self.assertTrue(vit.pos_embed.requires_grad)
+
+
 class MemoryDrillTest(unittest.TestCase):
     def test_the_decision_loss_trains_the_whole_short_term_path(self):
         import memory_drill
@@ -683,14 +708,35 @@ class MemoryDrillTest(unittest.TestCase):
             drill = memory_drill.Drill(model, cfg, tokens)
             for q in drill.params:
                 q.grad = None
-            loss, hits = drill.episode(ep)
+            loss, hits, lit = drill.episode(ep)
             self.assertEqual(len(hits), 2)
+            self.assertEqual(lit[0], 1.0)  # step 4 retrieves units 0-3: the lit steps
             self.assertTrue(math.isfinite(float(loss)) and float(loss) > 0)
             loss.backward()
             parts = [drill.seeker, drill.former, drill.pointer] + ([drill.curator] if tokens else [])
             for part in parts:  # the curator only through the vault values written at steps 0-3
                 self.assertTrue(any(q.grad is not None and float(q.grad.abs().sum()) > 0 for q in part.parameters()))
             self.assertEqual(drill.curator is None, tokens == 0)
+        for former in ("fresh", "none"):  # the patch -> memory read-out, with a new F_v or none
+            drill = memory_drill.Drill(model, cfg, 16, readout="lookup", former=former)
+            loss, hits, _ = drill.episode(ep)
+            loss.backward()
+            self.assertIsInstance(drill.pointer, memory_drill.Lookup)
+            self.assertEqual(drill.use_former, former != "none")
+            for part in [drill.pointer, drill.curator] + ([drill.former] if former == "fresh" else []):
+                self.assertTrue(any(q.grad is not None and float(q.grad.abs().sum()) > 0 for q in part.parameters()))
+            if former == "fresh":
+                self.assertIsNot(drill.former, model.condenser.short)
+        before = [x.clone() for x in ep[0]]
+        memory_drill.add_position([ep], 1.0)  # the same code on every step, one row per patch, as long as a token
+        added = [x - b for x, b in zip(ep[0], before)]
+        self.assertTrue(all(torch.allclose(a, added[0], atol=1e-5) for a in added))
+        self.assertAlmostEqual(float(added[0].norm(dim=-1).mean()), float(before[0].norm(dim=-1).mean()), places=3)
+        self.assertEqual(len({tuple(r.round(decimals=4).tolist()) for r in added[0]}), p)
+        every = memory_drill.Drill(model, cfg, 4, top_k=cfg.memory.capacity)
+        self.assertEqual(every.episode(ep)[2], [1.0, 0.8])  # step 5 reads all five units, one of them unlit
+        oracle = memory_drill.Drill(model, cfg, 4, oracle=True)
+        self.assertEqual(oracle.episode(ep)[2], [1.0, 1.0])  # the lit frame alone, whatever the vault holds
 
 
 class MemoryProbeTest(unittest.TestCase):

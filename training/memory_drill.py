@@ -121,11 +121,12 @@ class Lookup(torch.nn.Module):
 
 class Drill:
     def __init__(self, model, cfg, tokens, top_k=None, oracle=False, readout="pointer", former="checkpoint",
-                 slot_std=0.02):
+                 slot_std=0.02, time_code=0.0, token_norm=1.0):
         self.cfg = cfg
         self.use_former = former != "none"
         self.top_k = top_k or cfg.memory.top_k
         self.oracle = oracle
+        self.time_code, self.token_norm = time_code, token_norm
         self.seeker, self.former = model.seeker, model.condenser.short
         if former == "fresh":
             self.former = mem.Former(model.curator.cfg, cfg.memory.n_short_latents)
@@ -155,7 +156,7 @@ class Drill:
                 else:
                     idx, _, _ = mem.top_k(mem.row_mean(q_t.detach()), vault, min(self.top_k, len(vault.units)))
                     units = [vault.units[i] for i in idx]
-                z = torch.cat([u["value"] for u in units], 0)
+                z = torch.cat([u["value"] + self.when(u) for u in units], 0)
                 m = self.former(q_t, z) if self.use_former else z
                 lit.append(sum(w for u in units for s, w in u["w"].items() if s < LIT_STEPS) / len(units))
                 cells, g = dec[t]
@@ -164,6 +165,17 @@ class Drill:
                 hits.append(int(logits.argmax()) == g)
             vault.append_mean_key(t, self.curator(x) if self.curator else x)
         return torch.stack(losses).mean(), hits, lit
+
+    def when(self, unit):
+        """--time-code: a 1-D sine-cosine code of the unit's mean step (its
+        steps' weights), added to its tokens as it is read; 0 without."""
+        if not self.time_code:
+            return 0.0
+        step = sum(s * w for s, w in unit["w"].items())
+        c = self.cfg.llm.hidden
+        freq = torch.exp(-math.log(1000.0) * torch.arange(c // 2, dtype=torch.float32) / (c // 2))
+        code = torch.cat([(step * freq).sin(), (step * freq).cos()])
+        return code * (self.time_code * self.token_norm / code.norm())
 
     @torch.no_grad()
     def accuracy(self, data):
@@ -191,6 +203,8 @@ def main():
                     help="F_v: the checkpoint's, a freshly initialised one, or none (the read-out sees the retrieved "
                          "units themselves)")
     ap.add_argument("--slot-std", type=float, default=0.02, help="with --former fresh: std of the slots' init T_s")
+    ap.add_argument("--time-code", type=float, default=0.0,
+                    help="add a sine-cosine code of each retrieved unit's mean step, of this size relative to a token")
     ap.add_argument("--epochs", type=int, default=6)
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--position", type=float, default=0.0,
@@ -211,7 +225,8 @@ def main():
             add_position(d, args.position)
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
-    drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std)
+    drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
+                  args.time_code, float(torch.cat([xs[0] for xs, _, _ in train]).norm(dim=-1).mean()))
     opt = torch.optim.AdamW(drill.params, lr=args.lr, weight_decay=0.01)
     acc, lit = drill.accuracy(test)
     print(f"epoch 0: held-out candidate accuracy {acc:.3f}, lit steps' share of the retrieved values {lit:.3f}",

@@ -733,6 +733,12 @@ class MemoryDrillTest(unittest.TestCase):
         self.assertTrue(all(torch.allclose(a, added[0], atol=1e-5) for a in added))
         self.assertAlmostEqual(float(added[0].norm(dim=-1).mean()), float(before[0].norm(dim=-1).mean()), places=3)
         self.assertEqual(len({tuple(r.round(decimals=4).tolist()) for r in added[0]}), p)
+        timed = memory_drill.Drill(model, cfg, 4, time_code=1.0, token_norm=2.0)
+        merged, single = timed.when(dict(w={0: 0.5, 2: 0.5})), timed.when(dict(w={1: 1.0}))
+        self.assertTrue(torch.allclose(merged, single))  # a code of the unit's mean step, as long as a token
+        self.assertAlmostEqual(float(single.norm()), 2.0, places=4)
+        self.assertGreater(float((timed.when(dict(w={0: 1.0})) - single).norm()), 0.1)
+        self.assertEqual(memory_drill.Drill(model, cfg, 4).when(dict(w={1: 1.0})), 0.0)
         every = memory_drill.Drill(model, cfg, 4, top_k=cfg.memory.capacity)
         self.assertEqual(every.episode(ep)[2], [1.0, 0.8])  # step 5 reads all five units, one of them unlit
         oracle = memory_drill.Drill(model, cfg, 4, oracle=True)

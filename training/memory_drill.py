@@ -205,6 +205,8 @@ def main():
     ap.add_argument("--slot-std", type=float, default=0.02, help="with --former fresh: std of the slots' init T_s")
     ap.add_argument("--time-code", type=float, default=0.0,
                     help="add a sine-cosine code of each retrieved unit's mean step, of this size relative to a token")
+    ap.add_argument("--save", help="write the trained read-out's state_dict here")
+    ap.add_argument("--init-readout", help="start the read-out from a --save of an earlier drill (a curriculum)")
     ap.add_argument("--epochs", type=int, default=6)
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--position", type=float, default=0.0,
@@ -227,6 +229,8 @@ def main():
           flush=True)
     drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
                   args.time_code, float(torch.cat([xs[0] for xs, _, _ in train]).norm(dim=-1).mean()))
+    if args.init_readout:
+        drill.pointer.load_state_dict(torch.load(args.init_readout))
     opt = torch.optim.AdamW(drill.params, lr=args.lr, weight_decay=0.01)
     acc, lit = drill.accuracy(test)
     print(f"epoch 0: held-out candidate accuracy {acc:.3f}, lit steps' share of the retrieved values {lit:.3f}",
@@ -244,6 +248,8 @@ def main():
         acc, _ = drill.accuracy(test)
         print(f"epoch {e + 1}: train loss {total / len(train):.3f} (ln 3 = 1.099), held-out candidate accuracy "
               f"{acc:.3f} ({time.time() - t0:.0f} s)", flush=True)
+    if args.save:
+        torch.save(drill.pointer.state_dict(), args.save)
 
 
 if __name__ == "__main__":

@@ -110,6 +110,15 @@ def metadata(path):
         return json.loads(f.read(n)).get("__metadata__", {})
 
 
+def close(new, old):
+    """Equal up to float32 rounding on another CPU: a 10-step DDIM chunk of
+    magnitude ~32 regenerated on an AMD EPYC host differs from the committed
+    one by up to 1.3e-5 (3 ULP there), so the bound scales with the tensor's
+    largest entry: 1e-6 + 2e-6 max|old|. A stale fixture (another model, seed
+    or sampler) differs by O(1)."""
+    return (new - old).abs().max().item() <= 1e-6 + 2e-6 * old.abs().max().item()
+
+
 def check(ref_dir):
     with tempfile.TemporaryDirectory() as tmp:
         generate(tmp)
@@ -125,7 +134,7 @@ def check(ref_dir):
             for n in sorted(set(new) | set(old)):
                 if n not in new or n not in old:
                     bad.append(f"{f}:{n}: only in one of them")
-                elif new[n].shape != old[n].shape or (new[n] - old[n]).abs().max().item() > 1e-6:
+                elif new[n].shape != old[n].shape or not close(new[n], old[n]):
                     bad.append(f"{f}:{n}: differs")
         if bad:
             print("ablation fixtures are stale (rerun training/make_ablation_fixtures.py):")

@@ -121,7 +121,7 @@ class Lookup(torch.nn.Module):
 
 class Drill:
     def __init__(self, model, cfg, tokens, top_k=None, oracle=False, readout="pointer", former="checkpoint",
-                 slot_std=0.02, time_code=0.0, token_norm=1.0):
+                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0):
         self.cfg = cfg
         self.use_former = former != "none"
         self.top_k = top_k or cfg.memory.top_k
@@ -129,7 +129,7 @@ class Drill:
         self.time_code, self.token_norm = time_code, token_norm
         self.seeker, self.former = model.seeker, model.condenser.short
         if former == "fresh":
-            self.former = mem.Former(model.curator.cfg, cfg.memory.n_short_latents)
+            self.former = mem.Former(model.curator.cfg, slots or cfg.memory.n_short_latents)
             with torch.no_grad():
                 self.former.slots.normal_(0.0, slot_std)
         self.curator = None
@@ -202,6 +202,7 @@ def main():
     ap.add_argument("--former", default="checkpoint", choices=("checkpoint", "fresh", "none"),
                     help="F_v: the checkpoint's, a freshly initialised one, or none (the read-out sees the retrieved "
                          "units themselves)")
+    ap.add_argument("--slots", type=int, default=0, help="with --former fresh: its number of slots L_s (0: the config's)")
     ap.add_argument("--slot-std", type=float, default=0.02, help="with --former fresh: std of the slots' init T_s")
     ap.add_argument("--time-code", type=float, default=0.0,
                     help="add a sine-cosine code of each retrieved unit's mean step, of this size relative to a token")
@@ -228,7 +229,7 @@ def main():
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
     drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
-                  args.time_code, float(torch.cat([xs[0] for xs, _, _ in train]).norm(dim=-1).mean()))
+                  args.time_code, float(torch.cat([xs[0] for xs, _, _ in train]).norm(dim=-1).mean()), args.slots)
     if args.init_readout:
         drill.pointer.load_state_dict(torch.load(args.init_readout))
     opt = torch.optim.AdamW(drill.params, lr=args.lr, weight_decay=0.01)

@@ -727,6 +727,9 @@ class MemoryDrillTest(unittest.TestCase):
                 self.assertTrue(any(q.grad is not None and float(q.grad.abs().sum()) > 0 for q in part.parameters()))
             if former == "fresh":
                 self.assertIsNot(drill.former, model.condenser.short)
+        wide = memory_drill.Drill(model, cfg, 16, readout="lookup", former="fresh", slots=64)
+        self.assertEqual(tuple(wide.former.slots.shape), (64, cfg.llm.hidden))
+        self.assertEqual(tuple(wide.former(torch.zeros(4, cfg.llm.hidden), ep[0][0]).shape), (64, cfg.llm.hidden))
         before = [x.clone() for x in ep[0]]
         memory_drill.add_position([ep], 1.0)  # the same code on every step, one row per patch, as long as a token
         added = [x - b for x, b in zip(ep[0], before)]

@@ -18,6 +18,12 @@ It prints the held-out candidate accuracy per epoch (chance about 0.33).
 square: a fresh one; 0: no curator, the vault stores X_t itself, 64 tokens,
 the upper bound of what the unit can hold).
 
+The tenth recipe's switches take the path apart (docs/TRAINING.md, "Tenth
+recipe"): --oracle (the lit intro frame's unit alone), --top-k, --position
+and --time-code (sine-cosine codes of where a token is and when a unit was
+written), --readout lookup (each patch attends to the memory tokens),
+--former checkpoint|fresh|none, --cache.
+
 Usage: /usr/bin/python3 training/memory_drill.py --checkpoint runs/d1_s4/checkpoint \\
            --train data/probe_lin --test data/probe_mem --task cue --tokens 0 --epochs 6 --lr 3e-4
 """
@@ -127,6 +133,8 @@ class Drill:
         self.top_k = top_k or cfg.memory.top_k
         self.oracle = oracle
         self.time_code, self.token_norm = time_code, token_norm
+        half = cfg.llm.hidden // 2  # steps run to about 100, hence base 1000 (sincos_2d's patches use 10000)
+        self.time_freq = torch.exp(-math.log(1000.0) * torch.arange(half, dtype=torch.float32) / half)
         self.seeker, self.former = model.seeker, model.condenser.short
         if former == "fresh":
             self.former = mem.Former(model.curator.cfg, slots or cfg.memory.n_short_latents)
@@ -172,9 +180,7 @@ class Drill:
         if not self.time_code:
             return 0.0
         step = sum(s * w for s, w in unit["w"].items())
-        c = self.cfg.llm.hidden
-        freq = torch.exp(-math.log(1000.0) * torch.arange(c // 2, dtype=torch.float32) / (c // 2))
-        code = torch.cat([(step * freq).sin(), (step * freq).cos()])
+        code = torch.cat([(step * self.time_freq).sin(), (step * self.time_freq).cos()])
         return code * (self.time_code * self.token_norm / code.norm())
 
     @torch.no_grad()

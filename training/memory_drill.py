@@ -77,13 +77,17 @@ def cache(model, cfg, tok, episodes, task):
     return out
 
 
+def mean_token_norm(data):
+    """Mean norm of the first step's tokens over the cached episodes."""
+    return float(torch.cat([xs[0] for xs, _, _ in data]).norm(dim=-1).mean())
+
+
 def add_position(data, scale):
     """X_t + scale * a sine-cosine code whose rows have the tokens' mean norm,
     in place: what the drill's read-out gains if every token said where it is."""
     x0 = data[0][0][0]
     pe = sincos_2d(math.isqrt(x0.shape[0]), x0.shape[1])
-    norm = torch.cat([x for xs, _, _ in data for x in xs[:1]]).norm(dim=-1).mean()
-    pe = pe * (scale * norm / pe.norm(dim=-1).mean())
+    pe = pe * (scale * mean_token_norm(data) / pe.norm(dim=-1).mean())
     for xs, _, _ in data:
         xs[:] = [x + pe for x in xs]
 
@@ -235,7 +239,7 @@ def main():
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
     drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
-                  args.time_code, float(torch.cat([xs[0] for xs, _, _ in train]).norm(dim=-1).mean()), args.slots)
+                  args.time_code, mean_token_norm(train), args.slots)
     if args.init_readout:
         drill.pointer.load_state_dict(torch.load(args.init_readout))
     opt = torch.optim.AdamW(drill.params, lr=args.lr, weight_decay=0.01)

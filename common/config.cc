@@ -1,5 +1,6 @@
 #include "common/config.h"
 
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <stdexcept>
@@ -165,6 +166,7 @@ Status ParseConfig(const std::string& text, ModelConfig* out) {
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "use_short", &c.memory.use_short));
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "use_long", &c.memory.use_long));
   LAMEM_RETURN_IF_ERROR(ParseConsumer(m, &c.memory.consumer));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "time_code", &c.memory.time_code, true));
   const json& a = j["action_expert"];
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "hidden", &c.action_expert.hidden));
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "depth", &c.action_expert.depth));
@@ -228,6 +230,9 @@ Status ValidateConfig(const ModelConfig& c) {
     return InvalidArgumentError("config: memory sizes must be >= 0");
   if ((m.use_short || m.use_long) && (m.heads <= 0 || l.hidden % m.heads))
     return InvalidArgumentError("config: memory.heads must divide llm.hidden");
+  if (!(m.time_code >= 0) || !std::isfinite(m.time_code))
+    return InvalidArgumentError("config: memory.time_code must be a finite number >= 0, got " +
+                                std::to_string(m.time_code));
   const auto& a = c.action_expert;
   LAMEM_RETURN_IF_ERROR(Positive("action_expert.hidden", a.hidden));
   LAMEM_RETURN_IF_ERROR(Positive("action_expert.depth", a.depth));
@@ -263,6 +268,7 @@ std::string ConfigToJson(const ModelConfig& c) {
                  {"n_long_latents", m.n_long_latents}, {"heads", m.heads}, {"mlp_ratio", m.mlp_ratio},
                  {"blocks", m.blocks}, {"use_short", m.use_short}, {"use_long", m.use_long},
                  {"consumer", MemoryConsumerName(m.consumer)}};
+  if (m.time_code != 0) j["memory"]["time_code"] = m.time_code;
   const auto& a = c.action_expert;
   j["action_expert"] = {{"hidden", a.hidden}, {"depth", a.depth}, {"heads", a.heads}, {"horizon", a.horizon},
                         {"action_dim", a.action_dim}, {"train_steps", a.train_steps},

@@ -17,12 +17,16 @@ Files (safetensors, F32; integers are stored as exact F32):
                          empty-vault outputs m_short_empty, m_long_empty
   sequence.safetensors   a 24-step episode with capacity 4 (merges happen): per-step
                          inputs, outputs, retrieval traces and the final vaults
+  time_code.safetensors  the same episode read with memory.time_code = TIME_CODE
+                         (m_short, m_long per step), and time codes of a few
+                         (first, last) step ranges (codes, ranges)
 
 Decisions C++ and PyTorch must make identically (a merge pair, a top-K set)
 are required to win by more than MARGIN, else the seed is bumped: fp32
 rounding differences between the two implementations can then never flip them.
 """
 
+import dataclasses
 import json
 import math
 import os
@@ -37,7 +41,8 @@ except ImportError:  # ctest treats 77 as "skipped"
     sys.exit(77)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lamem_ref.memory import MemoryConfig, MemoryModule, MemoryWeights, row_mean, slot_mask  # noqa: E402
+from lamem_ref.memory import (MemoryConfig, MemoryModule, MemoryWeights, row_mean, slot_mask,  # noqa: E402
+                              time_code)
 from lamem_ref.safetensors_io import save_file  # noqa: E402
 
 MARGIN = 1e-4
@@ -45,6 +50,7 @@ STEPS = 24
 N_IMAGE = 25      # 5 x 5 patch grid -> 2 x 2 pooled grid (overlapping windows)
 N_INSTR = 6
 N_ACTION = 3
+TIME_CODE = 0.75
 
 
 def cfg():
@@ -216,6 +222,21 @@ def generate(out_dir):
         seq_t[f"{name}_merges"] = torch.tensor([float(vault.merges)])
     write_safetensors(os.path.join(out_dir, "sequence.safetensors"), seq_t,
                       {"steps": str(STEPS), "margin": repr(MARGIN)})
+
+    # The same episode with the time code on: only the condensers' inputs change.
+    timed = MemoryModule(w)
+    timed.cfg = dataclasses.replace(c, time_code=TIME_CODE)
+    out = []
+    for t in range(STEPS):
+        ms, ml, _ = timed.read(t, xs[t], instr)
+        timed.write(t, xs[t], hs[t])
+        out.append((ms, ml))
+    ranges = [(0, 0), (3, 7), (120, 161), (0, 999)]
+    write_safetensors(os.path.join(out_dir, "time_code.safetensors"), {
+        "m_short": torch.stack([o[0] for o in out]), "m_long": torch.stack([o[1] for o in out]),
+        "ranges": torch.tensor(ranges, dtype=torch.float32),
+        "codes": torch.stack([time_code(a, b, c.hidden, TIME_CODE) for a, b in ranges])},
+        {"steps": str(STEPS), "time_code": repr(TIME_CODE)})
     return seed
 
 
@@ -238,7 +259,9 @@ def check(ref_dir):
             for n in new:
                 if new[n].shape != old[n].shape:
                     bad.append(f"{f}:{n}: shape {list(old[n].shape)} -> {list(new[n].shape)}")
-                elif new[n].numel() and (new[n] - old[n]).abs().max().item() > 1e-6:
+                # 1e-6 plus a few float32 ULPs of the tensor's largest entry: another CPU's libm and
+                # GEMM kernels round differently (make_ablation_fixtures.py's check does the same)
+                elif new[n].numel() and (new[n] - old[n]).abs().max().item() > 1e-6 + 2e-6 * old[n].abs().max().item():
                     bad.append(f"{f}:{n}: max diff {(new[n] - old[n]).abs().max().item():.3g}")
         if bad:
             print("memory fixtures are stale (rerun training/make_memory_fixtures.py):")

@@ -98,7 +98,7 @@ def memory_step(model, cfg, short, long_, x, instr):
             outs.append(None)
             continue
         idx, _, _ = mem.top_k(q, vault, cfg.memory.top_k)
-        z = torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else torch.zeros(0, cfg.llm.hidden)
+        z = mem.evidence([vault.units[i] for i in idx], model.seeker.cfg, torch.zeros(0, cfg.llm.hidden))
         outs.append(getattr(model.condenser, former)(q_t, z))
     return outs
 

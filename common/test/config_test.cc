@@ -107,6 +107,31 @@ TEST(Config, MemoryConsumer) {
   EXPECT_FALSE(ParseConfig(bad, &out).ok());
 }
 
+TEST(Config, MemoryTimeCode) {
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(ConfigPath("tiny"), &c).ok());
+  EXPECT_EQ(c.memory.time_code, 0.f);  // absent: off, and not written back
+  const std::string j = ConfigToJson(c);
+  EXPECT_EQ(j.find("time_code"), std::string::npos);
+  std::string s = j;
+  s.replace(s.find("\"consumer\""), 0, "\"time_code\": 0.5, ");
+  ModelConfig a;
+  Status st = ParseConfig(s, &a);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(a.memory.time_code, 0.5f);
+  ModelConfig b;
+  ASSERT_TRUE(ParseConfig(ConfigToJson(a), &b).ok());  // round trip
+  EXPECT_EQ(b.memory.time_code, 0.5f);
+  for (const char* v : {"-1", "\"on\""}) {
+    std::string bad = j;
+    bad.replace(bad.find("\"consumer\""), 0, std::string("\"time_code\": ") + v + ", ");
+    ModelConfig out;
+    st = ParseConfig(bad, &out);
+    EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument) << v;
+    EXPECT_NE(st.message().find("memory.time_code"), std::string::npos) << st.message();
+  }
+}
+
 TEST(Config, PaperParameterCount) {
   ModelConfig c;
   ASSERT_TRUE(LoadConfig(ConfigPath("paper"), &c).ok());

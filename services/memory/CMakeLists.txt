@@ -10,6 +10,7 @@ add_library(lamem_memory STATIC
   seeker.cc
   condenser.cc
   memory_module.cc
+  time_code.cc
 )
 target_include_directories(lamem_memory PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_memory PUBLIC lamem_common lamem_nn)

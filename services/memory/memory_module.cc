@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "services/memory/time_code.h"
+
 namespace lamem::memory {
 
 namespace {
@@ -90,9 +92,17 @@ Status MemoryModule::Read(int32_t step, const nn::Mat& x, const nn::Mat& instr, 
     unit_ptrs_.clear();
     ids->clear();
     scores->clear();
+    const size_t block = vault.rows() * static_cast<size_t>(d_.hidden);
+    if (d_.m.time_code > 0) coded_.resize(block * ret_.index.size());
     for (size_t i = 0; i < ret_.index.size(); ++i) {
       const VaultUnit& u = vault.unit(ret_.index[i]);
-      unit_ptrs_.push_back(u.value.data());
+      if (d_.m.time_code > 0) {  // Z gets each unit's time code; the vault keeps the value as written
+        AddTimeCode(u.first_step, u.last_step, d_.m.time_code, d_.hidden, static_cast<int>(vault.rows()),
+                    u.value.data(), coded_.data() + block * i);
+        unit_ptrs_.push_back(coded_.data() + block * i);
+      } else {
+        unit_ptrs_.push_back(u.value.data());
+      }
       ids->push_back(u.unit_id);
       scores->push_back(static_cast<float>(ret_.score[i]));
     }

@@ -112,6 +112,7 @@ class MemoryModule {
   int32_t last_written_ = -1;
   Retrieval ret_;
   std::vector<const float*> unit_ptrs_;
+  std::vector<float> coded_;  // retrieved values + their time code (memory.time_code > 0)
   nn::Mat v_s_;  // the curator's unit for Write
 };
 

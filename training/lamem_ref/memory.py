@@ -17,6 +17,11 @@ Conventions shared with the C++ code (both sides must agree exactly):
     units are passed on in temporal (vault) order.
   * Attention masks are boolean "allowed" matrices: allow[i, j] means row i
     may attend to column j.
+  * Time code (memory.time_code = s > 0, off by default): every row of a
+    retrieved unit's value gets s * [sin(m f_j); cos(m f_j)] added as the
+    condenser (or raw_retrieval) reads it, m = (first + last) / 2 the unit's
+    midpoint step, f_j = 1000^(-j / (C/2)), j < C/2; computed in float64,
+    cast to fp32. Keys, and so retrieval and merges, are unchanged.
 """
 
 import math
@@ -45,6 +50,7 @@ class MemoryConfig:
     use_short: bool = True
     use_long: bool = True
     ln_eps: float = 1e-6         # every LayerNorm in the memory modules
+    time_code: float = 0.0       # s of time_code() (0: off)
 
     @property
     def mlp_hidden(self):
@@ -70,6 +76,30 @@ def slot_mask(n_ctx, n_slots):
 def row_mean(x):
     """Mean over rows, accumulated in float64 (see the module docstring)."""
     return x.double().mean(0).float()
+
+
+def time_code(first, last, dim, scale):
+    """[dim] code of when a unit was written (module docstring): without it a
+    reader of several retrieved units cannot tell the intro's from the rest
+    (docs/RESULTS.md, "Tenth recipe", rows I and L). A merged unit covers
+    first..last; its midpoint stands for it. Steps run to a few hundred, so
+    the slowest frequency is 1/1000 (about 6000 steps per period)."""
+    half = dim // 2
+    assert 2 * half == dim, f"the time code needs an even width, got {dim}"
+    freq = torch.exp(-math.log(1000.0) * torch.arange(half, dtype=torch.float64) / half)
+    ang = 0.5 * (first + last) * freq
+    return (scale * torch.cat([ang.sin(), ang.cos()])).float()
+
+
+def evidence(units, cfg, empty):
+    """Z of eq. 7: the retrieved units' values in temporal order, each with
+    its time code when cfg.time_code > 0 (the value stored in the vault is
+    left as it is)."""
+    if not units:
+        return empty
+    if not cfg.time_code:
+        return torch.cat([u["value"] for u in units], 0)
+    return torch.cat([u["value"] + time_code(u["first"], u["last"], cfg.hidden, cfg.time_code) for u in units], 0)
 
 
 def cosine(a, b):
@@ -253,7 +283,7 @@ class MemoryModule:
                 outs.append(empty)
                 continue
             idx, scores, margin = top_k(q, vault, cfg.top_k)
-            z = (torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty)
+            z = evidence([vault.units[i] for i in idx], cfg, empty)
             outs.append(getattr(self.w.condenser, former)(q_t, z))
             trace[name] = dict(ids=[vault.units[i]["id"] for i in idx], scores=scores,
                                size=len(vault.units), margin=margin)

@@ -27,7 +27,8 @@ class LaMemVLA(nn.Module):
             mc = mem.MemoryConfig(hidden=cfg.llm.hidden, n_short_tokens=m.n_short_tokens, capacity=m.capacity,
                                   top_k=m.top_k, n_query_slots=m.n_query_slots, n_short_latents=m.n_short_latents,
                                   n_long_latents=m.n_long_latents, heads=m.heads, mlp_ratio=m.mlp_ratio,
-                                  blocks=m.blocks, use_short=m.use_short, use_long=m.use_long)
+                                  blocks=m.blocks, use_short=m.use_short, use_long=m.use_long,
+                                  time_code=float(getattr(m, "time_code", 0.0)))
             mw = mem.MemoryWeights(mc)
             # Register the memory modules at the top level (curator.*, seeker.*, condenser.*).
             for name, child in mw.named_children():

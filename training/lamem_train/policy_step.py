@@ -49,7 +49,7 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
             idx, _, _ = mem.top_k(q, vault, m.top_k)
             if trace is not None:
                 trace.setdefault("retrieved", {})[name] = [vault.units[i] for i in idx]
-            z = torch.cat([vault.units[i]["value"] for i in idx], 0) if idx else empty
+            z = mem.evidence([vault.units[i] for i in idx], model.seeker.cfg, empty)
             outs[name] = z if mode == "raw_retrieval" else getattr(model.condenser, name)(q_t, z)
     if trace is not None:
         mem_tokens = [outs[k] for k in ("short", "long") if outs[k] is not None]

@@ -12,6 +12,7 @@
 #include "services/memory/adaptive_pool.h"
 #include "services/memory/memory_module.h"
 #include "services/memory/test/fixture_util.h"
+#include "services/memory/time_code.h"
 
 namespace lamem::memory {
 namespace {
@@ -205,6 +206,51 @@ TEST_F(ParityTest, EpisodeWithMerges) {
     EXPECT_LE(kerr, kTol);
     EXPECT_LE(verr, kTol);
   }
+}
+
+// memory.time_code: the code itself, and the episode read with it on (the
+// retrieval is the time-code-free episode's; only the condensers' inputs change).
+TEST_F(ParityTest, EpisodeWithTimeCode) {
+  auto seq = OpenFixture("sequence.safetensors");
+  auto st = OpenFixture("time_code.safetensors");
+  ASSERT_TRUE(seq && st);
+  const float s = std::stof(st->metadata().at("time_code"));
+  ASSERT_GT(s, 0.f);
+  const int C = dims_.hidden;
+  const nn::Mat ranges = Read(*st, "ranges"), codes = Read(*st, "codes");
+  std::vector<float> code(static_cast<size_t>(C));
+  float cerr = 0;
+  for (int i = 0; i < ranges.rows(); ++i) {
+    TimeCode(static_cast<int32_t>(ranges.at(i, 0)), static_cast<int32_t>(ranges.at(i, 1)), s, C, code.data());
+    for (int c = 0; c < C; ++c) cerr = std::max(cerr, std::fabs(code[c] - codes.at(i, c)));
+  }
+  EXPECT_LE(cerr, 1e-6f);
+
+  MemoryDims timed = dims_;
+  timed.m.time_code = s;
+  std::unique_ptr<MemoryModel> model;
+  ASSERT_TRUE(MemoryModel::Load(timed, *weights_, &model).ok());
+  const int steps = std::stoi(st->metadata().at("steps"));
+  const int N_i = dims_.n_image_tokens, N_a = dims_.n_action_tokens;
+  const int L_s = dims_.m.n_short_latents, L_l = dims_.m.n_long_latents;
+  const nn::Mat xs = Read(*seq, "x"), hs = Read(*seq, "h_action"), instr = Read(*seq, "instr");
+  const nn::Mat ms = Read(*st, "m_short"), ml = Read(*st, "m_long"), plain = Read(*seq, "m_short");
+  MemoryModule mem(model.get());
+  MemoryReadout r;
+  float max_s = 0, max_l = 0, moved = 0;
+  for (int t = 0; t < steps; ++t) {
+    const nn::Mat x = Slice(xs, t, N_i, C);
+    ASSERT_TRUE(mem.Read(t, x, instr, &r).ok());
+    max_s = std::max(max_s, nn::MaxAbsDiff(r.m_short, Slice(ms, t, L_s, C)));
+    max_l = std::max(max_l, nn::MaxAbsDiff(r.m_long, Slice(ml, t, L_l, C)));
+    moved = std::max(moved, nn::MaxAbsDiff(r.m_short, Slice(plain, t, L_s, C)));
+    ASSERT_TRUE(mem.Write(t, x, Slice(hs, t, N_a, C)).ok());
+  }
+  std::printf("time code %.3g max abs err; episode with it: M_short %.3g, M_long %.3g (moved %.3g from without)\n",
+              cerr, max_s, max_l, moved);
+  EXPECT_LE(max_s, kTol);
+  EXPECT_LE(max_l, kTol);
+  EXPECT_GT(moved, 100 * kTol);  // the code reaches the condenser
 }
 
 }  // namespace

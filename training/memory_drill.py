@@ -48,7 +48,7 @@ from eval_open_loop import load_inputs  # noqa: E402
 from lamem_ref import memory as mem  # noqa: E402
 from lamem_ref.vision import encode_image  # noqa: E402
 from lamem_train import decision, perception  # noqa: E402
-from lamem_train.build_model import sincos_2d  # noqa: E402
+from lamem_train.build_model import region_centres, sincos_2d, sincos_at  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 
 LIT_STEPS = 4  # cue's lamp is on during steps 0-3 of its intro (services/tabletop/tasks/cue.cc kLit)
@@ -131,7 +131,7 @@ class Lookup(torch.nn.Module):
 
 class Drill:
     def __init__(self, model, cfg, tokens, top_k=None, oracle=False, readout="pointer", former="checkpoint",
-                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0):
+                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0, slot_init="normal", zero=(), anchor=0.0):
         self.cfg = cfg
         self.use_former = former != "none"
         self.top_k = top_k or cfg.memory.top_k
@@ -144,22 +144,40 @@ class Drill:
             self.former = mem.Former(model.curator.cfg, slots or cfg.memory.n_short_latents)
             with torch.no_grad():
                 self.former.slots.normal_(0.0, slot_std)
+                if slot_init == "grid":  # each slot starts as the position code of its own region of the frame
+                    n, c = self.former.slots.shape
+                    code = sincos_at(*region_centres(n, cfg.image_size // cfg.vision[0].patch), c)
+                    self.former.slots.copy_(code * (token_norm / code.norm(dim=-1, keepdim=True)))
+                if slot_init == "pool":  # T_s + the retrieved units' tokens pooled to one region per slot
+                    self.former.slots.zero_()
+                if anchor:  # first block's q and k start as anchor * I: a slot attends where its code matches a token's
+                    qkv, c = self.former.blocks[0].attn.qkv, self.former.slots.shape[1]
+                    qkv.weight[:2 * c] = anchor * torch.eye(c).repeat(2, 1)
+                    qkv.bias[:2 * c] = 0.0
+        self.pool = slot_init == "pool"
         self.curator = None
         if tokens:
             self.curator = mem.Curator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens))
             if tokens == cfg.memory.n_short_tokens:
                 self.curator.load_state_dict(model.curator.state_dict())
         self.pointer = perception.GoalPointer(cfg.llm.hidden) if readout == "pointer" else Lookup(cfg.llm.hidden)
+        with torch.no_grad():  # --zero: start these layers at 0, so the first logits are all equal (loss ln 3)
+            for layer in zero:
+                lin = self.pointer.w if layer == "readout" else self.former.proj
+                lin.weight.zero_()
+                lin.bias.zero_()
         self.params = (list(self.seeker.parameters()) + (list(self.former.parameters()) if self.use_former else []) +
                        list(self.pointer.parameters()) + (list(self.curator.parameters()) if self.curator else []))
 
     def episode(self, ep):
         """-> (mean candidate cross-entropy over the decision steps, hits,
-        share of the lit steps' weight in the retrieved values per decision)."""
+        share of the lit steps' weight in the retrieved values per decision,
+        spread of the memory tokens per decision: their mean distance from
+        their mean over its norm, 0 when every token says the same)."""
         xs, instr, items = ep
         vault = GradVault(self.cfg.memory.capacity)
         dec = {t: (c, g) for t, c, g in items}
-        losses, hits, lit = [], [], []
+        losses, hits, lit, spread = [], [], [], []
         for t, x in enumerate(xs):
             if t in dec:
                 q_t = self.seeker(x, instr)
@@ -169,14 +187,31 @@ class Drill:
                     idx, _, _ = mem.top_k(mem.row_mean(q_t.detach()), vault, min(self.top_k, len(vault.units)))
                     units = [vault.units[i] for i in idx]
                 z = torch.cat([u["value"] + self.when(u) for u in units], 0)
-                m = self.former(q_t, z) if self.use_former else z
+                m = (self.pooled_former(q_t, z, len(units)) if self.pool else self.former(q_t, z)) if self.use_former else z
+                spread.append(float((m - m.mean(0)).norm(dim=-1).mean() / m.mean(0).norm().clamp_min(1e-12)))
                 lit.append(sum(w for u in units for s, w in u["w"].items() if s < LIT_STEPS) / len(units))
                 cells, g = dec[t]
                 logits = self.pointer(m[None], x[None])[0][cells]
                 losses.append(torch.nn.functional.cross_entropy(logits[None], torch.tensor([g])))
                 hits.append(int(logits.argmax()) == g)
             vault.append_mean_key(t, self.curator(x) if self.curator else x)
-        return torch.stack(losses).mean(), hits, lit
+        return torch.stack(losses).mean(), hits, lit, spread
+
+    def pooled_former(self, q, z, n_units):
+        """F_v of eq. 8 with its slot rows started at T_s + pool(Z): the
+        retrieved units' tokens average-pooled to one grid region per slot
+        (mem.Curator's pooling), then averaged over the units."""
+        f = self.former
+        rows = z.shape[0] // n_units
+        g, s = math.isqrt(rows), math.isqrt(f.n_slots)
+        grid = z.reshape(n_units, g, g, -1).permute(0, 3, 1, 2)
+        pooled = torch.nn.functional.adaptive_avg_pool2d(grid, s).flatten(2).transpose(1, 2).mean(0)
+        ctx = torch.cat([q, z], 0)
+        seq = torch.cat([ctx, f.slots + pooled], 0)
+        allow = mem.slot_mask(ctx.shape[0], f.n_slots)
+        for blk in f.blocks:
+            seq = blk(seq, allow)
+        return f.proj(f.norm(seq[-f.n_slots:]))
 
     def when(self, unit):
         """--time-code: a 1-D sine-cosine code of the unit's mean step (its
@@ -189,11 +224,11 @@ class Drill:
 
     @torch.no_grad()
     def accuracy(self, data):
-        """-> (candidate accuracy, mean lit-step share of the retrieved values)."""
+        """-> (candidate accuracy, mean lit-step share of the retrieved values,
+        mean spread of the memory tokens)."""
         runs = [self.episode(ep) for ep in data]
-        hits = [h for r in runs for h in r[1]]
-        lit = [v for r in runs for v in r[2]]
-        return sum(hits) / max(1, len(hits)), sum(lit) / max(1, len(lit))
+        hits, lit, spread = ([v for r in runs for v in r[i]] for i in (1, 2, 3))
+        return sum(hits) / max(1, len(hits)), sum(lit) / max(1, len(lit)), sum(spread) / max(1, len(spread))
 
 
 def main():
@@ -214,6 +249,16 @@ def main():
                          "units themselves)")
     ap.add_argument("--slots", type=int, default=0, help="with --former fresh: its number of slots L_s (0: the config's)")
     ap.add_argument("--slot-std", type=float, default=0.02, help="with --former fresh: std of the slots' init T_s")
+    ap.add_argument("--slot-init", default="normal", choices=("normal", "grid", "pool"),
+                    help="with --former fresh: slots T_s from N(0, slot-std), or each the 2-D sine-cosine code of "
+                         "its own region of the frame, as long as a token, or (pool) 0 plus the retrieved units' tokens pooled to "
+                         "one region per slot (a square number of slots)")
+    ap.add_argument("--anchor", type=float, default=0.0,
+                    help="with --former fresh: start the first block's query and key maps as this times I, so that "
+                         "(with --slot-init grid and --position) each slot first pools its own region")
+    ap.add_argument("--former-lr", type=float, default=1.0, help="F_v's learning rate relative to --lr (0: frozen)")
+    ap.add_argument("--zero", action="append", default=[], choices=("readout", "proj"),
+                    help="start the read-out's last layer (readout) or F_v's output Linear (proj) at 0; repeatable")
     ap.add_argument("--time-code", type=float, default=0.0,
                     help="add a sine-cosine code of each retrieved unit's mean step, of this size relative to a token")
     ap.add_argument("--save", help="write the trained read-out's state_dict here")
@@ -239,13 +284,16 @@ def main():
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
     drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
-                  args.time_code, mean_token_norm(train), args.slots)
+                  args.time_code, mean_token_norm(train), args.slots, args.slot_init, args.zero, args.anchor)
     if args.init_readout:
         drill.pointer.load_state_dict(torch.load(args.init_readout))
-    opt = torch.optim.AdamW(drill.params, lr=args.lr, weight_decay=0.01)
-    acc, lit = drill.accuracy(test)
-    print(f"epoch 0: held-out candidate accuracy {acc:.3f}, lit steps' share of the retrieved values {lit:.3f}",
-          flush=True)
+    own = {id(q) for q in drill.former.parameters()} if drill.use_former else set()
+    groups = [dict(params=[q for q in drill.params if id(q) not in own], lr=args.lr),
+              dict(params=[q for q in drill.params if id(q) in own], lr=args.lr * args.former_lr)]
+    opt = torch.optim.AdamW([g for g in groups if g["params"]], lr=args.lr, weight_decay=0.01)
+    acc, lit, spread = drill.accuracy(test)
+    print(f"epoch 0: held-out candidate accuracy {acc:.3f}, lit steps' share of the retrieved values {lit:.3f}, "
+          f"memory tokens' spread {spread:.3f}", flush=True)
     gen = torch.Generator().manual_seed(0)
     for e in range(args.epochs):
         t0, total = time.time(), 0.0
@@ -256,9 +304,9 @@ def main():
             torch.nn.utils.clip_grad_norm_(drill.params, 1.0)
             opt.step()
             total += float(loss)
-        acc, _ = drill.accuracy(test)
+        acc, _, spread = drill.accuracy(test)
         print(f"epoch {e + 1}: train loss {total / len(train):.3f} (ln 3 = 1.099), held-out candidate accuracy "
-              f"{acc:.3f} ({time.time() - t0:.0f} s)", flush=True)
+              f"{acc:.3f}, spread {spread:.3f} ({time.time() - t0:.0f} s)", flush=True)
     if args.save:
         torch.save(drill.pointer.state_dict(), args.save)
 

@@ -48,10 +48,24 @@ def sincos_2d(grid, dim):
     """[grid*grid, dim] fixed 2-D sine-cosine position code, patches in raster
     order (as in MAE: a quarter of the channels each for sin/cos of the row and
     of the column, geometric frequencies from 1 to 1/10000). Entries in [-1, 1]."""
+    r, c = torch.meshgrid(torch.arange(grid, dtype=torch.float32), torch.arange(grid, dtype=torch.float32),
+                          indexing="ij")
+    return sincos_at(r.reshape(-1), c.reshape(-1), dim)
+
+
+def sincos_at(rows, cols, dim):
+    """[n, dim]: sincos_2d's code at (possibly fractional) patch coordinates."""
     q = dim // 4
     assert 4 * q == dim, f"sincos_2d needs a width divisible by 4, got {dim}"
     freq = torch.exp(-math.log(10000.0) * torch.arange(q, dtype=torch.float32) / q)
-    r, c = torch.meshgrid(torch.arange(grid, dtype=torch.float32), torch.arange(grid, dtype=torch.float32),
-                          indexing="ij")
-    ang_r, ang_c = r.reshape(-1, 1) * freq, c.reshape(-1, 1) * freq
+    ang_r, ang_c = rows.reshape(-1, 1) * freq, cols.reshape(-1, 1) * freq
     return torch.cat([ang_r.sin(), ang_r.cos(), ang_c.sin(), ang_c.cos()], 1)
+
+
+def region_centres(n, grid):
+    """(rows, cols) of n regions tiling a grid x grid patch grid, r x c regions
+    with r = floor(sqrt(n)) rows, raster order, in patch coordinates."""
+    r = max(1, math.isqrt(n))
+    c = -(-n // r)
+    i = torch.arange(n, dtype=torch.float32)
+    return (torch.div(i, c, rounding_mode="floor") + 0.5) * (grid / r) - 0.5, (i % c + 0.5) * (grid / c) - 0.5

@@ -28,6 +28,7 @@ Usage: train_smoke_test.py [--sim build/bin/lamem-sim]   (exit 77 = skipped: no 
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -57,7 +58,7 @@ from lamem_ref.action_expert import alphas_cumprod, ddim_sample  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
 from lamem_train import data, decision, perception, relational  # noqa: E402
-from lamem_train.build_model import build  # noqa: E402
+from lamem_train.build_model import build, sincos_at  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from lamem_train.sampling import sample_chunk  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
@@ -694,6 +695,35 @@ class BuildInitTest(unittest.TestCase):
             self.assertTrue(vit.pos_embed.requires_grad)
 
 
+class TimeCodeTest(unittest.TestCase):
+    def test_the_code_reaches_the_condenser_and_leaves_the_vault_alone(self):
+        from lamem_ref import memory as mem
+        c = 256
+        self.assertTrue(torch.equal(mem.time_code(3, 7, c, 0.5), mem.time_code(5, 5, c, 0.5)))  # the midpoint
+        self.assertAlmostEqual(float(mem.time_code(0, 40, c, 0.5).norm()), 0.5 * math.sqrt(c / 2), places=4)
+        self.assertGreater(float((mem.time_code(0, 0, c, 1.0) - mem.time_code(1, 1, c, 1.0)).norm()), 1.0)
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        self.assertEqual(build(cfg, None, 0).seeker.cfg.time_code, 0.0)  # absent: off
+        cfg.memory.time_code = 0.5
+        model = build(cfg, None, 0)
+        self.assertEqual(model.seeker.cfg.time_code, 0.5)
+        gen = torch.Generator().manual_seed(3)
+        vault = GradVault(4)
+        for t in range(6):  # merges happen: a unit covers several steps
+            vault.append_mean_key(t, torch.randn(4, c, generator=gen))
+        units = vault.units
+        stored = [u["value"].clone() for u in units]
+        empty = torch.zeros(0, c)
+        z = mem.evidence(units, model.seeker.cfg, empty)
+        self.assertTrue(all(torch.equal(u["value"], v) for u, v in zip(units, stored)))  # the vault keeps its values
+        want = torch.cat([u["value"] + mem.time_code(u["first"], u["last"], c, 0.5) for u in units])
+        self.assertTrue(torch.equal(z, want))
+        off = dataclasses.replace(model.seeker.cfg, time_code=0.0)
+        self.assertTrue(torch.equal(mem.evidence(units, off, empty), torch.cat([u["value"] for u in units])))
+        self.assertEqual(mem.evidence([], off, empty).shape, (0, c))
+        self.assertFalse(torch.equal(z, mem.evidence(units, off, empty)))
+
+
 class MemoryDrillTest(unittest.TestCase):
     def test_the_decision_loss_trains_the_whole_short_term_path(self):
         import memory_drill
@@ -708,7 +738,7 @@ class MemoryDrillTest(unittest.TestCase):
             drill = memory_drill.Drill(model, cfg, tokens)
             for q in drill.params:
                 q.grad = None
-            loss, hits, lit = drill.episode(ep)
+            loss, hits, lit, _ = drill.episode(ep)
             self.assertEqual(len(hits), 2)
             self.assertEqual(lit[0], 1.0)  # step 4 retrieves units 0-3: the lit steps
             self.assertTrue(math.isfinite(float(loss)) and float(loss) > 0)
@@ -719,7 +749,7 @@ class MemoryDrillTest(unittest.TestCase):
             self.assertEqual(drill.curator is None, tokens == 0)
         for former in ("fresh", "none"):  # the patch -> memory read-out, with a new F_v or none
             drill = memory_drill.Drill(model, cfg, 16, readout="lookup", former=former)
-            loss, hits, _ = drill.episode(ep)
+            loss, hits, _, _ = drill.episode(ep)
             loss.backward()
             self.assertIsInstance(drill.pointer, memory_drill.Lookup)
             self.assertEqual(drill.use_former, former != "none")
@@ -742,6 +772,31 @@ class MemoryDrillTest(unittest.TestCase):
         self.assertAlmostEqual(float(single.norm()), 2.0, places=4)
         self.assertGreater(float((timed.when(dict(w={0: 1.0})) - single).norm()), 0.1)
         self.assertEqual(memory_drill.Drill(model, cfg, 4).when(dict(w={1: 1.0})), 0.0)
+        n, c = 16, cfg.llm.hidden  # --slot-init grid: slot i is the code of region i, as long as a token
+        grid = memory_drill.Drill(model, cfg, 0, former="fresh", slots=n, slot_init="grid", token_norm=3.0, anchor=2.0)
+        self.assertTrue(torch.allclose(grid.former.slots.norm(dim=-1), torch.full((n,), 3.0)))
+        centre = sincos_at(torch.tensor([0.5]), torch.tensor([4.5]), c)  # region (0, 2) of a 4 x 4 tiling of 8 x 8
+        self.assertGreater(float(torch.nn.functional.cosine_similarity(grid.former.slots[2], centre[0], 0)), 0.9999)
+        qkv = grid.former.blocks[0].attn.qkv  # --anchor: q and k maps start as 2 I, v untouched
+        self.assertTrue(torch.equal(qkv.weight[:c], 2 * torch.eye(c)) and torch.equal(qkv.weight[c:2 * c], 2 * torch.eye(c)))
+        self.assertFalse(torch.equal(qkv.weight[2 * c:], torch.zeros(c, c)))
+        zeroed = memory_drill.Drill(model, cfg, 0, readout="lookup", former="fresh", zero=("readout", "proj"))
+        self.assertEqual(float(zeroed.pointer.w.weight.abs().sum() + zeroed.former.proj.weight.abs().sum()), 0.0)
+        pool = memory_drill.Drill(model, cfg, 0, former="fresh", slots=n, slot_init="pool")
+        self.assertEqual(float(pool.former.slots.abs().sum()), 0.0)
+        units = torch.stack([torch.randn(p, c, generator=gen) for _ in range(2)])
+        with torch.no_grad():  # with every block's attention and MLP silenced, F_v's slots are the units' pooled regions
+            for blk in pool.former.blocks:
+                for lin in (blk.attn.proj, blk.mlp.fc2):
+                    lin.weight.zero_()
+                    lin.bias.zero_()
+            got = pool.pooled_former(torch.zeros(4, c), units.reshape(2 * p, c), 2)
+            g = math.isqrt(p)
+            region = units.reshape(2, g, g, c)[:, :g // 4, g // 4:g // 2].mean((0, 1, 2))  # region (0, 1) of 4 x 4
+            ref = pool.former.proj(pool.former.norm(region))
+        self.assertTrue(torch.allclose(got[1], ref, atol=1e-5))
+        spread = memory_drill.Drill(model, cfg, 0, readout="lookup", former="none")  # raw tokens: they differ
+        self.assertGreater(sum(spread.episode(ep)[3]) / 2, 0.1)
         every = memory_drill.Drill(model, cfg, 4, top_k=cfg.memory.capacity)
         self.assertEqual(every.episode(ep)[2], [1.0, 0.8])  # step 5 reads all five units, one of them unlit
         oracle = memory_drill.Drill(model, cfg, 4, oracle=True)

@@ -129,14 +129,34 @@ class Lookup(torch.nn.Module):
         return self.w(torch.einsum("bpl,bld->bpd", a, self.v(m)))[..., 0]
 
 
+class WeaverReadout(torch.nn.Module):
+    """The checkpoint's own weaver and LLM as the read-out (eq. 9):
+    S = [BOS; M + b_s; X_t; prompt; Q_action], then a fresh linear score on
+    the LLM's output at each patch of X_t. Whether the real reasoner, with
+    its RoPE and causal attention, can look the memory up per patch; the LLM
+    and the weaver are trained with the rest."""
+
+    def __init__(self, model, dim):
+        super().__init__()
+        self.llm, self.weaver = model.llm, model.weaver
+        self.w = torch.nn.Linear(dim, 1)
+
+    def forward(self, m, x, instr):
+        """m [L, C], x [P, C], instr [T, C] (BOS first) -> logits [P]."""
+        seq = torch.cat([instr[:1], m + self.weaver.b_s, x, instr[1:], self.weaver.action_queries], 0)
+        h = self.llm(seq)
+        return self.w(h[1 + m.shape[0]:1 + m.shape[0] + x.shape[0]])[..., 0]
+
+
 class Drill:
     def __init__(self, model, cfg, tokens, top_k=None, oracle=False, readout="pointer", former="checkpoint",
-                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0, slot_init="normal", zero=(), anchor=0.0):
+                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0, slot_init="normal", zero=(), anchor=0.0, time_kind="mean"):
         self.cfg = cfg
         self.use_former = former != "none"
         self.top_k = top_k or cfg.memory.top_k
         self.oracle = oracle
         self.time_code, self.token_norm = time_code, token_norm
+        self.time_kind = time_kind
         half = cfg.llm.hidden // 2  # steps run to about 100, hence base 1000 (sincos_2d's patches use 10000)
         self.time_freq = torch.exp(-math.log(1000.0) * torch.arange(half, dtype=torch.float32) / half)
         self.seeker, self.former = model.seeker, model.condenser.short
@@ -160,7 +180,9 @@ class Drill:
             self.curator = mem.Curator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens))
             if tokens == cfg.memory.n_short_tokens:
                 self.curator.load_state_dict(model.curator.state_dict())
-        self.pointer = perception.GoalPointer(cfg.llm.hidden) if readout == "pointer" else Lookup(cfg.llm.hidden)
+        self.readout = readout
+        self.pointer = {"pointer": lambda: perception.GoalPointer(cfg.llm.hidden), "lookup": lambda: Lookup(cfg.llm.hidden),
+                        "weaver": lambda: WeaverReadout(model, cfg.llm.hidden)}[readout]()
         with torch.no_grad():  # --zero: start these layers at 0, so the first logits are all equal (loss ln 3)
             for layer in zero:
                 lin = self.pointer.w if layer == "readout" else self.former.proj
@@ -191,7 +213,7 @@ class Drill:
                 spread.append(float((m - m.mean(0)).norm(dim=-1).mean() / m.mean(0).norm().clamp_min(1e-12)))
                 lit.append(sum(w for u in units for s, w in u["w"].items() if s < LIT_STEPS) / len(units))
                 cells, g = dec[t]
-                logits = self.pointer(m[None], x[None])[0][cells]
+                logits = (self.pointer(m, x, instr) if self.readout == "weaver" else self.pointer(m[None], x[None])[0])[cells]
                 losses.append(torch.nn.functional.cross_entropy(logits[None], torch.tensor([g])))
                 hits.append(int(logits.argmax()) == g)
             vault.append_mean_key(t, self.curator(x) if self.curator else x)
@@ -214,12 +236,19 @@ class Drill:
         return f.proj(f.norm(seq[-f.n_slots:]))
 
     def when(self, unit):
-        """--time-code: a 1-D sine-cosine code of the unit's mean step (its
-        steps' weights), added to its tokens as it is read; 0 without."""
+        """--time-code: a 1-D sine-cosine code of when the unit was written,
+        added to its tokens as it is read, as long as a token times the
+        --time-code scale; 0 without. --time-kind mean: of its steps'
+        weighted mean (the tenth recipe's rows); midpoint: the model's own
+        memory.time_code (lamem_ref.memory.time_code, the unit's
+        (first + last) / 2), what the C++ memory computes."""
         if not self.time_code:
             return 0.0
-        step = sum(s * w for s, w in unit["w"].items())
-        code = torch.cat([(step * self.time_freq).sin(), (step * self.time_freq).cos()])
+        if self.time_kind == "midpoint":
+            code = mem.time_code(unit["first"], unit["last"], self.time_freq.numel() * 2, 1.0)
+        else:
+            step = sum(s * w for s, w in unit["w"].items())
+            code = torch.cat([(step * self.time_freq).sin(), (step * self.time_freq).cos()])
         return code * (self.time_code * self.token_norm / code.norm())
 
     @torch.no_grad()
@@ -241,9 +270,10 @@ def main():
     ap.add_argument("--top-k", type=int, default=0, help="units retrieved (0: the checkpoint's K; >= L: all)")
     ap.add_argument("--oracle", action="store_true",
                     help="F_v reads the lit intro frame's unit alone (no vault): can F_v and the pointer bind at all?")
-    ap.add_argument("--readout", default="pointer", choices=("pointer", "lookup"),
+    ap.add_argument("--readout", default="pointer", choices=("pointer", "lookup", "weaver"),
                     help="pointer: perception.GoalPointer from the memory tokens' mean; lookup: each patch attends "
-                         "to the memory tokens (Lookup)")
+                         "to the memory tokens (Lookup); weaver: the checkpoint's LLM over the weaver's sequence, "
+                         "a linear score per patch (WeaverReadout)")
     ap.add_argument("--former", default="checkpoint", choices=("checkpoint", "fresh", "none"),
                     help="F_v: the checkpoint's, a freshly initialised one, or none (the read-out sees the retrieved "
                          "units themselves)")
@@ -261,6 +291,9 @@ def main():
                     help="start the read-out's last layer (readout) or F_v's output Linear (proj) at 0; repeatable")
     ap.add_argument("--time-code", type=float, default=0.0,
                     help="add a sine-cosine code of each retrieved unit's mean step, of this size relative to a token")
+    ap.add_argument("--time-kind", default="mean", choices=("mean", "midpoint"),
+                    help="--time-code of the unit's weighted mean step, or of its (first + last) / 2 as the "
+                         "model's memory.time_code")
     ap.add_argument("--save", help="write the trained read-out's state_dict here")
     ap.add_argument("--init-readout", help="start the read-out from a --save of an earlier drill (a curriculum)")
     ap.add_argument("--epochs", type=int, default=6)
@@ -284,7 +317,7 @@ def main():
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
     drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
-                  args.time_code, mean_token_norm(train), args.slots, args.slot_init, args.zero, args.anchor)
+                  args.time_code, mean_token_norm(train), args.slots, args.slot_init, args.zero, args.anchor, args.time_kind)
     if args.init_readout:
         drill.pointer.load_state_dict(torch.load(args.init_readout))
     own = {id(q) for q in drill.former.parameters()} if drill.use_former else set()

@@ -727,6 +727,7 @@ class TimeCodeTest(unittest.TestCase):
 class MemoryDrillTest(unittest.TestCase):
     def test_the_decision_loss_trains_the_whole_short_term_path(self):
         import memory_drill
+        from lamem_ref import memory as mem
         cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), "full")
         model = build(cfg, mode, 0)
         gen = torch.Generator().manual_seed(1)
@@ -772,6 +773,12 @@ class MemoryDrillTest(unittest.TestCase):
         self.assertAlmostEqual(float(single.norm()), 2.0, places=4)
         self.assertGreater(float((timed.when(dict(w={0: 1.0})) - single).norm()), 0.1)
         self.assertEqual(memory_drill.Drill(model, cfg, 4).when(dict(w={1: 1.0})), 0.0)
+        mid = memory_drill.Drill(model, cfg, 4, time_code=1.0, token_norm=2.0, time_kind="midpoint")
+        skewed = dict(first=0, last=4, w={0: 0.75, 4: 0.25})  # weighted mean 1, midpoint 2
+        self.assertTrue(torch.allclose(mid.when(skewed), mid.when(dict(first=2, last=2, w={2: 1.0}))))
+        self.assertTrue(torch.allclose(timed.when(skewed), single))
+        self.assertTrue(torch.allclose(mid.when(skewed) / 2.0, mem.time_code(0, 4, cfg.llm.hidden, 1.0)
+                                       / mem.time_code(0, 4, cfg.llm.hidden, 1.0).norm(), atol=1e-6))
         n, c = 16, cfg.llm.hidden  # --slot-init grid: slot i is the code of region i, as long as a token
         grid = memory_drill.Drill(model, cfg, 0, former="fresh", slots=n, slot_init="grid", token_norm=3.0, anchor=2.0)
         self.assertTrue(torch.allclose(grid.former.slots.norm(dim=-1), torch.full((n,), 3.0)))
@@ -795,6 +802,18 @@ class MemoryDrillTest(unittest.TestCase):
             region = units.reshape(2, g, g, c)[:, :g // 4, g // 4:g // 2].mean((0, 1, 2))  # region (0, 1) of 4 x 4
             ref = pool.former.proj(pool.former.norm(region))
         self.assertTrue(torch.allclose(got[1], ref, atol=1e-5))
+        woven = memory_drill.Drill(model, cfg, 0, readout="weaver", former="none")  # the LLM over eq. 9's sequence
+        loss, hits, _, _ = woven.episode(ep)
+        loss.backward()
+        self.assertIs(woven.pointer.llm, model.llm)
+        for part in (woven.pointer.w, model.llm.layers[0], woven.seeker):
+            self.assertTrue(any(q.grad is not None and float(q.grad.abs().sum()) > 0 for q in part.parameters()))
+        with torch.no_grad():
+            m, x = ep[0][0][:8], ep[0][1]
+            self.assertEqual(tuple(woven.pointer(m, x, ep[1]).shape), (p,))
+            seq = torch.cat([ep[1][:1], m + model.weaver.b_s, x, ep[1][1:], model.weaver.action_queries])
+            h = model.llm(seq)
+            self.assertTrue(torch.allclose(woven.pointer(m, x, ep[1]), woven.pointer.w(h[9:9 + p])[:, 0], atol=1e-5))
         spread = memory_drill.Drill(model, cfg, 0, readout="lookup", former="none")  # raw tokens: they differ
         self.assertGreater(sum(spread.episode(ep)[3]) / 2, 0.1)
         every = memory_drill.Drill(model, cfg, 4, top_k=cfg.memory.capacity)

@@ -129,6 +129,28 @@ class Lookup(torch.nn.Module):
         return self.w(torch.einsum("bpl,bld->bpd", a, self.v(m)))[..., 0]
 
 
+class PoolCurator(torch.nn.Module):
+    """--curator pool | residual: C_s's adaptive average pooling P of X_t to
+    the N_s grid, alone (pool, no parameters), or plus the checkpoint-style SE
+    path started at 0 (residual: v_s = P + expand(h * e), as in an SE-ResNet
+    block, so that at init the unit is the pooled evidence itself)."""
+
+    def __init__(self, cfg, residual):
+        super().__init__()
+        self.cfg = cfg
+        self.se = mem.Curator(cfg) if residual else None
+        if residual:
+            with torch.no_grad():
+                self.se.expand.weight.zero_()
+                self.se.expand.bias.zero_()
+
+    def forward(self, x):
+        n_i, c = x.shape
+        g, s = math.isqrt(n_i), math.isqrt(self.cfg.n_short_tokens)
+        p = torch.nn.functional.adaptive_avg_pool2d(x.t().reshape(1, c, g, g), s).reshape(c, s * s).t()
+        return p + self.se(x) if self.se is not None else p
+
+
 class WeaverReadout(torch.nn.Module):
     """The checkpoint's own weaver and LLM as the read-out (eq. 9):
     S = [BOS; M + b_s; X_t; prompt; Q_action], then a fresh linear score on
@@ -150,7 +172,7 @@ class WeaverReadout(torch.nn.Module):
 
 class Drill:
     def __init__(self, model, cfg, tokens, top_k=None, oracle=False, readout="pointer", former="checkpoint",
-                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0, slot_init="normal", zero=(), anchor=0.0, time_kind="mean"):
+                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0, slot_init="normal", zero=(), anchor=0.0, time_kind="mean", curator="learned"):
         self.cfg = cfg
         self.use_former = former != "none"
         self.top_k = top_k or cfg.memory.top_k
@@ -176,7 +198,9 @@ class Drill:
                     qkv.bias[:2 * c] = 0.0
         self.pool = slot_init == "pool"
         self.curator = None
-        if tokens:
+        if tokens and curator != "learned":
+            self.curator = PoolCurator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens), curator == "residual")
+        elif tokens:
             self.curator = mem.Curator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens))
             if tokens == cfg.memory.n_short_tokens:
                 self.curator.load_state_dict(model.curator.state_dict())
@@ -267,6 +291,9 @@ def main():
     ap.add_argument("--test", required=True, help="held-out demonstrations")
     ap.add_argument("--task", default="cue", choices=sorted(decision.CANDIDATE_KIND))
     ap.add_argument("--tokens", type=int, default=4, help="curator N_s (a square), 0: store X_t itself")
+    ap.add_argument("--curator", default="learned", choices=("learned", "pool", "residual"),
+                    help="with --tokens N > 0: C_s as in the model (the checkpoint's when N is its N_s, else fresh), "
+                         "its pooling alone, or pooling plus an SE path started at 0 (PoolCurator)")
     ap.add_argument("--top-k", type=int, default=0, help="units retrieved (0: the checkpoint's K; >= L: all)")
     ap.add_argument("--oracle", action="store_true",
                     help="F_v reads the lit intro frame's unit alone (no vault): can F_v and the pointer bind at all?")
@@ -317,7 +344,7 @@ def main():
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
     drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
-                  args.time_code, mean_token_norm(train), args.slots, args.slot_init, args.zero, args.anchor, args.time_kind)
+                  args.time_code, mean_token_norm(train), args.slots, args.slot_init, args.zero, args.anchor, args.time_kind, args.curator)
     if args.init_readout:
         drill.pointer.load_state_dict(torch.load(args.init_readout))
     own = {id(q) for q in drill.former.parameters()} if drill.use_former else set()

@@ -802,6 +802,16 @@ class MemoryDrillTest(unittest.TestCase):
             region = units.reshape(2, g, g, c)[:, :g // 4, g // 4:g // 2].mean((0, 1, 2))  # region (0, 1) of 4 x 4
             ref = pool.former.proj(pool.former.norm(region))
         self.assertTrue(torch.allclose(got[1], ref, atol=1e-5))
+        pooled = memory_drill.Drill(model, cfg, 16, curator="pool")  # --curator pool | residual
+        resid = memory_drill.Drill(model, cfg, 16, curator="residual")
+        x0 = ep[0][0]
+        g = math.isqrt(p)
+        want = x0.reshape(g, g, c)[:g // 4, g // 4:g // 2].mean((0, 1))  # region (0, 1) of 4 x 4
+        self.assertTrue(torch.allclose(pooled.curator(x0)[1], want, atol=1e-5))
+        self.assertEqual(list(pooled.curator.parameters()), [])
+        self.assertTrue(torch.allclose(resid.curator(x0), pooled.curator(x0), atol=1e-6))  # the SE path starts at 0
+        resid.curator(x0).pow(2).sum().backward()
+        self.assertGreater(float(resid.curator.se.expand.weight.grad.abs().sum()), 0.0)
         woven = memory_drill.Drill(model, cfg, 0, readout="weaver", former="none")  # the LLM over eq. 9's sequence
         loss, hits, _, _ = woven.episode(ep)
         loss.backward()

@@ -172,8 +172,9 @@ class WeaverReadout(torch.nn.Module):
 
 class Drill:
     def __init__(self, model, cfg, tokens, top_k=None, oracle=False, readout="pointer", former="checkpoint",
-                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0, slot_init="normal", zero=(), anchor=0.0, time_kind="mean", curator="learned"):
+                 slot_std=0.02, time_code=0.0, token_norm=1.0, slots=0, slot_init="normal", zero=(), anchor=0.0, time_kind="mean", curator="learned", capacity=0):
         self.cfg = cfg
+        self.capacity = capacity or cfg.memory.capacity
         self.use_former = former != "none"
         self.top_k = top_k or cfg.memory.top_k
         self.oracle = oracle
@@ -221,7 +222,7 @@ class Drill:
         spread of the memory tokens per decision: their mean distance from
         their mean over its norm, 0 when every token says the same)."""
         xs, instr, items = ep
-        vault = GradVault(self.cfg.memory.capacity)
+        vault = GradVault(self.capacity)
         dec = {t: (c, g) for t, c, g in items}
         losses, hits, lit, spread = [], [], [], []
         for t, x in enumerate(xs):
@@ -294,6 +295,7 @@ def main():
     ap.add_argument("--curator", default="learned", choices=("learned", "pool", "residual"),
                     help="with --tokens N > 0: C_s as in the model (the checkpoint's when N is its N_s, else fresh), "
                          "its pooling alone, or pooling plus an SE path started at 0 (PoolCurator)")
+    ap.add_argument("--capacity", type=int, default=0, help="vault capacity L (0: the checkpoint's)")
     ap.add_argument("--top-k", type=int, default=0, help="units retrieved (0: the checkpoint's K; >= L: all)")
     ap.add_argument("--oracle", action="store_true",
                     help="F_v reads the lit intro frame's unit alone (no vault): can F_v and the pointer bind at all?")
@@ -344,7 +346,7 @@ def main():
     print(f"{len(train)} train / {len(test)} test {args.task} episodes, X_t cached in {time.time() - t0:.0f} s",
           flush=True)
     drill = Drill(model, cfg, args.tokens, args.top_k, args.oracle, args.readout, args.former, args.slot_std,
-                  args.time_code, mean_token_norm(train), args.slots, args.slot_init, args.zero, args.anchor, args.time_kind, args.curator)
+                  args.time_code, mean_token_norm(train), args.slots, args.slot_init, args.zero, args.anchor, args.time_kind, args.curator, args.capacity)
     if args.init_readout:
         drill.pointer.load_state_dict(torch.load(args.init_readout))
     own = {id(q) for q in drill.former.parameters()} if drill.use_former else set()

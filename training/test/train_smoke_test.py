@@ -695,6 +695,34 @@ class BuildInitTest(unittest.TestCase):
             self.assertTrue(vit.pos_embed.requires_grad)
 
 
+class SlimStateTest(unittest.TestCase):
+    def test_a_slim_state_starts_the_next_stage_from_the_rounded_weights(self):
+        import slim_state
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        model = build(cfg, None, 0)
+        towers = {k: v for k, v in model.state_dict().items() if k.startswith(("vision.", "projector."))}
+        head = perception.StateReadout(cfg.llm.hidden)
+        opt = torch.optim.AdamW(head.parameters())
+        head(torch.randn(4, cfg.llm.hidden)).sum().backward()
+        opt.step()
+        state = dict(model=towers, readout=head.state_dict(), readout_z=None, opt=opt.state_dict(), iteration=7,
+                     args={"target": "state"}, rows=[1.0], reports=[])
+        out = slim_state.slim(state)
+        self.assertNotIn("opt", out)
+        self.assertEqual((out["iteration"], out["args"], out["slim"]), (7, {"target": "state"}, "bfloat16"))
+        self.assertTrue(all(v.dtype == torch.bfloat16 for v in out["model"].values()))
+        self.assertTrue(all(v.dtype == torch.bfloat16 for v in out["readout"].values()))
+        fresh = build(cfg, None, 1)  # --init: load_state_dict copies into float32 parameters
+        fresh.load_state_dict(out["model"], strict=False)
+        for k, v in towers.items():
+            got = fresh.state_dict()[k]
+            self.assertEqual(got.dtype, v.dtype)
+            self.assertTrue(torch.equal(got, v.to(torch.bfloat16).float()), k)
+            self.assertLessEqual(float((got - v).abs().max()), float(v.abs().max()) * 2 ** -8 + 1e-30, k)
+        with self.assertRaises(ValueError):
+            slim_state.slim({"opt": {}})
+
+
 class TimeCodeTest(unittest.TestCase):
     def test_the_code_reaches_the_condenser_and_leaves_the_vault_alone(self):
         from lamem_ref import memory as mem

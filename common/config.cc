@@ -167,6 +167,7 @@ Status ParseConfig(const std::string& text, ModelConfig* out) {
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "use_long", &c.memory.use_long));
   LAMEM_RETURN_IF_ERROR(ParseConsumer(m, &c.memory.consumer));
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "time_code", &c.memory.time_code, true));
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "curator_residual", &c.memory.curator_residual, true));
   const json& a = j["action_expert"];
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "hidden", &c.action_expert.hidden));
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "depth", &c.action_expert.depth));
@@ -269,6 +270,7 @@ std::string ConfigToJson(const ModelConfig& c) {
                  {"blocks", m.blocks}, {"use_short", m.use_short}, {"use_long", m.use_long},
                  {"consumer", MemoryConsumerName(m.consumer)}};
   if (m.time_code != 0) j["memory"]["time_code"] = m.time_code;
+  if (m.curator_residual) j["memory"]["curator_residual"] = true;
   const auto& a = c.action_expert;
   j["action_expert"] = {{"hidden", a.hidden}, {"depth", a.depth}, {"heads", a.heads}, {"horizon", a.horizon},
                         {"action_dim", a.action_dim}, {"train_steps", a.train_steps},

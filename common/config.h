@@ -6,7 +6,7 @@
 //  "vision": [{patch, width, depth, heads, mlp, class_token, registers, layerscale, mean[3], std[3]}],
 //  "llm": {vocab, hidden, layers, heads, ffn, rope_theta, rms_eps, n_action_queries, max_instruction_tokens},
 //  "memory": {n_short_tokens, capacity, top_k, n_query_slots, n_short_latents, n_long_latents,
-//             heads, mlp_ratio, blocks, use_short, use_long, consumer?, time_code?},
+//             heads, mlp_ratio, blocks, use_short, use_long, consumer?, time_code?, curator_residual?},
 //  "action_expert": {hidden, depth, heads, horizon, action_dim, train_steps, inference_steps, cfg_scale}}
 // Plain values: thread-compatible.
 #pragma once
@@ -78,6 +78,9 @@ struct MemoryConfig {
   // s of the time code added to every retrieved unit as it is read
   // (services/memory/time_code.h); 0 = off, the default when absent.
   float time_code = 0.f;
+  // C_s with a skip path, v_s = P + SE(P) (services/memory/curator.h); false
+  // (the default when absent): v_s = SE(P).
+  bool curator_residual = false;
 };
 
 struct ActionExpertConfig {

@@ -17,6 +17,8 @@ Files (safetensors, F32; integers are stored as exact F32):
                          empty-vault outputs m_short_empty, m_long_empty
   sequence.safetensors   a 24-step episode with capacity 4 (merges happen): per-step
                          inputs, outputs, retrieval traces and the final vaults
+  curator_residual.safetensors  x -> v of the same curator weights with
+                         memory.curator_residual (v_s = P + SE(P))
   time_code.safetensors  the same episode read with memory.time_code = TIME_CODE
                          (m_short, m_long per step), and time codes of a few
                          (first, last) step ranges (codes, ranges)
@@ -41,8 +43,8 @@ except ImportError:  # ctest treats 77 as "skipped"
     sys.exit(77)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from lamem_ref.memory import (MemoryConfig, MemoryModule, MemoryWeights, row_mean, slot_mask,  # noqa: E402
-                              time_code)
+from lamem_ref.memory import (Curator, MemoryConfig, MemoryModule, MemoryWeights, row_mean,  # noqa: E402
+                              slot_mask, time_code)
 from lamem_ref.safetensors_io import save_file  # noqa: E402
 
 MARGIN = 1e-4
@@ -173,6 +175,9 @@ def generate(out_dir):
         v = w.curator(x)
         write_safetensors(os.path.join(out_dir, "curator.safetensors"),
                           {"x": x, "v": v, "key": row_mean(v)})
+        resid = Curator(dataclasses.replace(c, curator_residual=True))
+        resid.load_state_dict(w.curator.state_dict())
+        write_safetensors(os.path.join(out_dir, "curator_residual.safetensors"), {"x": x, "v": resid(x)})
 
         # Seeker alone: also the whole sequence after the blocks.
         x = torch.randn(N_IMAGE, c.hidden, generator=gen)

@@ -132,6 +132,26 @@ TEST(Config, MemoryTimeCode) {
   }
 }
 
+TEST(Config, MemoryCuratorResidual) {
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(ConfigPath("tiny"), &c).ok());
+  EXPECT_FALSE(c.memory.curator_residual);  // absent: the plain SE bottleneck, and not written back
+  const std::string j = ConfigToJson(c);
+  EXPECT_EQ(j.find("curator_residual"), std::string::npos);
+  std::string s = j;
+  s.replace(s.find("\"consumer\""), 0, "\"curator_residual\": true, ");
+  ModelConfig a, b;
+  ASSERT_TRUE(ParseConfig(s, &a).ok());
+  EXPECT_TRUE(a.memory.curator_residual);
+  ASSERT_TRUE(ParseConfig(ConfigToJson(a), &b).ok());  // round trip
+  EXPECT_TRUE(b.memory.curator_residual);
+  s = j;
+  s.replace(s.find("\"consumer\""), 0, "\"curator_residual\": 2, ");
+  const Status st = ParseConfig(s, &a);
+  EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("memory.curator_residual"), std::string::npos) << st.message();
+}
+
 TEST(Config, PaperParameterCount) {
   ModelConfig c;
   ASSERT_TRUE(LoadConfig(ConfigPath("paper"), &c).ok());

@@ -22,6 +22,7 @@ Status Curator::Load(const weights::SafeTensors& st, const MemoryDims& d, const 
   dim_ = d.hidden;
   grid_in_ = Root(d.n_image_tokens);
   grid_out_ = Root(d.m.n_short_tokens);
+  residual_ = d.m.curator_residual;
   const int r = d.reduce_width(), s = d.se_hidden();
   LAMEM_RETURN_IF_ERROR(reduce_.Load(st, prefix + ".reduce", dim_, r, true));
   LAMEM_RETURN_IF_ERROR(se_fc1_.Load(st, prefix + ".se_fc1", r, s, true));
@@ -55,6 +56,11 @@ void Curator::Forward(const nn::Mat& x, nn::Mat* v) {
     for (int c = 0; c < r; ++c) row[c] *= g[c];
   }
   expand_.Forward(h_, v);
+  if (residual_) {  // the skip path: v_s = P + SE(P)
+    const float* p = pooled_.data();
+    float* o = v->data();
+    for (size_t i = 0; i < v->size(); ++i) o[i] += p[i];
+  }
 }
 
 }  // namespace lamem::memory

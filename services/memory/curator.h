@@ -4,6 +4,9 @@
 //   h   = ReLU(P W_r + b_r)               [N_s x C/4]   curator.reduce
 //   e   = sigmoid(W_2 ReLU(W_1 mean(h)))  [C/4]         curator.se_fc1 (C/4 -> C/16), se_fc2
 //   v_s = (h * e) W_x + b_x               [N_s x C]     curator.expand
+//   v_s = P + (h * e) W_x + b_x           with memory.curator_residual (an SE-ResNet
+//                                         block: training starts it with W_x = 0, b_x = 0,
+//                                         so the unit is first the pooled X_t itself)
 //
 // The squeeze-and-excitation gate e is channel-wise and shared by all N_s
 // tokens (Hu et al.). Every Linear has a bias. The key k_s = mean(v_s) is
@@ -29,6 +32,7 @@ class Curator {
 
  private:
   int grid_in_ = 0, grid_out_ = 0, dim_ = 0;
+  bool residual_ = false;
   nn::Linear reduce_, se_fc1_, se_fc2_, expand_;
   nn::Mat pooled_, h_, squeeze_, z_, gate_;
 };

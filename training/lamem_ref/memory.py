@@ -51,6 +51,7 @@ class MemoryConfig:
     use_long: bool = True
     ln_eps: float = 1e-6         # every LayerNorm in the memory modules
     time_code: float = 0.0       # s of time_code() (0: off)
+    curator_residual: bool = False  # C_s with a skip path: v_s = P + SE(P)
 
     @property
     def mlp_hidden(self):
@@ -114,6 +115,10 @@ class Curator(nn.Module):
       h = ReLU(P W_r)                      (width C/4)
       e = sigmoid(W_2 ReLU(W_1 mean(h)))   (squeeze width C/16)
       v_s = (h * e) W_x                    (back to width C)
+    With cfg.curator_residual, v_s = P + (h * e) W_x (an SE-ResNet block;
+    build_model starts W_x at 0, so the unit is first the pooled X_t itself:
+    a learned compression in front of the weaver was not read within an
+    epoch, raw X_t at once; docs/RESULTS.md, "Eleventh recipe", W11-W13).
     The long-term unit needs no parameters (H_action is stored as is)."""
 
     def __init__(self, cfg: MemoryConfig):
@@ -134,7 +139,8 @@ class Curator(nn.Module):
         p = F.adaptive_avg_pool2d(grid, s).reshape(c, s * s).t()
         h = F.relu(self.reduce(p))
         e = torch.sigmoid(self.se_fc2(F.relu(self.se_fc1(h.mean(0)))))
-        return self.expand(h * e)                       # v_s [N_s, C]
+        v = self.expand(h * e)                          # v_s [N_s, C]
+        return p + v if self.cfg.curator_residual else v
 
 
 class Vault:

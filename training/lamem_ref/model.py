@@ -28,7 +28,8 @@ class LaMemVLA(nn.Module):
                                   top_k=m.top_k, n_query_slots=m.n_query_slots, n_short_latents=m.n_short_latents,
                                   n_long_latents=m.n_long_latents, heads=m.heads, mlp_ratio=m.mlp_ratio,
                                   blocks=m.blocks, use_short=m.use_short, use_long=m.use_long,
-                                  time_code=float(getattr(m, "time_code", 0.0)))
+                                  time_code=float(getattr(m, "time_code", 0.0)),
+                                  curator_residual=bool(getattr(m, "curator_residual", False)))
             mw = mem.MemoryWeights(mc)
             # Register the memory modules at the top level (curator.*, seeker.*, condenser.*).
             for name, child in mw.named_children():

@@ -24,7 +24,10 @@ def build(cfg, mode, seed):
     column from X_t: R^2 0.04 on tiny-tabletop). Three identical bowls then
     look the same to every reader, and no memory can say which one was lit
     (docs/RESULTS.md, "Tenth recipe"). The table stays a learned parameter,
-    so checkpoints and the C++ encoder are unchanged."""
+    so checkpoints and the C++ encoder are unchanged.
+
+    With memory.curator_residual, the curator's expand layer starts at 0, so
+    v_s = P + 0: a unit is first the pooled X_t itself."""
     torch.manual_seed(seed)
     model = LaMemVLA(cfg, with_memory=True)
     if mode is not None:
@@ -38,6 +41,9 @@ def build(cfg, mode, seed):
             if leaf in ("cls_token", "reg_token", "pos_embed", "action_queries", "positional_embedding",
                         "uncondition"):
                 p.copy_(torch.randn(p.shape, generator=g) * 0.02)
+        if getattr(cfg.memory, "curator_residual", False) and hasattr(model, "curator"):
+            model.curator.expand.weight.zero_()  # v_s = P at init: the pooled evidence itself
+            model.curator.expand.bias.zero_()
         for vit in model.vision:
             grid = vit.grid
             vit.pos_embed[0, -grid * grid:] = sincos_2d(grid, vit.pos_embed.shape[-1])  # patch rows follow the class row

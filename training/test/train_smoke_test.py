@@ -695,6 +695,21 @@ class BuildInitTest(unittest.TestCase):
             self.assertTrue(vit.pos_embed.requires_grad)
 
 
+class ResidualCuratorTest(unittest.TestCase):
+    def test_the_residual_curator_starts_as_the_pooled_evidence_and_trains(self):
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        cfg.memory.n_short_tokens = 64  # as many as the patches: the pooling is the identity
+        cfg.memory.curator_residual = True
+        model = build(cfg, None, 0)
+        x = torch.randn(64, cfg.llm.hidden, generator=torch.Generator().manual_seed(5))
+        v = model.curator(x)
+        self.assertTrue(torch.allclose(v, x, atol=1e-6))  # v_s = P + 0: X_t itself
+        v.pow(2).sum().backward()
+        self.assertGreater(float(model.curator.expand.weight.grad.abs().sum()), 0.0)
+        cfg.memory.curator_residual = False
+        self.assertFalse(torch.allclose(build(cfg, None, 0).curator(x), x, atol=1e-3))  # the plain SE bottleneck
+
+
 class SlimStateTest(unittest.TestCase):
     def test_a_slim_state_starts_the_next_stage_from_the_rounded_weights(self):
         import slim_state

@@ -97,6 +97,24 @@ TEST_F(ParityTest, Curator) {
   EXPECT_LE(kerr, kTol);
 }
 
+// memory.curator_residual: the same weights, v_s = P + SE(P).
+TEST_F(ParityTest, ResidualCurator) {
+  auto st = OpenFixture("curator_residual.safetensors");
+  ASSERT_TRUE(st);
+  MemoryDims d = dims_;
+  d.m.curator_residual = true;
+  Curator curator;
+  ASSERT_TRUE(curator.Load(*weights_, d).ok());
+  nn::Mat v, plain;
+  curator.Forward(Read(*st, "x"), &v);
+  model_->curator().Forward(Read(*st, "x"), &plain);
+  const float err = nn::MaxAbsDiff(v, Read(*st, "v"));
+  std::printf("residual curator v_s max abs err %.3g (%.3g from the plain curator's)\n", err,
+              nn::MaxAbsDiff(v, plain));
+  EXPECT_LE(err, kTol);
+  EXPECT_GT(nn::MaxAbsDiff(v, plain), 100 * kTol);  // the skip path is there
+}
+
 TEST_F(ParityTest, Seeker) {
   auto st = OpenFixture("seeker.safetensors");
   ASSERT_TRUE(st);

@@ -4,6 +4,7 @@
 // guarantees they win by a margin larger than fp32 noise.
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 
 #include <gtest/gtest.h>
@@ -33,6 +34,22 @@ class ParityTest : public ::testing::Test {
     const Status s = MemoryModel::Load(dims_, *weights_, &model_);
     ASSERT_TRUE(s.ok()) << s.ToString();
   }
+  // Runs sequence.safetensors' episode through `mem`: at every step Read,
+  // then check(t, readout), then Write.
+  void RunEpisode(const weights::SafeTensors& seq, MemoryModule* mem,
+                  const std::function<void(int, const MemoryReadout&)>& check) {
+    const int steps = std::stoi(seq.metadata().at("steps"));
+    const int C = dims_.hidden, N_i = dims_.n_image_tokens, N_a = dims_.n_action_tokens;
+    const nn::Mat xs = Read(seq, "x"), hs = Read(seq, "h_action"), instr = Read(seq, "instr");
+    MemoryReadout r;
+    for (int t = 0; t < steps; ++t) {
+      const nn::Mat x = Slice(xs, t, N_i, C);
+      ASSERT_TRUE(mem->Read(t, x, instr, &r).ok());
+      check(t, r);
+      ASSERT_TRUE(mem->Write(t, x, Slice(hs, t, N_a, C)).ok());
+    }
+  }
+
   std::unique_ptr<weights::SafeTensors> weights_;
   MemoryDims dims_;
   long long param_count_ = 0;
@@ -165,16 +182,12 @@ TEST_F(ParityTest, EpisodeWithMerges) {
   auto st = OpenFixture("sequence.safetensors");
   ASSERT_TRUE(st);
   const int steps = std::stoi(st->metadata().at("steps"));
-  const int C = dims_.hidden, N_i = dims_.n_image_tokens, N_a = dims_.n_action_tokens;
+  const int C = dims_.hidden;
   const int K = dims_.m.top_k, L_s = dims_.m.n_short_latents, L_l = dims_.m.n_long_latents;
-  const nn::Mat xs = Read(*st, "x"), hs = Read(*st, "h_action"), instr = Read(*st, "instr");
   const nn::Mat ms = Read(*st, "m_short"), ml = Read(*st, "m_long");
   MemoryModule mem(model_.get());
-  MemoryReadout r;
   float max_s = 0, max_l = 0, max_score = 0;
-  for (int t = 0; t < steps; ++t) {
-    const nn::Mat x = Slice(xs, t, N_i, C);
-    ASSERT_TRUE(mem.Read(t, x, instr, &r).ok());
+  RunEpisode(*st, &mem, [&](int t, const MemoryReadout& r) {
     max_s = std::max(max_s, nn::MaxAbsDiff(r.m_short, Slice(ms, t, L_s, C)));
     max_l = std::max(max_l, nn::MaxAbsDiff(r.m_long, Slice(ml, t, L_l, C)));
     for (const char* name : {"short", "long"}) {
@@ -195,8 +208,7 @@ TEST_F(ParityTest, EpisodeWithMerges) {
         }
       }
     }
-    ASSERT_TRUE(mem.Write(t, x, Slice(hs, t, N_a, C)).ok());
-  }
+  });
   std::printf("episode of %d steps: M_short %.3g, M_long %.3g, scores %.3g max abs err\n", steps, max_s,
               max_l, max_score);
   EXPECT_LE(max_s, kTol);
@@ -248,22 +260,16 @@ TEST_F(ParityTest, EpisodeWithTimeCode) {
   timed.m.time_code = s;
   std::unique_ptr<MemoryModel> model;
   ASSERT_TRUE(MemoryModel::Load(timed, *weights_, &model).ok());
-  const int steps = std::stoi(st->metadata().at("steps"));
-  const int N_i = dims_.n_image_tokens, N_a = dims_.n_action_tokens;
+  ASSERT_EQ(std::stoi(st->metadata().at("steps")), std::stoi(seq->metadata().at("steps")));
   const int L_s = dims_.m.n_short_latents, L_l = dims_.m.n_long_latents;
-  const nn::Mat xs = Read(*seq, "x"), hs = Read(*seq, "h_action"), instr = Read(*seq, "instr");
   const nn::Mat ms = Read(*st, "m_short"), ml = Read(*st, "m_long"), plain = Read(*seq, "m_short");
   MemoryModule mem(model.get());
-  MemoryReadout r;
   float max_s = 0, max_l = 0, moved = 0;
-  for (int t = 0; t < steps; ++t) {
-    const nn::Mat x = Slice(xs, t, N_i, C);
-    ASSERT_TRUE(mem.Read(t, x, instr, &r).ok());
+  RunEpisode(*seq, &mem, [&](int t, const MemoryReadout& r) {
     max_s = std::max(max_s, nn::MaxAbsDiff(r.m_short, Slice(ms, t, L_s, C)));
     max_l = std::max(max_l, nn::MaxAbsDiff(r.m_long, Slice(ml, t, L_l, C)));
     moved = std::max(moved, nn::MaxAbsDiff(r.m_short, Slice(plain, t, L_s, C)));
-    ASSERT_TRUE(mem.Write(t, x, Slice(hs, t, N_a, C)).ok());
-  }
+  });
   std::printf("time code %.3g max abs err; episode with it: M_short %.3g, M_long %.3g (moved %.3g from without)\n",
               cerr, max_s, max_l, moved);
   EXPECT_LE(max_s, kTol);

@@ -130,25 +130,18 @@ class Lookup(torch.nn.Module):
 
 
 class PoolCurator(torch.nn.Module):
-    """--curator pool | residual: C_s's adaptive average pooling P of X_t to
-    the N_s grid, alone (pool, no parameters), or plus the checkpoint-style SE
-    path started at 0 (residual: v_s = P + expand(h * e), as in an SE-ResNet
-    block, so that at init the unit is the pooled evidence itself)."""
+    """--curator pool: C_s's adaptive average pooling P of X_t to the N_s
+    grid alone, without parameters. (--curator residual is the model's own
+    C_s with memory.curator_residual, started as P.)"""
 
-    def __init__(self, cfg, residual):
+    def __init__(self, cfg):
         super().__init__()
         self.cfg = cfg
-        self.se = mem.Curator(cfg) if residual else None
-        if residual:
-            with torch.no_grad():
-                self.se.expand.weight.zero_()
-                self.se.expand.bias.zero_()
 
     def forward(self, x):
         n_i, c = x.shape
         g, s = math.isqrt(n_i), math.isqrt(self.cfg.n_short_tokens)
-        p = torch.nn.functional.adaptive_avg_pool2d(x.t().reshape(1, c, g, g), s).reshape(c, s * s).t()
-        return p + self.se(x) if self.se is not None else p
+        return torch.nn.functional.adaptive_avg_pool2d(x.t().reshape(1, c, g, g), s).reshape(c, s * s).t()
 
 
 class WeaverReadout(torch.nn.Module):
@@ -199,8 +192,13 @@ class Drill:
                     qkv.bias[:2 * c] = 0.0
         self.pool = slot_init == "pool"
         self.curator = None
-        if tokens and curator != "learned":
-            self.curator = PoolCurator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens), curator == "residual")
+        if tokens and curator == "pool":
+            self.curator = PoolCurator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens))
+        elif tokens and curator == "residual":  # v_s = P + SE(P), the SE path started at 0 (build_model does the same)
+            self.curator = mem.Curator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens, curator_residual=True))
+            with torch.no_grad():
+                self.curator.expand.weight.zero_()
+                self.curator.expand.bias.zero_()
         elif tokens:
             self.curator = mem.Curator(dataclasses.replace(model.curator.cfg, n_short_tokens=tokens))
             if tokens == cfg.memory.n_short_tokens:
@@ -294,7 +292,8 @@ def main():
     ap.add_argument("--tokens", type=int, default=4, help="curator N_s (a square), 0: store X_t itself")
     ap.add_argument("--curator", default="learned", choices=("learned", "pool", "residual"),
                     help="with --tokens N > 0: C_s as in the model (the checkpoint's when N is its N_s, else fresh), "
-                         "its pooling alone, or pooling plus an SE path started at 0 (PoolCurator)")
+                         "its pooling alone (PoolCurator), or the residual C_s of memory.curator_residual started "
+                         "as its pooling")
     ap.add_argument("--capacity", type=int, default=0, help="vault capacity L (0: the checkpoint's)")
     ap.add_argument("--top-k", type=int, default=0, help="units retrieved (0: the checkpoint's K; >= L: all)")
     ap.add_argument("--oracle", action="store_true",

@@ -854,7 +854,7 @@ class MemoryDrillTest(unittest.TestCase):
         self.assertEqual(list(pooled.curator.parameters()), [])
         self.assertTrue(torch.allclose(resid.curator(x0), pooled.curator(x0), atol=1e-6))  # the SE path starts at 0
         resid.curator(x0).pow(2).sum().backward()
-        self.assertGreater(float(resid.curator.se.expand.weight.grad.abs().sum()), 0.0)
+        self.assertGreater(float(resid.curator.expand.weight.grad.abs().sum()), 0.0)
         woven = memory_drill.Drill(model, cfg, 0, readout="weaver", former="none")  # the LLM over eq. 9's sequence
         loss, hits, _, _ = woven.episode(ep)
         loss.backward()

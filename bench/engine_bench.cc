@@ -157,8 +157,18 @@ void BenchModel(const char* label, const ModelConfig& c, Engine* e, int iters) {
               t_act1, t_img + t_tok + t_llm + t_act);
 }
 
+// fp32, and bf16 where this CPU runs it (nn::Bf16GemmSupported: not on an
+// AVX2-only CPU with Debian's oneDNN 2.7, where Set would fall back to fp32).
+std::vector<nn::GemmPrecision> Precisions() {
+  if (nn::Bf16GemmSupported()) return {nn::GemmPrecision::kF32, nn::GemmPrecision::kBF16};
+  static bool said = false;
+  if (!said) std::printf("bf16 rows skipped: no bf16 GEMM on this CPU (%s)\n", nn::GemmBackend());
+  said = true;
+  return {nn::GemmPrecision::kF32};
+}
+
 void BenchGemm(int iters) {
-  for (auto prec : {nn::GemmPrecision::kF32, nn::GemmPrecision::kBF16}) {
+  for (auto prec : Precisions()) {
     for (int K : {768, 2048, 4096}) {
       const int M = 300, N = K;
       Mat w(N, K), x(M, K), y(M, N);
@@ -174,7 +184,7 @@ void BenchGemm(int iters) {
 }
 
 void BenchPrefill(const ModelConfig& base, const weights::SafeTensors& st, int iters) {
-  for (auto prec : {nn::GemmPrecision::kF32, nn::GemmPrecision::kBF16}) {
+  for (auto prec : Precisions()) {
     reasoner::Llama llm;
     Status s = llm.Load(st, "llm", base.llm, 512, prec);
     if (!s.ok()) {
@@ -214,7 +224,7 @@ int Main(int argc, char** argv) {
     std::printf("tiny checkpoint: %s\n", s.ToString().c_str());
     return 1;
   }
-  for (auto prec : {nn::GemmPrecision::kF32, nn::GemmPrecision::kBF16}) {
+  for (auto prec : Precisions()) {
     if (prefill_only) break;
     Engine e;
     s = LoadEngine(*st, tiny, ckpt + "/tokenizer.model", &e, prec);
@@ -248,7 +258,7 @@ int Main(int argc, char** argv) {
     std::remove(path.c_str());
     return 0;
   }
-  for (auto prec : {nn::GemmPrecision::kF32, nn::GemmPrecision::kBF16}) {
+  for (auto prec : Precisions()) {
     Engine e;
     s = LoadEngine(*bst, base, ckpt + "/tokenizer.model", &e, prec);
     if (!s.ok()) {

@@ -68,9 +68,25 @@ struct DenseWeight::Impl {
 };
 
 const char* GemmBackend() { return "onednn"; }
+
+bool Bf16GemmSupported() {
+  static const bool ok = [] {
+    using dt = dnnl::memory::data_type;
+    using tag = dnnl::memory::format_tag;
+    try {
+      dnnl::memory::desc a({4, 8}, dt::bf16, tag::ab), w({8, 4}, dt::bf16, tag::any), y({4, 4}, dt::f32, tag::ab);
+      dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(a, w, y), Engine());
+      return true;
+    } catch (const dnnl::error&) {
+      return false;
+    }
+  }();
+  return ok;
+}
 #else
 struct DenseWeight::Impl {};
 const char* GemmBackend() { return "eigen"; }
+bool Bf16GemmSupported() { return false; }
 #endif
 
 DenseWeight::DenseWeight() = default;
@@ -80,7 +96,7 @@ DenseWeight& DenseWeight::operator=(DenseWeight&&) noexcept = default;
 
 void DenseWeight::Set(Mat w, GemmPrecision precision) {
   w_ = std::move(w);
-  precision_ = precision;
+  precision_ = precision == GemmPrecision::kBF16 && !Bf16GemmSupported() ? GemmPrecision::kF32 : precision;
   impl_.reset();
 }
 

@@ -21,6 +21,11 @@ enum class GemmPrecision { kF32, kBF16 };
 // Which backend DenseWeight uses ("onednn" or "eigen").
 const char* GemmBackend();
 
+// Whether this CPU and backend run the bf16 GEMM: oneDNN 2.7 has no bf16
+// matmul without AVX-512 (it refuses to build the primitive on an AVX2-only
+// CPU), and the Eigen backend has none at all. Probed once; thread-safe.
+bool Bf16GemmSupported();
+
 class DenseWeight {
  public:
   DenseWeight();
@@ -28,7 +33,8 @@ class DenseWeight {
   DenseWeight(DenseWeight&&) noexcept;
   DenseWeight& operator=(DenseWeight&&) noexcept;
 
-  // Takes W [out x in]; drops any packed copy.
+  // Takes W [out x in]; drops any packed copy. kBF16 where
+  // Bf16GemmSupported() is false falls back to kF32 (precision() says which).
   void Set(Mat w, GemmPrecision precision = GemmPrecision::kF32);
   int out() const { return w_.rows(); }
   int in() const { return w_.cols(); }

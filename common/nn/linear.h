@@ -30,6 +30,7 @@ class Linear {
   bool has_bias() const { return b_.size() != 0; }
   const Mat& weight() const { return w_.w(); }
   const Mat& bias() const { return b_; }
+  GemmPrecision precision() const { return w_.precision(); }  // the one in use (see DenseWeight::Set)
 
  private:
   DenseWeight w_;

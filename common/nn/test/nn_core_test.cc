@@ -66,7 +66,13 @@ TEST(Linear, Bf16WeightsStayClose) {
   l16.Forward(x, &y16);
   // bf16 keeps 8 mantissa bits: |err| ~ 2^-8 * sqrt(K) * |w||x|.
   EXPECT_LT(MaxAbsDiff(y32, y16), 0.05f);
-  if (std::string(GemmBackend()) == "onednn") EXPECT_GT(MaxAbsDiff(y32, y16), 0.f);  // eigen: fp32 only
+  if (Bf16GemmSupported()) {
+    EXPECT_EQ(l16.precision(), GemmPrecision::kBF16);
+    EXPECT_GT(MaxAbsDiff(y32, y16), 0.f);
+  } else {  // an AVX2-only CPU or the Eigen backend: fp32, bit for bit
+    EXPECT_EQ(l16.precision(), GemmPrecision::kF32);
+    EXPECT_EQ(MaxAbsDiff(y32, y16), 0.f);
+  }
 }
 
 TEST(Norms, LayerNormAndRms) {

@@ -61,7 +61,8 @@ constexpr struct {
   const char* name;
 } kConsumers[] = {{MemoryConsumer::kWeaver, "weaver"},
                   {MemoryConsumer::kPolicySide, "policy_side"},
-                  {MemoryConsumer::kRawRetrieval, "raw_retrieval"}};
+                  {MemoryConsumer::kRawRetrieval, "raw_retrieval"},
+                  {MemoryConsumer::kWeaverRaw, "weaver_raw"}};
 
 Status ParseConsumer(const json& m, MemoryConsumer* out) {
   std::string name = "weaver";
@@ -71,7 +72,8 @@ Status ParseConsumer(const json& m, MemoryConsumer* out) {
       *out = c.value;
       return Status::Ok();
     }
-  return InvalidArgumentError("config: memory.consumer must be \"weaver\", \"policy_side\" or \"raw_retrieval\", got \"" +
+  return InvalidArgumentError("config: memory.consumer must be \"weaver\", \"policy_side\", \"raw_retrieval\" or "
+                              "\"weaver_raw\", got \"" +
                               name + "\"");
 }
 
@@ -89,29 +91,42 @@ int ModelConfig::VisionFeatureDim() const {
   return f;
 }
 
+bool ModelConfig::WeavesMemory() const {
+  return memory.consumer == MemoryConsumer::kWeaver || memory.consumer == MemoryConsumer::kWeaverRaw;
+}
+
+bool ModelConfig::RawMemory() const {
+  return memory.consumer == MemoryConsumer::kRawRetrieval || memory.consumer == MemoryConsumer::kWeaverRaw;
+}
+
 int ModelConfig::NumMemoryTokens() const {
-  if (memory.consumer != MemoryConsumer::kWeaver) return 0;
-  return (memory.use_short ? memory.n_short_latents : 0) + (memory.use_long ? memory.n_long_latents : 0);
+  if (!WeavesMemory()) return 0;
+  return MemoryShortRows().max + MemoryLongRows().max;
 }
 
-bool ModelConfig::MemoryToActionExpert() const {
-  return memory.consumer != MemoryConsumer::kWeaver && (memory.use_short || memory.use_long);
-}
+bool ModelConfig::MemoryToActionExpert() const { return !WeavesMemory() && (memory.use_short || memory.use_long); }
 
-// policy_side: the condensers' L_s / L_l outputs (eq. 8); raw_retrieval: the
-// top-k units of eq. 7, N_s rows per short unit and N_a per long unit.
-ConditioningRows ModelConfig::PolicyMemoryShortRows() const {
-  ConditioningRows r;
-  if (memory.consumer == MemoryConsumer::kWeaver || !memory.use_short) return r;
-  if (memory.consumer == MemoryConsumer::kPolicySide) return {memory.n_short_latents, memory.n_short_latents, 1};
+// weaver, policy_side: the condensers' L_s / L_l outputs (eq. 8);
+// raw_retrieval, weaver_raw: the top-k units of eq. 7, N_s rows per short
+// unit and N_a per long unit.
+ConditioningRows ModelConfig::MemoryShortRows() const {
+  if (!memory.use_short) return {};
+  if (!RawMemory()) return {memory.n_short_latents, memory.n_short_latents, 1};
   return {0, memory.top_k * memory.n_short_tokens, memory.n_short_tokens};
 }
 
-ConditioningRows ModelConfig::PolicyMemoryLongRows() const {
-  ConditioningRows r;
-  if (memory.consumer == MemoryConsumer::kWeaver || !memory.use_long) return r;
-  if (memory.consumer == MemoryConsumer::kPolicySide) return {memory.n_long_latents, memory.n_long_latents, 1};
+ConditioningRows ModelConfig::MemoryLongRows() const {
+  if (!memory.use_long) return {};
+  if (!RawMemory()) return {memory.n_long_latents, memory.n_long_latents, 1};
   return {0, memory.top_k * llm.n_action_queries, llm.n_action_queries};
+}
+
+ConditioningRows ModelConfig::PolicyMemoryShortRows() const {
+  return MemoryToActionExpert() ? MemoryShortRows() : ConditioningRows{};
+}
+
+ConditioningRows ModelConfig::PolicyMemoryLongRows() const {
+  return MemoryToActionExpert() ? MemoryLongRows() : ConditioningRows{};
 }
 
 int ModelConfig::SequenceLength(int n_prompt) const {
@@ -305,11 +320,11 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
   // the two agree): seeker and each condenser are `blocks` pre-LN blocks at
   // width C plus a final LayerNorm; the seeker has K_q query slots; each
   // condenser has its latent slots and an output Linear(C, C); the curator
-  // C_s is an SE bottleneck C -> C/4 (squeeze C/16) -> C. raw_retrieval has
-  // no condensers (training/lamem_train/build_model.py).
+  // C_s is an SE bottleneck C -> C/4 (squeeze C/16) -> C. raw_retrieval and
+  // weaver_raw have no condensers (training/lamem_train/build_model.py).
   {
     const auto& m = c.memory;
-    const bool condensers = m.consumer != MemoryConsumer::kRawRetrieval;
+    const bool condensers = !c.RawMemory();
     if (m.use_short || m.use_long) {
       nn::BlockOptions o;
       o.dim = static_cast<int>(C);
@@ -340,7 +355,7 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
     n += H * a.action_dim + a.action_dim;                    // final_layer.linear
     p.action_expert = n;
     // Table-4 ablations: policy_memory.embed Linear(C, H) and one position per slot.
-    if (c.memory.consumer != MemoryConsumer::kWeaver) p.policy_memory = C * H + H + c.PolicyMemorySlots() * H;
+    if (!c.WeavesMemory()) p.policy_memory = C * H + H + c.PolicyMemorySlots() * H;
   }
   p.total = p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert + p.policy_memory;
   return p;

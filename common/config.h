@@ -7,6 +7,7 @@
 //  "llm": {vocab, hidden, layers, heads, ffn, rope_theta, rms_eps, n_action_queries, max_instruction_tokens},
 //  "memory": {n_short_tokens, capacity, top_k, n_query_slots, n_short_latents, n_long_latents,
 //             heads, mlp_ratio, blocks, use_short, use_long, consumer?, time_code?, curator_residual?},
+//   (consumer: weaver | policy_side | raw_retrieval | weaver_raw)
 //  "action_expert": {hidden, depth, heads, horizon, action_dim, train_steps, inference_steps, cfg_scale}}
 // Plain values: thread-compatible.
 #pragma once
@@ -50,12 +51,15 @@ struct LlmConfig {
 //                 extra DiT conditioning tokens; S_t holds no memory tokens
 //   kRawRetrieval Table 4 "Raw Retrieval Conditioning": no condenser; the retrieved vault
 //                 values Z_v / Z_c (eq. 7) go to the action expert as extra DiT tokens
-// JSON "memory.consumer": "weaver" (default when absent), "policy_side", "raw_retrieval".
-enum class MemoryConsumer { kWeaver, kPolicySide, kRawRetrieval };
+//   kWeaverRaw    no condenser; Z_v / Z_c themselves are woven into S_t in place of
+//                 M_short / M_long (eq. 9 with eq. 8 left out; docs/MODEL.md says why)
+// JSON "memory.consumer": "weaver" (default when absent), "policy_side", "raw_retrieval",
+// "weaver_raw".
+enum class MemoryConsumer { kWeaver, kPolicySide, kRawRetrieval, kWeaverRaw };
 const char* MemoryConsumerName(MemoryConsumer c);
 
-// Rows one memory tensor handed to the action expert may have: a multiple of
-// `unit` in [min, max] (policy_side: exactly L; raw_retrieval: k units of N
+// Rows one memory tensor may have: a multiple of `unit` in [min, max]
+// (weaver, policy_side: exactly L; raw_retrieval, weaver_raw: k units of N
 // rows, 0 <= k <= K; a vault switched off: 0).
 struct ConditioningRows {
   int min = 0, max = 0, unit = 1;
@@ -106,13 +110,24 @@ struct ModelConfig {
   int GridSize() const { return vision.empty() ? 0 : image_size / vision[0].patch; }
   int NumPatches() const { return GridSize() * GridSize(); }  // N_i
   int VisionFeatureDim() const;                               // F = sum of widths
-  // Memory tokens the weaver places after BOS (0 for a vault switched off,
-  // and 0 when memory.consumer is not the weaver).
+  // Most memory tokens the weaver places after BOS (0 for a vault switched
+  // off, and 0 when the memory goes to the action expert); under weaver_raw
+  // the count grows with the vaults, up to K (N_s + N_a).
   int NumMemoryTokens() const;
+  // The memory is woven into S_t (weaver or weaver_raw).
+  bool WeavesMemory() const;
+  // The memory service hands the retrieved units themselves, no condenser
+  // (raw_retrieval or weaver_raw).
+  bool RawMemory() const;
+  // Rows of MemoryTokens.memory_short / memory_long as the memory service
+  // sends them, for every consumer.
+  ConditioningRows MemoryShortRows() const;
+  ConditioningRows MemoryLongRows() const;
   // memory.consumer != weaver and a vault is on: the action expert takes
   // extra conditioning tokens (training/lamem_ref/ablations.py).
   bool MemoryToActionExpert() const;
-  // Rows of ActionTokens.memory_short / memory_long (both max 0 for the weaver).
+  // Rows of ActionTokens.memory_short / memory_long (both max 0 when the
+  // memory is woven).
   ConditioningRows PolicyMemoryShortRows() const;
   ConditioningRows PolicyMemoryLongRows() const;
   // Learned slot positions policy_memory.pos (ablations.n_slots): short

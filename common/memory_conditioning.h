@@ -1,11 +1,12 @@
-// What the memory tensors handed to the action expert must look like
-// (ActionTokens.memory_short / memory_long; for the Table-4 ablations also
-// MemoryTokens.memory_short / memory_long as the reasoner receives them),
-// per the checkpoint's memory.consumer (common/config.h, docs/MODEL.md):
-//   weaver         no rows: both tensors empty (nothing reaches the DiT)
-//   policy_side    M_short exactly [L_s x C], M_long exactly [L_l x C] (eq. 8)
-//   raw_retrieval  Z_v [k N_s x C], Z_c [k N_a x C], 0 <= k <= K (eq. 7;
-//                  k grows while a vault fills up)
+// What the memory tensors must look like, per the checkpoint's
+// memory.consumer (common/config.h, docs/MODEL.md). As the memory service
+// sends them (MemoryTokens.memory_short / memory_long):
+//   weaver, policy_side      M_short exactly [L_s x C], M_long exactly [L_l x C] (eq. 8)
+//   raw_retrieval, weaver_raw  Z_v [k N_s x C], Z_c [k N_a x C], 0 <= k <= K
+//                            (eq. 7; k grows while a vault fills up)
+// As the action expert receives them (ActionTokens.memory_short / memory_long):
+// the same for policy_side and raw_retrieval, no rows (both tensors empty)
+// when the memory is woven into S_t (weaver, weaver_raw).
 // A vault switched off (use_short / use_long false) has no rows.
 // Stateless and thread-safe.
 #pragma once
@@ -23,5 +24,7 @@ namespace lamem {
 // Under the weaver (or with the vault off) an empty tensor of any shape,
 // including a default-constructed one, is accepted.
 Status ValidateMemoryConditioning(const ModelConfig& c, const Tensor& t, bool long_term, const std::string& field);
+// The same for MemoryTokens (the memory service's rows, every consumer).
+Status ValidateMemoryTokens(const ModelConfig& c, const Tensor& t, bool long_term, const std::string& field);
 
 }  // namespace lamem

@@ -48,8 +48,8 @@ struct MemoryTokens {
   int64_t episode_id = 0;
   int32_t step = 0;
   int64_t stamp_ns = 0;
-  Tensor memory_short;  // M_short [L_s x C] (raw_retrieval: Z_v [k N_s x C])
-  Tensor memory_long;   // M_long  [L_l x C] (raw_retrieval: Z_c [k N_a x C])
+  Tensor memory_short;  // M_short [L_s x C] (raw_retrieval, weaver_raw: Z_v [k N_s x C])
+  Tensor memory_long;   // M_long  [L_l x C] (raw_retrieval, weaver_raw: Z_c [k N_a x C])
   RetrievalTrace trace;
 };
 

@@ -95,15 +95,17 @@ TEST_F(Pipeline, DistributedEqualsInProcess) {
   EXPECT_TRUE(got.errors.empty());
 }
 
-// Table-4 ablations (memory.consumer policy_side / raw_retrieval; docs/MODEL.md
-// "Memory consumers"): the memory rows cross the wire in ActionTokens
-// (reasoner -> action expert), and the distributed pipeline still equals the
-// in-process path; the memory tokens change the actions.
-void AblationEqualsInProcess(MemoryConsumer mode, uint32_t domain, const std::vector<testing::ServiceSpec>& specs,
+// The other memory consumers (docs/MODEL.md "Memory consumers"): for the
+// Table-4 ablations (policy_side / raw_retrieval) the memory rows cross the
+// wire in ActionTokens (reasoner -> action expert); under weaver_raw the
+// retrieved units, k of them as the vaults fill, cross it in MemoryTokens
+// and are woven. The distributed pipeline still equals the in-process path,
+// and the consumer changes the actions.
+void ConsumerEqualsInProcess(MemoryConsumer mode, uint32_t domain, const std::vector<testing::ServiceSpec>& specs,
                              const std::string& client_vendor, int64_t episode) {
   const std::string dir = MakeTempDir(std::string("lamem-pipeline-") + MemoryConsumerName(mode));
   const std::string ck = dir + "/checkpoint";
-  Status s = testing::MakeAblationCheckpoint(mode, ck);
+  Status s = testing::MakeConsumerCheckpoint(mode, ck);
   ASSERT_TRUE(s.ok()) << s.ToString();
   std::unique_ptr<pipeline::InProcessPolicy> p;
   s = pipeline::InProcessPolicy::Create(ck, ":memory:", &p);
@@ -134,17 +136,23 @@ void AblationEqualsInProcess(MemoryConsumer mode, uint32_t domain, const std::ve
 }
 
 TEST_F(Pipeline, PolicySideMemoryDistributedEqualsInProcess) {
-  AblationEqualsInProcess(MemoryConsumer::kPolicySide, domain_, testing::PipelineProcesses::AllOn("cyclone"),
+  ConsumerEqualsInProcess(MemoryConsumer::kPolicySide, domain_, testing::PipelineProcesses::AllOn("cyclone"),
                           "cyclone", 106);
 }
 
 TEST_F(Pipeline, RawRetrievalDistributedEqualsInProcessAcrossVendors) {
   // Vaults fill up over the first K steps: ActionTokens.memory_* grow from 0 rows; reasoner (Fast DDS) ->
   // action expert (Cyclone DDS) carries them.
-  AblationEqualsInProcess(MemoryConsumer::kRawRetrieval, domain_,
+  ConsumerEqualsInProcess(MemoryConsumer::kRawRetrieval, domain_,
                           {{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "fastdds", {}},
                            {"action_expert", "cyclone", {}}},
                           "fastdds", 107);
+}
+
+TEST_F(Pipeline, WeaverRawDistributedEqualsInProcess) {
+  // The vaults fill over the first K steps: MemoryTokens grow from 0 rows to K units per vault.
+  ConsumerEqualsInProcess(MemoryConsumer::kWeaverRaw, domain_, testing::PipelineProcesses::AllOn("cyclone"),
+                          "cyclone", 108);
 }
 
 TEST_F(Pipeline, MixedVendorsGiveTheSameActions) {

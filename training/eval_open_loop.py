@@ -44,7 +44,7 @@ from lamem_train import data, policy_step  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from lamem_train.sampling import sample_chunk  # noqa: E402
-from lamem_train.variants import VARIANTS  # noqa: E402
+from lamem_train.variants import VARIANTS, WOVEN  # noqa: E402
 
 
 def load_checkpoint(d):
@@ -53,7 +53,7 @@ def load_checkpoint(d):
     with open(p) as f:
         raw = json.load(f)
     consumer = raw["memory"].get("consumer", "weaver")  # as the C++ loader reads it (common/config.h)
-    mode = None if consumer == "weaver" else consumer
+    mode = None if consumer in WOVEN else consumer
     variant = raw.get("training_variant", "full" if mode is None else mode)
     if variant not in VARIANTS:
         raise ValueError(f"{p}: unknown training_variant {variant!r}")

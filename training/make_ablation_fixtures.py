@@ -24,6 +24,13 @@ vault), "partial" (1 unit each: the long rows keep their slots after the short
 maximum), "short_only" (the long vault still empty), "empty" (step 0: equals the
 plain DiT).
 
+weaver_raw.safetensors (memory.consumer weaver_raw: the retrieved units woven
+into S_t, lamem_train/policy_step.py) holds, for raw_retrieval's cases, the
+rows and <case>.z_action, the engine fixture's weaver over
+[BOS; Z_v + b_s; Z_c + b_l; X_t; I; Q_action] (eq. 9 with the units for
+M_short / M_long); no policy_memory.*; tiny_parameters of configs/tiny.json
+with that consumer.
+
 Usage: /usr/bin/python3 training/make_ablation_fixtures.py [OUT_DIR]
        /usr/bin/python3 training/make_ablation_fixtures.py --check tests/fixtures/ablation   (ctest ablation_fixtures_check)
 """
@@ -46,7 +53,7 @@ sys.path.insert(0, HERE)
 from lamem_ref.ablations import PolicyMemory, dit_forward  # noqa: E402
 from lamem_ref.action_expert import DiT  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
-from lamem_ref.model import randomize_  # noqa: E402
+from lamem_ref.model import LaMemVLA, randomize_  # noqa: E402
 from lamem_ref.safetensors_io import load_file, save_file  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.sampling import sample_chunk  # noqa: E402
@@ -66,9 +73,38 @@ def cases(cfg, mode):
 
 
 def tiny_parameters(mode):
-    cfg, m = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), mode)
-    assert m == mode
-    return sum(p.numel() for p in build(cfg, mode, 0).parameters())
+    cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+    if mode == "weaver_raw":  # a woven consumer: the config's, not a variant
+        cfg.raw["memory"]["consumer"] = mode
+        cfg, m = apply_variant(cfg, "full")
+    else:
+        cfg, m = apply_variant(cfg, mode)
+        assert m == mode
+    return sum(p.numel() for p in build(cfg, m, 0).parameters())
+
+
+def weaver_raw(cfg, sd, gold_engine):
+    """Z_action of the engine fixture's weaver over each case's raw units."""
+    model = LaMemVLA(cfg, with_memory=False)
+    model.load_state_dict(sd, strict=False)
+    model.eval()
+    with open(os.path.join(ENGINE, "golden.json")) as f:
+        ids = json.load(f)["instructions"][0]["ids"]
+    x_t = gold_engine["x_t"]
+    g = torch.Generator().manual_seed(SEED + 20)
+    cs = cases(cfg, "raw_retrieval")
+    out = {}
+    for name, (ns, nl) in cs.items():
+        s = torch.randn(ns, cfg.llm.hidden, generator=g)
+        l_ = torch.randn(nl, cfg.llm.hidden, generator=g)
+        if ns:
+            out[f"{name}.short"] = s
+        if nl:
+            out[f"{name}.long"] = l_
+        out[f"{name}.z_action"] = model.weaver(model.llm, ids, x_t, s, l_)
+    meta = {"mode": "weaver_raw", "cases": json.dumps(cs), "sample_seed": SAMPLE_SEED,
+            "tiny_parameters": tiny_parameters("weaver_raw")}
+    return out, meta
 
 
 @torch.no_grad()
@@ -102,6 +138,8 @@ def generate(out_dir):
         meta = {"mode": mode, "cases": json.dumps(cs), "sample_seed": SAMPLE_SEED,
                 "tiny_parameters": tiny_parameters(mode)}
         save_file(out, os.path.join(out_dir, f"{mode}.safetensors"), metadata=meta)
+    out, meta = weaver_raw(cfg, sd, gold_engine)
+    save_file(out, os.path.join(out_dir, "weaver_raw.safetensors"), metadata=meta)
 
 
 def metadata(path):

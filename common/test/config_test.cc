@@ -94,6 +94,29 @@ TEST(Config, MemoryConsumer) {
   EXPECT_FALSE(c.PolicyMemoryLongRows().Accepts(20));
   c.memory.use_long = false;
   EXPECT_EQ(c.PolicyMemorySlots(), 16);
+  c.memory.use_long = true;
+  // weaver_raw: the retrieved units woven into S_t (k of N_s / N_a rows each), nothing to the DiT.
+  std::string raw = j;
+  raw.replace(raw.find("\"weaver\""), 8, "\"weaver_raw\"");
+  ModelConfig w;
+  ASSERT_TRUE(ParseConfig(raw, &w).ok());
+  EXPECT_EQ(w.memory.consumer, MemoryConsumer::kWeaverRaw);
+  EXPECT_EQ(ConfigToJson(w), raw);
+  EXPECT_TRUE(w.WeavesMemory());
+  EXPECT_TRUE(w.RawMemory());
+  EXPECT_FALSE(w.MemoryToActionExpert());
+  EXPECT_EQ(w.PolicyMemorySlots(), 0);
+  EXPECT_EQ(w.NumMemoryTokens(), 4 * 4 + 4 * 4);
+  EXPECT_EQ(w.SequenceLength(20), 20 + 32 + 64 + 4);
+  EXPECT_TRUE(w.MemoryShortRows().Accepts(0));
+  EXPECT_TRUE(w.MemoryShortRows().Accepts(12));
+  EXPECT_FALSE(w.MemoryShortRows().Accepts(6));
+  EXPECT_FALSE(w.MemoryShortRows().Accepts(20));
+  EXPECT_EQ(w.PolicyMemoryShortRows().max, 0);
+  ModelConfig woven;
+  ASSERT_TRUE(ParseConfig(j, &woven).ok());
+  EXPECT_LT(ParameterCount(w).memory, ParameterCount(woven).memory);  // no condensers
+  EXPECT_EQ(ParameterCount(w).policy_memory, 0);
   // Unknown values are refused, naming the field.
   std::string bad = j;
   bad.replace(bad.find("\"weaver\""), 8, "\"vlm\"");

@@ -29,8 +29,11 @@ struct MemoryDims {
   int se_hidden() const { return hidden / 16 > 0 ? hidden / 16 : 1; }  // squeeze width
   int mlp_hidden() const { return static_cast<int>(hidden * m.mlp_ratio); }
   bool any() const { return m.use_short || m.use_long; }
-  // raw_retrieval (Table 4) has no condenser: Read returns the retrieved values.
-  bool condenses() const { return m.consumer != MemoryConsumer::kRawRetrieval; }
+  // raw_retrieval (Table 4) and weaver_raw have no condenser: Read returns
+  // the retrieved values.
+  bool condenses() const {
+    return m.consumer != MemoryConsumer::kRawRetrieval && m.consumer != MemoryConsumer::kWeaverRaw;
+  }
 };
 
 // Options of every block in the seeker and the condensers: pre-LN, qkv with
@@ -38,7 +41,7 @@ struct MemoryDims {
 nn::BlockOptions MemoryBlockOptions(const MemoryDims& d);
 
 // Number of parameters under curator.*, seeker.*, condenser.short.* and
-// condenser.long.* (a vault switched off has none; raw_retrieval has no condenser). Equals the numel of the
+// condenser.long.* (a vault switched off has none; raw_retrieval and weaver_raw have no condenser). Equals the numel of the
 // PyTorch reference's state_dict (checked by the parity test).
 long long MemoryParameterCount(const MemoryDims& d);
 

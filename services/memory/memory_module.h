@@ -3,7 +3,7 @@
 // MemoryModel holds the loaded networks (curator.*, seeker.*,
 // condenser.short.*, condenser.long.* from one safetensors file; parts of a
 // vault switched off in the config are neither needed nor loaded, and
-// memory.consumer raw_retrieval has no condenser).
+// memory.consumers raw_retrieval and weaver_raw have no condenser).
 // MemoryModule is one episode's state: the short- and long-term vaults and a
 // pointer to a MemoryModel (not owned; it must outlive the module). Several
 // episodes may share one model.
@@ -11,7 +11,7 @@
 // Per step t (docs/ARCHITECTURE.md "Dataflow"):
 //   Read(t, X_t, I)        -> M_short [L_s x C], M_long [L_l x C], trace,
 //                             from the vaults holding steps < t (eq. 6-8);
-//                             raw_retrieval: instead the retrieved values
+//                             raw_retrieval, weaver_raw: instead the retrieved values
 //                             Z_v [k_s N_s x C], Z_c [k_l N_a x C] (eq. 7,
 //                             temporal order, k = min(K, vault size));
 //   Write(t, X_t, H_action) after step t's action tokens exist: appends the
@@ -70,8 +70,8 @@ class MemoryModel {
 
 // Output of Read. Reuse one instance across steps: its buffers are kept.
 struct MemoryReadout {
-  nn::Mat m_short;          // M_short [L_s x C] (raw_retrieval: Z_v), or [0 x C] when use_short is false
-  nn::Mat m_long;           // M_long  [L_l x C] (raw_retrieval: Z_c), or [0 x C] when use_long is false
+  nn::Mat m_short;          // M_short [L_s x C] (raw_retrieval, weaver_raw: Z_v), or [0 x C] when use_short is false
+  nn::Mat m_long;           // M_long  [L_l x C] (raw_retrieval, weaver_raw: Z_c), or [0 x C] when use_long is false
   nn::Mat q_t;              // Q_t [K_q x C] (the seeker's query tokens)
   msg::RetrievalTrace trace;  // unit ids and cosines in temporal order, vault sizes
 };

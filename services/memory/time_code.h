@@ -1,5 +1,5 @@
 // Time code: when a retrieved unit was written, added to its value as the
-// condenser (or raw_retrieval) reads it. Off unless memory.time_code > 0.
+// condenser (or raw_retrieval / weaver_raw) reads it. Off unless memory.time_code > 0.
 //
 //   code_j      = s * sin(m f_j),  code_{C/2+j} = s * cos(m f_j),  j < C/2
 //   m           = (first_step + last_step) / 2   (a merged unit's midpoint)

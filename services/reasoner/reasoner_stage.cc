@@ -34,16 +34,8 @@ Status ReasonerStage::ValidateEncoded(const msg::EncodedObservation& e) const {
 
 Status ReasonerStage::ValidateMemory(const msg::MemoryTokens& m) const {
   LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(m.episode_id, m.step));
-  if (config_.MemoryToActionExpert()) {  // Table-4 ablations: rows for the action expert
-    LAMEM_RETURN_IF_ERROR(ValidateMemoryConditioning(config_, m.memory_short, false, "memory_short"));
-    return ValidateMemoryConditioning(config_, m.memory_long, true, "memory_long");
-  }
-  TensorSpec s;
-  s.dims = {config_.memory.use_short ? config_.memory.n_short_latents : 0, config_.llm.hidden};
-  LAMEM_RETURN_IF_ERROR(ValidateTensor(m.memory_short, s, "memory_short"));
-  TensorSpec l;
-  l.dims = {config_.memory.use_long ? config_.memory.n_long_latents : 0, config_.llm.hidden};
-  return ValidateTensor(m.memory_long, l, "memory_long");
+  LAMEM_RETURN_IF_ERROR(ValidateMemoryTokens(config_, m.memory_short, false, "memory_short"));
+  return ValidateMemoryTokens(config_, m.memory_long, true, "memory_long");
 }
 
 void ReasonerStage::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now) {
@@ -75,7 +67,7 @@ void ReasonerStage::TryRun(const Key& key) {
   service::TensorToMat(p.encoded->instruction_tokens, &prompt_);
   const nn::Mat* ms = nullptr;
   const nn::Mat* ml = nullptr;
-  if (uses_memory_ && !config_.MemoryToActionExpert()) {  // eq. 9: memory woven into S_t
+  if (uses_memory_ && config_.WeavesMemory()) {  // eq. 9: memory woven into S_t
     if (config_.memory.use_short) {
       service::TensorToMat(p.memory->memory_short, &m_short_);
       ms = &m_short_;
@@ -122,9 +114,10 @@ void ReasonerStage::Tick(Clock::time_point now) {
 
 Status ReasonerStage::Warmup() {
   const int c = config_.llm.hidden;
-  nn::Mat prompt(12, c), x(config_.NumPatches(), c), ms(config_.memory.n_short_latents, c),
-      ml(config_.memory.n_long_latents, c);
-  const bool woven = !config_.MemoryToActionExpert();
+  // The longest memory rows (weaver_raw: K units each), so scratch is sized once.
+  nn::Mat prompt(12, c), x(config_.NumPatches(), c), ms(config_.MemoryShortRows().max, c),
+      ml(config_.MemoryLongRows().max, c);
+  const bool woven = config_.WeavesMemory();
   return weaver_.Forward(prompt, x, woven && config_.memory.use_short ? &ms : nullptr,
                          woven && config_.memory.use_long ? &ml : nullptr, &z_);
 }

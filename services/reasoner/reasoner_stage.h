@@ -11,6 +11,8 @@
 // memory tokens and the received MemoryTokens' tensors (validated:
 // common/memory_conditioning.h) travel on in ActionTokens.memory_short /
 // memory_long to the action expert; under the weaver those are [0 x C].
+// weaver_raw: the received Z_v / Z_c rows (k units each) are woven in place
+// of M_short / M_long.
 // Thread-safety: none; one worker thread.
 #pragma once
 

@@ -20,11 +20,17 @@ Status Weaver::Load(const weights::SafeTensors& st, const ModelConfig& c, nn::Ge
 }
 
 namespace {
-Status CheckInput(const char* what, const Mat& m, int rows, int cols) {
-  if (m.rows() != rows || m.cols() != cols)
+ConditioningRows Exactly(int n) { return {n, n, 1}; }
+
+Status CheckInput(const char* what, const Mat& m, ConditioningRows rows, int cols) {
+  if (!rows.Accepts(m.rows()) || m.cols() != cols) {
+    const std::string expected = rows.min == rows.max ? std::to_string(rows.max)
+                                                      : "a multiple of " + std::to_string(rows.unit) + " up to " +
+                                                            std::to_string(rows.max);
     return nn::InvalidArgumentError(std::string("weaver: ") + what + " is [" + std::to_string(m.rows()) + " x " +
-                                    std::to_string(m.cols()) + "], expected [" + std::to_string(rows) + " x " +
+                                    std::to_string(m.cols()) + "], expected [" + expected + " x " +
                                     std::to_string(cols) + "]");
+  }
   for (size_t i = 0; i < m.size(); ++i)
     if (!std::isfinite(m.data()[i]))
       return Status(ErrorCode::kNonFinite, std::string("weaver: ") + what + " holds a non-finite value");
@@ -37,12 +43,15 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* m_short, co
   if (prompt.rows() < 1 || prompt.rows() > cfg_.llm.max_instruction_tokens)
     return nn::OutOfRangeError("weaver: prompt has " + std::to_string(prompt.rows()) + " tokens, allowed 1.." +
                                std::to_string(cfg_.llm.max_instruction_tokens));
-  LAMEM_RETURN_IF_ERROR(CheckInput("prompt", prompt, prompt.rows(), C));
-  LAMEM_RETURN_IF_ERROR(CheckInput("X_t", x_t, cfg_.NumPatches(), C));
+  LAMEM_RETURN_IF_ERROR(CheckInput("prompt", prompt, Exactly(prompt.rows()), C));
+  LAMEM_RETURN_IF_ERROR(CheckInput("X_t", x_t, Exactly(cfg_.NumPatches()), C));
   if ((m_short && !cfg_.memory.use_short) || (m_long && !cfg_.memory.use_long))
     return nn::InvalidArgumentError("weaver: memory tokens given for a vault the config switches off");
-  if (m_short) LAMEM_RETURN_IF_ERROR(CheckInput("M_short", *m_short, cfg_.memory.n_short_latents, C));
-  if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, cfg_.memory.n_long_latents, C));
+  if ((m_short || m_long) && !cfg_.WeavesMemory())
+    return nn::InvalidArgumentError(std::string("weaver: memory tokens given, but memory.consumer ") +
+                                    MemoryConsumerName(cfg_.memory.consumer) + " hands them to the action expert");
+  if (m_short) LAMEM_RETURN_IF_ERROR(CheckInput("M_short", *m_short, cfg_.MemoryShortRows(), C));
+  if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, cfg_.MemoryLongRows(), C));
   const int ns = m_short ? m_short->rows() : 0, nl = m_long ? m_long->rows() : 0;
   const int T = prompt.rows() + ns + nl + x_t.rows() + Na;
   s_.Resize(T, C);

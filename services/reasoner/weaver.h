@@ -19,7 +19,9 @@ class Weaver {
   nn::Status Load(const weights::SafeTensors& st, const ModelConfig& c,
                   nn::GemmPrecision precision = nn::GemmPrecision::kF32);
   // prompt [n x C] (BOS first), x_t [N_i x C], m_short [L_s x C] or null,
-  // m_long [L_l x C] or null -> z_action [N_a x C].
+  // m_long [L_l x C] or null -> z_action [N_a x C]. Under memory.consumer
+  // weaver_raw m_short / m_long are the retrieved units Z_v [k N_s x C] /
+  // Z_c [k N_a x C], 0 <= k <= K (ModelConfig::MemoryShortRows).
   nn::Status Forward(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat* m_short, const nn::Mat* m_long,
                      nn::Mat* z_action);
   Llama& llm() { return llm_; }

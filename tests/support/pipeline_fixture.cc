@@ -16,7 +16,7 @@ std::string TinyCheckpoint() {
   return std::string(src && *src ? src : ".") + "/checkpoints/tiny-untrained";
 }
 
-Status MakeAblationCheckpoint(MemoryConsumer mode, const std::string& dst_dir) {
+Status MakeConsumerCheckpoint(MemoryConsumer mode, const std::string& dst_dir) {
   namespace fs = std::filesystem;
   const std::string src = TinyCheckpoint();
   ModelConfig c;
@@ -27,7 +27,7 @@ Status MakeAblationCheckpoint(MemoryConsumer mode, const std::string& dst_dir) {
   LAMEM_RETURN_IF_ERROR(weights::SafeTensors::Open(src + "/model.safetensors", &st));
   std::vector<weights::NamedTensor> ts;
   for (const auto& n : st->Names()) {
-    if (mode == MemoryConsumer::kRawRetrieval && n.rfind("condenser.", 0) == 0) continue;
+    if (c.RawMemory() && n.rfind("condenser.", 0) == 0) continue;
     const auto* e = st->Find(n);
     weights::NamedTensor t{n, e->shape, std::vector<float>(e->NumElements())};
     LAMEM_RETURN_IF_ERROR(st->ReadF32(n, e->shape, t.values.data()));
@@ -43,9 +43,11 @@ Status MakeAblationCheckpoint(MemoryConsumer mode, const std::string& dst_dir) {
     for (auto& x : v) x = scale * n01(g);
     return v;
   };
-  ts.push_back({"policy_memory.embed.weight", {H, C}, gauss({H, C}, 1.f / std::sqrt(static_cast<float>(C)))});
-  ts.push_back({"policy_memory.embed.bias", {H}, gauss({H}, 0.02f)});
-  ts.push_back({"policy_memory.pos", {c.PolicyMemorySlots(), H}, gauss({c.PolicyMemorySlots(), H}, 0.5f)});
+  if (!c.WeavesMemory()) {
+    ts.push_back({"policy_memory.embed.weight", {H, C}, gauss({H, C}, 1.f / std::sqrt(static_cast<float>(C)))});
+    ts.push_back({"policy_memory.embed.bias", {H}, gauss({H}, 0.02f)});
+    ts.push_back({"policy_memory.pos", {c.PolicyMemorySlots(), H}, gauss({c.PolicyMemorySlots(), H}, 0.5f)});
+  }
   std::error_code ec;
   fs::create_directories(dst_dir, ec);
   LAMEM_RETURN_IF_ERROR(weights::WriteSafeTensors(dst_dir + "/model.safetensors", ts, weights::StDType::kF16));

@@ -46,12 +46,13 @@ class PipelineProcesses {
 
 std::string TinyCheckpoint();  // $LAMEM_SOURCE_DIR/checkpoints/tiny-untrained
 
-// Writes into `dst_dir` a Table-4 ablation checkpoint derived from
-// TinyCheckpoint(): its config with memory.consumer = `mode` (name
-// "tiny-untrained-<mode>"), every tensor kept in F16 (raw_retrieval: without
-// condenser.*, as its exports), plus seeded policy_memory.* weights
-// (randomize_-like: embed N(0, 1/C), bias N(0, 0.02^2), positions N(0, 0.5^2));
-// tokenizer and statistics symlinked. Untrained: for pipeline identity checks only.
-Status MakeAblationCheckpoint(MemoryConsumer mode, const std::string& dst_dir);
+// Writes into `dst_dir` a checkpoint for another memory consumer derived
+// from TinyCheckpoint(): its config with memory.consumer = `mode` (name
+// "tiny-untrained-<mode>"), every tensor kept in F16 (raw_retrieval and
+// weaver_raw: without condenser.*, as their exports), plus, for the Table-4
+// ablations, seeded policy_memory.* weights (randomize_-like: embed
+// N(0, 1/C), bias N(0, 0.02^2), positions N(0, 0.5^2)); tokenizer and
+// statistics symlinked. Untrained: for pipeline identity checks only.
+Status MakeConsumerCheckpoint(MemoryConsumer mode, const std::string& dst_dir);
 
 }  // namespace lamem::testing

@@ -7,11 +7,13 @@ import torch.nn as nn
 
 from lamem_ref.ablations import PolicyMemory
 from lamem_ref.model import LaMemVLA
+from lamem_train.variants import raw_memory
 
 
 def build(cfg, mode, seed):
     """LaMemVLA for cfg (a variant's config), plus policy_memory.* for the
-    ablations; raw_retrieval drops the condenser (it would get no gradient).
+    ablations; raw_retrieval and weaver_raw drop the condenser (it would get
+    no gradient).
     Init: PyTorch defaults, then N(0, 0.02) for the learned tokens and
     position tables the reference leaves at zero (class/register tokens,
     ViT positions, action queries, DiT positions, null condition), so no two
@@ -32,7 +34,7 @@ def build(cfg, mode, seed):
     model = LaMemVLA(cfg, with_memory=True)
     if mode is not None:
         model.policy_memory = PolicyMemory(cfg, mode)
-    if mode == "raw_retrieval" and hasattr(model, "condenser"):
+    if raw_memory(cfg) and hasattr(model, "condenser"):
         model.condenser = nn.Module()
     g = torch.Generator().manual_seed(seed + 1)
     with torch.no_grad():

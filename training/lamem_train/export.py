@@ -8,8 +8,8 @@
   tokenizer.model           copied
   dataset_statistics.json   from the training data
 
-Every variant gets config.json with memory.consumer set: "weaver" for the
-four Table-3 variants, "policy_side" / "raw_retrieval" for the Table-4
+Every variant gets config.json with memory.consumer set: the config's woven
+consumer ("weaver" or "weaver_raw") for the four Table-3 variants, "policy_side" / "raw_retrieval" for the Table-4
 ablations, whose policy_memory.* weights and dataflow (memory rows as extra
 DiT tokens, lamem_ref/ablations.py) the C++ engine runs from that field
 (docs/MODEL.md "Memory consumers"). A config.pytorch.json left in the
@@ -35,7 +35,7 @@ def export(model, cfg, mode, variant, out_dir, tokenizer, stats, dtype, note, me
     raw["name"] = f"{cfg.raw['name']}-{variant}"
     raw["note"] = note
     raw["training_variant"] = variant
-    raw["memory"] = dict(raw["memory"], consumer=mode or "weaver")
+    raw["memory"] = dict(raw["memory"], consumer=mode or raw["memory"].get("consumer", "weaver"))
     stale = os.path.join(out_dir, "config.pytorch.json")
     if os.path.exists(stale):
         os.remove(stale)

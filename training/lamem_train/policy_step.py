@@ -13,15 +13,17 @@ The vaults are GradVaults: values written at earlier steps of the current
 window still carry their graph, so the loss at step t reaches C_s and the
 whole step-t' < t forward through the memory read.
 
-Ablations (lamem_ref/ablations.py): the VLM sees no memory tokens;
-policy_side hands [M_short; M_long] and raw_retrieval hands [Z_v; Z_c] to
-the action expert as extra tokens.
+memory.consumer weaver_raw weaves Z_v / Z_c themselves in place of
+M_short / M_long (no condenser). Ablations (lamem_ref/ablations.py): the VLM
+sees no memory tokens; policy_side hands [M_short; M_long] and raw_retrieval
+hands [Z_v; Z_c] to the action expert as extra tokens.
 """
 
 import torch
 
 from lamem_ref import memory as mem
 from lamem_ref.vision import encode_image
+from lamem_train.variants import raw_memory
 
 
 def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
@@ -31,8 +33,10 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
     and trace["x_start"] to X_t's first index in the sequence (training-only
     heads), trace["retrieved"][vault name] to the retrieved units
     (memory_probe.py) and trace["memory"] to [M_short; M_long] (the
-    retrieved units themselves for raw_retrieval; None without memory)."""
+    retrieved units themselves for raw_retrieval and weaver_raw; None
+    without memory)."""
     m = cfg.memory
+    raw = raw_memory(cfg)
     x = encode_image(model.vision, model.projector, image)
     if trace is not None:
         trace["x_t"] = x
@@ -50,7 +54,7 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
             if trace is not None:
                 trace.setdefault("retrieved", {})[name] = [vault.units[i] for i in idx]
             z = mem.evidence([vault.units[i] for i in idx], model.seeker.cfg, empty)
-            outs[name] = z if mode == "raw_retrieval" else getattr(model.condenser, name)(q_t, z)
+            outs[name] = z if raw else getattr(model.condenser, name)(q_t, z)
     if trace is not None:
         mem_tokens = [outs[k] for k in ("short", "long") if outs[k] is not None]
         trace["memory"] = torch.cat(mem_tokens, 0) if mem_tokens else None

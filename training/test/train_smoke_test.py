@@ -530,6 +530,43 @@ class CliTest(unittest.TestCase):
         self.assertIn("exported", r.stderr)
         self.assertEqual(self.config(ck)["memory"]["consumer"], "raw_retrieval")
 
+    def test_weaver_raw_export_runs_in_the_cpp_engine(self):
+        # memory.consumer weaver_raw is the config's (a woven consumer), the variant stays "full": the retrieved
+        # units themselves go into S_t, there is no condenser and no policy_memory.
+        with open(os.path.join(ROOT, "configs/tiny.json")) as f:
+            raw = json.load(f)
+        raw["memory"]["consumer"] = "weaver_raw"
+        cfg_path = os.path.join(self.tmp.name, "tiny_weaver_raw.json")
+        with open(cfg_path, "w") as f:
+            json.dump(raw, f)
+        out = os.path.join(self.tmp.name, "weaver_raw")
+        train(out, "--steps", "1", "--config", cfg_path, "--window", "3")
+        ck = os.path.join(out, "checkpoint")
+        self.assertEqual(self.config(ck)["memory"]["consumer"], "weaver_raw")
+        from lamem_ref.safetensors_io import load_file
+        keys = load_file(os.path.join(ck, "model.safetensors")).keys()
+        self.assertFalse(any(k.startswith(("condenser.", "policy_memory.")) for k in keys))
+        self.assertIn("curator.reduce.weight", keys)
+        self.run_sim(ck, "tiny-full")
+        self.open_loop(ck, "full")
+        # The weaver's memory rows are the retrieved units: k N_s short and k N_a long rows at step k <= K.
+        from lamem_train import policy_step
+        from lamem_train.grad_vault import GradVault
+        cfg, mode = apply_variant(load_config(cfg_path), "full")
+        self.assertIsNone(mode)
+        model = build(cfg, mode, 0)
+        ep = data.load_episodes("synthetic:1", cfg.image_size)[0]
+        tok = PromptTokenizer(TOKENIZER, cfg.llm.max_instruction_tokens)
+        m = cfg.memory
+        short, long_ = GradVault(m.capacity), GradVault(m.capacity)
+        with torch.no_grad():
+            for t in range(3):
+                trace = {}
+                policy_step.step(model, cfg, mode, short, long_, t, ep.images[t], tok.encode(ep.instruction), trace)
+                rows = 0 if trace["memory"] is None else trace["memory"].shape[0]
+                self.assertEqual(rows, min(t, m.top_k) * (m.n_short_tokens + cfg.llm.n_action_queries))
+                self.assertEqual(trace["x_start"], 1 + rows)
+
     def test_open_loop_eval_of_the_cpp_export(self):
         self.open_loop(os.path.join(self.straight, "checkpoint"), "full")
 

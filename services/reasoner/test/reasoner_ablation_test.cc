@@ -3,7 +3,9 @@
 // reference weaver without memory, eq. 9), the MemoryTokens' tensors travel
 // on unchanged in ActionTokens.memory_short / memory_long, and their shapes
 // are checked (common/memory_conditioning.h). Under the weaver the new
-// fields are [0 x C].
+// fields are [0 x C]. Under weaver_raw the retrieved units (k per vault as
+// the vaults fill) are woven in place of M_short / M_long: Z_action equals
+// the reference weaver over them (tests/fixtures/ablation/weaver_raw).
 #include <gtest/gtest.h>
 
 #include <optional>
@@ -113,6 +115,64 @@ TEST_P(ReasonerAblation, BadMemoryShapesAreRefusedByName) {
 INSTANTIATE_TEST_SUITE_P(Modes, ReasonerAblation,
                          ::testing::Values(MemoryConsumer::kPolicySide, MemoryConsumer::kRawRetrieval),
                          [](const auto& info) { return std::string(MemoryConsumerName(info.param)); });
+
+class ReasonerWeaverRaw : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    fx.Load(MemoryConsumer::kWeaverRaw);
+    if (HasFatalFailure()) return;
+    h.Create(fx.ckpt, fx.engine);
+  }
+  Tensor Rows(const std::string& c, const char* which) { return service::MatToTensor(fx.Rows(c, which)); }
+  testing::AblationFixture fx;
+  Harness h;
+};
+
+TEST_F(ReasonerWeaverRaw, WeavesTheRetrievedUnitsAsTheVaultsFill) {
+  const Tensor empty = Tensor::Zeros(DType::kF32, {0, static_cast<uint32_t>(fx.cfg.llm.hidden)});
+  int32_t t = 0;
+  for (const char* c : {"empty", "partial", "short_only", "full"}) {
+    auto a = h.Step(t++, Rows(c, "short"), Rows(c, "long"));
+    ASSERT_TRUE(a.has_value()) << c << ": " << (h.errors.empty() ? "" : h.errors[0].ToString());
+    nn::Mat z;
+    service::TensorToMat(a->action_tokens, &z);
+    EXPECT_LE(nn::MaxAbsDiff(z, fx.Gold(std::string(c) + ".z_action")), 1e-4f) << c;
+    EXPECT_TRUE(a->memory_short == empty) << c;  // nothing goes on to the action expert
+    EXPECT_TRUE(a->memory_long == empty) << c;
+  }
+  // The units move Z_action: the full case differs from no memory at all.
+  EXPECT_GT(nn::MaxAbsDiff(fx.Gold("full.z_action"), fx.Gold("empty.z_action")), 1e-2f);
+}
+
+TEST_F(ReasonerWeaverRaw, PartialOrTooManyUnitsAreRefusedByName) {
+  const uint32_t C = static_cast<uint32_t>(fx.cfg.llm.hidden);
+  const uint32_t n_s = static_cast<uint32_t>(fx.cfg.memory.n_short_tokens);
+  const uint32_t k = static_cast<uint32_t>(fx.cfg.memory.top_k);
+  const Tensor ml = Rows("full", "long");
+  for (uint32_t rows : {n_s - 1, (k + 1) * n_s}) {
+    EXPECT_FALSE(h.Step(static_cast<int32_t>(rows), Tensor::Zeros(DType::kF32, {rows, C}), ml).has_value()) << rows;
+    ASSERT_FALSE(h.errors.empty()) << rows;
+    EXPECT_NE(h.errors[0].message().find("memory_short"), std::string::npos) << h.errors[0].message();
+  }
+  Tensor nan = Rows("full", "short");
+  nan.f32()[3] = NAN;
+  EXPECT_FALSE(h.Step(100, nan, ml).has_value());
+  ASSERT_FALSE(h.errors.empty());
+  EXPECT_EQ(h.errors[0].code(), ErrorCode::kNonFinite);
+  // The episode goes on: a good step after the bad ones is answered.
+  EXPECT_TRUE(h.Step(101, Rows("full", "short"), ml).has_value());
+}
+
+TEST_F(ReasonerWeaverRaw, ParameterCountAndSequenceLength) {
+  ModelConfig tiny;
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  ASSERT_TRUE(LoadConfig(std::string(src ? src : ".") + "/configs/tiny.json", &tiny).ok());
+  tiny.memory.consumer = MemoryConsumer::kWeaverRaw;
+  EXPECT_EQ(ParameterCount(tiny).total, fx.tiny_parameters);  // no condenser, no policy_memory
+  const auto& m = tiny.memory;
+  EXPECT_EQ(tiny.NumMemoryTokens(), m.top_k * (m.n_short_tokens + tiny.llm.n_action_queries));
+  EXPECT_EQ(tiny.SequenceLength(10), 10 + tiny.NumMemoryTokens() + tiny.NumPatches() + tiny.llm.n_action_queries);
+}
 
 TEST(ReasonerWeaver, MemoryFieldsOfActionTokensAreEmpty) {
   testing::EngineFixture fx;

@@ -83,6 +83,19 @@ def tiny_parameters(mode):
     return sum(p.numel() for p in build(cfg, m, 0).parameters())
 
 
+def case_rows(cfg, cs, g, out):
+    """Yields (case, short rows, long rows), drawn from g in case order; the
+    rows of a case that has any are stored in out as <case>.short / .long."""
+    for name, (ns, nl) in cs.items():
+        s = torch.randn(ns, cfg.llm.hidden, generator=g)
+        l_ = torch.randn(nl, cfg.llm.hidden, generator=g)
+        if ns:
+            out[f"{name}.short"] = s
+        if nl:
+            out[f"{name}.long"] = l_
+        yield name, s, l_
+
+
 def weaver_raw(cfg, sd, gold_engine):
     """Z_action of the engine fixture's weaver over each case's raw units."""
     model = LaMemVLA(cfg, with_memory=False)
@@ -94,13 +107,7 @@ def weaver_raw(cfg, sd, gold_engine):
     g = torch.Generator().manual_seed(SEED + 20)
     cs = cases(cfg, "raw_retrieval")
     out = {}
-    for name, (ns, nl) in cs.items():
-        s = torch.randn(ns, cfg.llm.hidden, generator=g)
-        l_ = torch.randn(nl, cfg.llm.hidden, generator=g)
-        if ns:
-            out[f"{name}.short"] = s
-        if nl:
-            out[f"{name}.long"] = l_
+    for name, s, l_ in case_rows(cfg, cs, g, out):
         out[f"{name}.z_action"] = model.weaver(model.llm, ids, x_t, s, l_)
     meta = {"mode": "weaver_raw", "cases": json.dumps(cs), "sample_seed": SAMPLE_SEED,
             "tiny_parameters": tiny_parameters("weaver_raw")}
@@ -124,13 +131,7 @@ def generate(out_dir):
         out = {f"policy_memory.{k}": v.clone() for k, v in pm.state_dict().items()}
         out["z_action"], out["dit_x"] = z, x
         cs = cases(cfg, mode)
-        for name, (ns, nl) in cs.items():
-            s = torch.randn(ns, cfg.llm.hidden, generator=g)
-            l_ = torch.randn(nl, cfg.llm.hidden, generator=g)
-            if ns:
-                out[f"{name}.short"] = s
-            if nl:
-                out[f"{name}.long"] = l_
+        for name, s, l_ in case_rows(cfg, cs, g, out):
             extra = pm.tokens(s, l_)
             out[f"{name}.eps50"] = dit_forward(dit, x, 50, z, extra)
             out[f"{name}.sample_cfg1"] = sample_chunk(dit, z, extra, SAMPLE_SEED, 1.0)

@@ -1,6 +1,7 @@
 #include "common/subprocess.h"
 
 #include <fcntl.h>
+#include <sys/prctl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -41,9 +42,16 @@ ChildProcess::ChildProcess(std::vector<std::string> argv, std::string log_path, 
   if (::pipe2(in_pipe, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
   int log_fd = ::open(log_path_.c_str(), O_CREAT | O_WRONLY | O_APPEND | O_CLOEXEC, 0644);
   if (log_fd < 0) throw std::runtime_error("cannot open log " + log_path_);
+  const pid_t parent = ::getpid();
   pid_ = ::fork();
   if (pid_ < 0) throw std::runtime_error("fork failed");
   if (pid_ == 0) {
+    // A parent killed without running its destructors (SIGKILL, a crash: a
+    // launcher, lamem-eval or a test) must not leave services serving on its
+    // DDS domain: the kernel sends SIGTERM when the forking thread dies. If
+    // the parent died before prctl took effect, give up at once.
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(127);
     ::setpgid(0, 0);
     ::dup2(in_pipe[0], 0);
     ::dup2(log_fd, 1);

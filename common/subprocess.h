@@ -1,8 +1,10 @@
 // ChildProcess: starts and supervises a real lamem executable (tests, bench, launcher).
 //
 // The child gets its own process group, a pipe on stdin (closed when the
-// parent dies, so --stdin-exit children never outlive a crashed test) and its
-// stdout/stderr appended to a log file. WaitForLine() scans that log for a
+// parent dies, so --stdin-exit children never outlive a crashed test), SIGTERM
+// when the thread that started it dies (PR_SET_PDEATHSIG: a launcher or
+// evaluator killed with SIGKILL leaves no service behind; start children from
+// a thread that outlives them) and its stdout/stderr appended to a log file. WaitForLine() scans that log for a
 // readiness marker. The destructor sends SIGTERM, then SIGKILL after a grace
 // period. Not thread-safe; one owner.
 #pragma once

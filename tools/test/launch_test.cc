@@ -2,6 +2,7 @@
 // exits with the sim's status and stops every service with SIGTERM; a
 // service killed with SIGKILL is restarted and counted; a service that can
 // never start (corrupt vault store) is given up on with its log's reason.
+// A launcher killed with SIGKILL leaves no service running.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -86,28 +87,59 @@ TEST(Launch, TabletopClientReportsTaskSuccess) {
   EXPECT_EQ(ReadJson(dir + "/run/launch.json")["sim_exit_status"], 0);
 }
 
+// The pid a service logs with its ready event in `log`, or -1 after 60 s.
+pid_t ReadyPid(const std::string& log, const std::string& service) {
+  for (int i = 0; i < 1200; ++i) {
+    std::ifstream f(log);
+    std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    std::smatch m;
+    if (text.find("event=ready") != std::string::npos &&
+        std::regex_search(text, m, std::regex(service + "\\[(\\d+)\\]")))
+      return std::stoi(m[1]);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return -1;
+}
+
+// Gone or a zombie (an orphan's reaper may be slow or absent in a container).
+bool Exited(pid_t pid) {
+  if (::kill(pid, 0) != 0) return true;
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const size_t close = stat.rfind(')');
+  return close == std::string::npos || stat.substr(close + 2, 1) == "Z";
+}
+
 TEST(Launch, RestartsAServiceKilledWithSigkill) {
   const std::string dir = MakeTempDir("lamem-launch");
   ChildProcess launch(LaunchArgs(dir + "/run", 4), dir + "/launch.out");
   // Kill the first memory process as soon as it is ready; the sim waits for
   // the pipeline, so the run can only finish if the launcher restarts it.
-  const std::string log = dir + "/run/memory.log";
-  pid_t pid = -1;
-  for (int i = 0; i < 1200 && pid < 0; ++i) {
-    std::ifstream f(log);
-    std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    std::smatch m;
-    if (text.find("event=ready") != std::string::npos && std::regex_search(text, m, std::regex("memory\\[(\\d+)\\]"))) {
-      pid = std::stoi(m[1]);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+  const pid_t pid = ReadyPid(dir + "/run/memory.log", "memory");
   ASSERT_GT(pid, 0) << "memory never became ready";
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
   ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
   EXPECT_NE(launch.ReadLog().find("memory killed by signal 9"), std::string::npos) << launch.ReadLog();
   auto report = ReadJson(dir + "/run/launch.json");
   for (const auto& s : report["services"]) EXPECT_EQ(s["restarts"], s["name"] == "memory" ? 1 : 0) << s;
+}
+
+// A launcher killed with SIGKILL runs no destructor; its services still stop
+// (ChildProcess: PR_SET_PDEATHSIG), so nothing keeps serving on its domain.
+TEST(Launch, ServicesDoNotOutliveALauncherKilledWithSigkill) {
+  const std::string dir = MakeTempDir("lamem-launch");
+  ChildProcess launch(LaunchArgs(dir + "/run", 100000), dir + "/launch.out");
+  const pid_t pid = ReadyPid(dir + "/run/memory.log", "memory");
+  ASSERT_GT(pid, 0) << "memory never became ready";
+  EXPECT_FALSE(Exited(pid));
+  launch.Kill9();
+  bool exited = false;
+  for (int i = 0; i < 300 && !exited; ++i) {
+    exited = Exited(pid);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(exited) << "memory (pid " << pid << ") outlived its launcher";
+  if (!exited) ::kill(pid, SIGKILL);
 }
 
 TEST(Launch, GivesUpOnAServiceThatCannotStart) {

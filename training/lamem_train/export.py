@@ -9,9 +9,10 @@
   dataset_statistics.json   from the training data
 
 Every variant gets config.json with memory.consumer set: the config's woven
-consumer ("weaver" or "weaver_raw") for the four Table-3 variants, "policy_side" / "raw_retrieval" for the Table-4
-ablations, whose policy_memory.* weights and dataflow (memory rows as extra
-DiT tokens, lamem_ref/ablations.py) the C++ engine runs from that field
+consumer ("weaver" or "weaver_raw") for the four Table-3 variants,
+"policy_side" / "raw_retrieval" for the Table-4 ablations, whose
+policy_memory.* weights and dataflow (memory rows as extra DiT tokens,
+lamem_ref/ablations.py) the C++ engine runs from that field
 (docs/MODEL.md "Memory consumers"). A config.pytorch.json left in the
 directory by an older export (when the C++ engine did not run the ablations)
 is removed.

@@ -6,13 +6,64 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <condition_variable>
 #include <cstdlib>
+#include <deque>
 #include <fstream>
+#include <functional>
+#include <future>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
 
 namespace lamem {
+
+namespace {
+
+// PR_SET_PDEATHSIG fires when the *thread* that forked the child exits, not
+// the process. A test or launcher that starts a service from a short-lived
+// thread (a restart after a delay) would see it killed the moment that thread
+// returns. So every fork runs on one thread that lives as long as the
+// process; its death is the process's death. The state is leaked on purpose:
+// the thread may still wait on it while static destructors run at exit.
+class Spawner {
+ public:
+  static Spawner& Get() {
+    static Spawner* s = new Spawner();
+    return *s;
+  }
+  pid_t Run(std::function<pid_t()> fork_fn) {
+    std::packaged_task<pid_t()> task(std::move(fork_fn));
+    std::future<pid_t> pid = task.get_future();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      jobs_.push_back(std::move(task));
+    }
+    cv_.notify_one();
+    return pid.get();
+  }
+
+ private:
+  Spawner() { std::thread([this] { Loop(); }).detach(); }
+  void Loop() {
+    for (;;) {
+      std::packaged_task<pid_t()> job;
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        cv_.wait(lock, [this] { return !jobs_.empty(); });
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      }
+      job();
+    }
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::packaged_task<pid_t()>> jobs_;
+};
+
+}  // namespace
 
 std::string BinDir() {
   const char* d = std::getenv("LAMEM_BIN_DIR");
@@ -43,13 +94,18 @@ ChildProcess::ChildProcess(std::vector<std::string> argv, std::string log_path, 
   int log_fd = ::open(log_path_.c_str(), O_CREAT | O_WRONLY | O_APPEND | O_CLOEXEC, 0644);
   if (log_fd < 0) throw std::runtime_error("cannot open log " + log_path_);
   const pid_t parent = ::getpid();
-  pid_ = ::fork();
-  if (pid_ < 0) throw std::runtime_error("fork failed");
-  if (pid_ == 0) {
+  // Everything the child touches is prepared here, before the fork.
+  std::vector<char*> args;
+  for (auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_ = Spawner::Get().Run([&]() -> pid_t {
+    const pid_t child = ::fork();
+    if (child != 0) return child;
     // A parent killed without running its destructors (SIGKILL, a crash: a
     // launcher, lamem-eval or a test) must not leave services serving on its
-    // DDS domain: the kernel sends SIGTERM when the forking thread dies. If
-    // the parent died before prctl took effect, give up at once.
+    // DDS domain: the kernel sends SIGTERM when the forking thread (the
+    // spawner, which lives as long as the parent) dies. If the parent died
+    // before prctl took effect, give up at once.
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(127);
     ::setpgid(0, 0);
@@ -57,11 +113,14 @@ ChildProcess::ChildProcess(std::vector<std::string> argv, std::string log_path, 
     ::dup2(log_fd, 1);
     ::dup2(log_fd, 2);
     for (const auto& kv : env) ::putenv(const_cast<char*>(kv.c_str()));
-    std::vector<char*> args;
-    for (auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
     ::execv(args[0], args.data());
     ::_exit(127);
+  });
+  if (pid_ < 0) {
+    ::close(in_pipe[0]);
+    ::close(in_pipe[1]);
+    ::close(log_fd);
+    throw std::runtime_error("fork failed");
   }
   ::close(in_pipe[0]);
   ::close(log_fd);

@@ -2,11 +2,13 @@
 //
 // The child gets its own process group, a pipe on stdin (closed when the
 // parent dies, so --stdin-exit children never outlive a crashed test), SIGTERM
-// when the thread that started it dies (PR_SET_PDEATHSIG: a launcher or
-// evaluator killed with SIGKILL leaves no service behind; start children from
-// a thread that outlives them) and its stdout/stderr appended to a log file. WaitForLine() scans that log for a
-// readiness marker. The destructor sends SIGTERM, then SIGKILL after a grace
-// period. Not thread-safe; one owner.
+// when the parent process dies (PR_SET_PDEATHSIG: a launcher or evaluator
+// killed with SIGKILL leaves no service behind) and its stdout/stderr appended
+// to a log file. Any thread may start a child: the fork runs on one
+// process-lifetime thread, so a child outlives the thread that asked for it.
+// WaitForLine() scans the log for a readiness marker. The destructor sends
+// SIGTERM, then SIGKILL after a grace period. One ChildProcess is not
+// thread-safe; one owner.
 #pragma once
 
 #include <sys/types.h>

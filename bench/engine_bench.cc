@@ -4,6 +4,7 @@
 // backend reaches at M=300. Results go in docs/PERFORMANCE.md.
 //
 //   lamem-bench-engine [--checkpoint checkpoints/tiny-untrained] [--iters 20] [--no-base]
+//                      [--units-config configs/tiny-units.json]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -135,7 +136,8 @@ Status LoadEngine(const weights::SafeTensors& st, const ModelConfig& c, const st
 void BenchModel(const char* label, const ModelConfig& c, Engine* e, int iters) {
   std::vector<uint8_t> img(480 * 640 * 3);
   for (size_t i = 0; i < img.size(); ++i) img[i] = static_cast<uint8_t>((i * 2654435761u) >> 24);
-  Mat x_t, prompt, z, actions, ms(c.memory.n_short_latents, c.llm.hidden), ml(c.memory.n_long_latents, c.llm.hidden);
+  // The memory rows the weaver takes when the vaults are full (every consumer).
+  Mat x_t, prompt, z, actions, ms(c.MemoryShortRows().max, c.llm.hidden), ml(c.MemoryLongRows().max, c.llm.hidden);
   FillRandom(&ms, 1, 1.f);
   FillRandom(&ml, 2, 1.f);
   std::vector<int> ids;
@@ -148,6 +150,10 @@ void BenchModel(const char* label, const ModelConfig& c, Engine* e, int iters) {
     return;
   }
   const double t_llm = MedianMs(iters, [&] { s = e->weaver.Forward(prompt, x_t, &ms, &ml, &z); });
+  if (!s.ok()) {
+    std::printf("%s: weaver failed: %s\n", label, s.ToString().c_str());
+    return;
+  }
   const int T = e->weaver.last_sequence_input().rows();
   const double t_act = MedianMs(iters, [&] { s = e->expert.Sample(z, 42, &actions); });
   const double t_act1 = MedianMs(iters, [&] { s = e->expert.Sample(z, 42, &actions, 1.f); });
@@ -155,6 +161,54 @@ void BenchModel(const char* label, const ModelConfig& c, Engine* e, int iters) {
               "action_expert DDIM-%d cfg %.1f %7.2f ms (no cfg %7.2f) | step %7.2f ms\n",
               label, t_img, t_tok, T, t_llm, c.action_expert.inference_steps, c.action_expert.cfg_scale, t_act,
               t_act1, t_img + t_tok + t_llm + t_act);
+}
+
+// The weaver of `tiny` fed the condensed memory (L_s + L_l tokens) against the
+// same weights fed raw retrieved units (memory.consumer weaver_raw: K units of
+// N_s + N_a rows, the units config's memory), side by side in one run.
+void BenchWeaverRaw(const ModelConfig& tiny, const std::string& units_cfg, const weights::SafeTensors& st,
+                    const std::string& tokenizer, int iters) {
+  ModelConfig raw;
+  Status s = LoadConfig(units_cfg, &raw);
+  if (s.ok() && (raw.llm.hidden != tiny.llm.hidden || raw.llm.layers != tiny.llm.layers || !raw.RawMemory())) {
+    s = Status(ErrorCode::kInvalidArgument, units_cfg + ": not a weaver_raw config with tiny's LLM");
+  }
+  encoder::Encoder enc;
+  reasoner::Weaver condensed, woven;
+  if (s.ok()) s = enc.Load(st, tiny, tokenizer, nn::GemmPrecision::kF32);
+  if (s.ok()) s = condensed.Load(st, tiny, nn::GemmPrecision::kF32);
+  if (s.ok()) s = woven.Load(st, raw, nn::GemmPrecision::kF32);
+  if (!s.ok()) {
+    std::printf("weaver_raw row: %s\n", s.ToString().c_str());
+    return;
+  }
+  const int C = tiny.llm.hidden;
+  std::vector<uint8_t> img(480 * 640 * 3, 128);
+  std::vector<int> ids;
+  Mat x_t, prompt, z;
+  s = enc.EncodeImage(img.data(), img.size(), 480, 640, &x_t);
+  if (s.ok()) s = enc.EncodeInstruction("put the spoon on the towel", &ids, &prompt);
+  if (!s.ok()) {
+    std::printf("weaver_raw row: %s\n", s.ToString().c_str());
+    return;
+  }
+  auto time_it = [&](reasoner::Weaver* w, const ModelConfig& c, int* tokens) {
+    Mat ms(c.MemoryShortRows().max, C), ml(c.MemoryLongRows().max, C);
+    FillRandom(&ms, 1, 1.f);
+    FillRandom(&ml, 2, 1.f);
+    const double t = MedianMs(iters, [&] { s = w->Forward(prompt, x_t, &ms, &ml, &z); });
+    *tokens = w->last_sequence_input().rows();
+    return s.ok() ? t : -1.0;
+  };
+  int t_c = 0, t_r = 0;
+  const double ms_c = time_it(&condensed, tiny, &t_c);
+  const double ms_r = time_it(&woven, raw, &t_r);
+  if (ms_c < 0 || ms_r < 0) {
+    std::printf("weaver_raw row: %s\n", s.ToString().c_str());
+    return;
+  }
+  std::printf("weaver condensed (%d tokens) %7.2f ms | weaver_raw %s (%d tokens) %7.2f ms | ratio %.2fx\n", t_c,
+              ms_c, units_cfg.c_str(), t_r, ms_r, ms_r / ms_c);
 }
 
 // fp32, and bf16 where this CPU runs it (nn::Bf16GemmSupported: not on an
@@ -205,11 +259,12 @@ void BenchPrefill(const ModelConfig& base, const weights::SafeTensors& st, int i
 
 int Main(int argc, char** argv) {
   CLI::App app{"lamem engine benchmark"};
-  std::string ckpt = "checkpoints/tiny-untrained", base_cfg = "configs/base.json";
+  std::string ckpt = "checkpoints/tiny-untrained", base_cfg = "configs/base.json", units_cfg = "configs/tiny-units.json";
   int iters = 20;
   bool no_base = false, prefill_only = false;
   app.add_option("--checkpoint", ckpt, "tiny checkpoint directory");
   app.add_option("--base-config", base_cfg, "config for the synthetic base model");
+  app.add_option("--units-config", units_cfg, "weaver_raw config compared with tiny's condensed memory");
   app.add_option("--iters", iters, "timed iterations per measurement (median reported)");
   app.add_flag("--no-base", no_base, "skip the synthetic base model");
   app.add_flag("--prefill-only", prefill_only, "only the LLaMA 12x768 prefill");
@@ -234,6 +289,7 @@ int Main(int argc, char** argv) {
     }
     BenchModel(prec == nn::GemmPrecision::kF32 ? "tiny" : "tiny16", tiny, &e, iters);
   }
+  if (!prefill_only) BenchWeaverRaw(tiny, units_cfg, *st, ckpt + "/tokenizer.model", iters);
   if (no_base) return 0;
   ModelConfig base;
   s = LoadConfig(base_cfg, &base);

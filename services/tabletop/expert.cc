@@ -9,6 +9,8 @@ namespace {
 constexpr float kAlign = 0.006f;  // xy/z tolerance before the next phase
 constexpr float kApproachRadius = 0.01f;  // inside it: straight down
 constexpr float kApproachSlope = 0.6f;    // cone height per metre beyond it
+constexpr float kMaxRelease = 0.015f;     // widest release gate (held object's centre to the goal)
+constexpr float kReleaseHeight = 0.02f;   // highest the gripper may be above its resting height when it opens
 
 struct Move {
   float x, y, z;
@@ -37,6 +39,23 @@ bool At(const Gripper& g, float x, float y, float z) {
   return std::hypot(g.x - x, g.y - y) <= kAlign && std::fabs(g.z - z) <= kAlign;
 }
 
+// How near the held object's centre must be to a place goal before the
+// expert opens. Opening drops the object onto whatever support is under it
+// (kinematics rule 5), so over a plate, bowl or block anywhere well inside
+// the support is as good as its centre: the gate is half the support's
+// radius, at most kMaxRelease (plate and bowl 1.5 cm, block 1 cm). Why not
+// kAlign there too: a 6 mm ball is a state a learned policy reading a
+// 14-px patch grid rarely reaches; on it the demonstrations label "open"
+// at a single step, and models that carried the block to 1-1.3 cm of the
+// centre hovered there until the episode ran out (docs/RESULTS.md,
+// thirteenth recipe). On the bare table (restore) there is no support to
+// be inside of, so the gate stays kAlign.
+float ReleaseRadius(const World& w, const Goal& goal, int held) {
+  const int s = SupportUnder(w, goal.x, goal.y, held);
+  if (s < 0) return kAlign;
+  return std::clamp(0.5f * w.objects[s].radius(), kAlign, kMaxRelease);
+}
+
 Move ForGoal(const World& w, const Goal& goal, float speed) {
   const Gripper& g = w.gripper;
   switch (goal.type) {
@@ -58,7 +77,8 @@ Move ForGoal(const World& w, const Goal& goal, float speed) {
       const float rz = SupportHeight(w, goal.x, goal.y, g.held) - g.hold_dz + 0.004f;
       const float tx = goal.x - g.hold_dx, ty = goal.y - g.hold_dy;
       (void)o;
-      if (At(g, tx, ty, rz)) return {g.x, g.y, g.z, true};
+      const bool over = std::hypot(g.x - tx, g.y - ty) <= ReleaseRadius(w, goal, g.held);
+      if (over && g.z - rz <= kReleaseHeight) return {g.x, g.y, g.z, true};
       return Towards(g, tx, ty, rz, false, speed);
     }
     case Goal::kPress: {

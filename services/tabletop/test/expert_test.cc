@@ -1,12 +1,15 @@
 // Every scripted expert solves its task on >= 98% of 200 seeds (kinematics
 // and task logic only, no rendering: this is the fast test), and it
-// approaches its first object along a cone (expert.cc, Towards).
+// approaches its first object along a cone (expert.cc, Towards), and it
+// opens over a support as soon as the held object is inside its release gate
+// (expert.cc, ReleaseRadius).
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "services/tabletop/env.h"
 #include "services/tabletop/expert.h"
+#include "services/tabletop/kinematics.h"
 #include "services/tabletop/progress.h"
 
 namespace lamem::tabletop {
@@ -66,6 +69,41 @@ TEST_P(ExpertSolves, ApproachesItsFirstObjectAlongACone) {
     }
   }
   EXPECT_GE(near_steps, 25);  // the check saw the approach (1-2 steps per seed)
+}
+
+// pick_place and stack: the expert releases the block once its centre is
+// within half the support's radius of the centre (at most 1.5 cm), not only
+// in the 6 mm ball every other subgoal uses. Every release lands inside that
+// gate plus one step of noise and motion lag, and many land outside 6 mm: a
+// 6 mm gate fails the second check, a gate wider than half the support the
+// first.
+TEST(ExpertReleases, InsideHalfTheSupportNotOnlyAtItsCentre) {
+  for (const std::string task : {"pick_place", "stack"}) {
+    int releases = 0, wide = 0;
+    for (uint64_t seed = 0; seed < 60; ++seed) {
+      std::unique_ptr<TabletopEnv> env;
+      ASSERT_TRUE(TabletopEnv::Create(task, seed, {}, &env).ok());
+      Expert expert({.seed = seed});
+      while (!env->Done()) {
+        const int held = env->world().gripper.held;
+        ASSERT_TRUE(env->Apply(expert.Act(*env).data()).ok());
+        const World& w = env->world();
+        if (held < 0 || w.gripper.held >= 0) continue;
+        const Object& b = w.objects[held];
+        const int s = SupportUnder(w, b.x, b.y, held);
+        ASSERT_GE(s, 0) << task << " seed " << seed << ": released over the table";
+        const Object& sup = w.objects[s];
+        const float d = std::hypot(b.x - sup.x, b.y - sup.y);
+        const float gate = std::min(0.5f * sup.radius(), 0.015f);
+        EXPECT_LE(d, gate + 0.006f) << task << " seed " << seed;
+        ++releases;
+        wide += d > 0.006f;
+      }
+    }
+    std::printf("%s: %d releases, %d of them more than 6 mm off the centre\n", task.c_str(), releases, wide);
+    EXPECT_GE(releases, 58) << task;
+    EXPECT_GE(wide, releases / 4) << task;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTasks, ExpertSolves, ::testing::ValuesIn(TaskNames()));

@@ -35,8 +35,16 @@ Move Towards(const Gripper& g, float x, float y, float z, bool open, float speed
   return {x, y, std::max(z, std::min(cone, kTravelZ)), open};
 }
 
-bool At(const Gripper& g, float x, float y, float z) {
-  return std::hypot(g.x - x, g.y - y) <= kAlign && std::fabs(g.z - z) <= kAlign;
+// Whether the fingers are close enough to an object to close on it: within
+// half the grasp reach (kinematics' kGraspXY) horizontally, and within 8 mm
+// (at most a fifth of its height) of its middle, inside the band in which
+// rule 4 grasps. Why not kAlign: the same as ReleaseRadius's below. A 6 mm
+// ball labelled "close" at one step; models that came within 5-7 mm of the
+// block spent 50 of their 90 steps closing and re-opening beside it
+// (docs/RESULTS.md, fourteenth recipe).
+bool InGraspGate(const Gripper& g, const Object& o, float gz) {
+  return std::hypot(g.x - o.x, g.y - o.y) <= 0.5f * kGraspXY &&
+         std::fabs(g.z - gz) <= std::min(0.2f * o.height, 0.008f);
 }
 
 // How near the held object's centre must be to a place goal before the
@@ -69,7 +77,7 @@ Move ForGoal(const World& w, const Goal& goal, float speed) {
       if (g.held == goal.object) return {g.x, g.y, 0.12f, false};  // lift
       if (g.held >= 0) return {g.x, g.y, g.z, true};                // drop what is wrong
       const float gz = o.z + 0.5f * o.height;
-      if (At(g, o.x, o.y, gz)) return {g.x, g.y, g.z, !g.open ? true : false};  // re-open, then close
+      if (InGraspGate(g, o, gz)) return {g.x, g.y, g.z, !g.open ? true : false};  // re-open, then close
       return Towards(g, o.x, o.y, gz, true, speed);
     }
     case Goal::kPlace: {

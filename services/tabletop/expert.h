@@ -2,7 +2,8 @@
 // It asks the task for its next subgoal (Task::NextGoal: pick, place, press,
 // lift, home) and turns it into one 7-DoF action: a proportional move
 // towards the subgoal's waypoint, clamped to kSpeed per axis, approaching it
-// along a cone (lower the nearer, at most kTravelZ between places), and
+// along a cone (lower the nearer, at most kTravelZ between places), closing
+// once the fingers are within half the grasp reach of an object's middle,
 // opening over a support once the held object is within half its radius of
 // the centre (at most 1.5 cm), plus Gaussian noise on translation (sigma
 // kNoise) and rotation (sigma kRotNoise; the kinematics ignore rotation).

@@ -1,7 +1,7 @@
 // Every scripted expert solves its task on >= 98% of 200 seeds (kinematics
 // and task logic only, no rendering: this is the fast test), and it
-// approaches its first object along a cone (expert.cc, Towards), and it
-// opens over a support as soon as the held object is inside its release gate
+// approaches its first object along a cone (expert.cc, Towards), it closes
+// once within half the grasp reach (InGraspGate), and it opens over a support as soon as the held object is inside its release gate
 // (expert.cc, ReleaseRadius).
 #include <gtest/gtest.h>
 
@@ -104,6 +104,33 @@ TEST(ExpertReleases, InsideHalfTheSupportNotOnlyAtItsCentre) {
     EXPECT_GE(releases, 58) << task;
     EXPECT_GE(wide, releases / 4) << task;
   }
+}
+
+// Every task: the expert closes on an object once the fingers are within
+// half the grasp reach (1 cm) of it, not only in the 6 mm ball. Every grasp
+// is inside that gate plus one step of noise, and many are beyond 6 mm.
+TEST(ExpertGrasps, WithinHalfTheGraspReachNotOnlyAtTheCentre) {
+  int grasps = 0, wide = 0;
+  for (const std::string& task : TaskNames()) {
+    for (uint64_t seed = 0; seed < 30; ++seed) {
+      std::unique_ptr<TabletopEnv> env;
+      ASSERT_TRUE(TabletopEnv::Create(task, seed, {}, &env).ok());
+      Expert expert({.seed = seed});
+      while (!env->Done()) {
+        const bool held = env->world().gripper.held >= 0;
+        ASSERT_TRUE(env->Apply(expert.Act(*env).data()).ok());
+        const World& w = env->world();
+        if (held || w.gripper.held < 0) continue;
+        const float d = std::hypot(w.gripper.hold_dx, w.gripper.hold_dy);
+        EXPECT_LE(d, 0.5f * kGraspXY + 0.006f) << task << " seed " << seed;
+        ++grasps;
+        wide += d > 0.006f;
+      }
+    }
+  }
+  std::printf("%d grasps, %d of them more than 6 mm off the object's centre\n", grasps, wide);
+  EXPECT_GE(grasps, 150);
+  EXPECT_GE(wide, grasps / 6);  // a 6 mm gate: 24 of 180; this one: 42
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTasks, ExpertSolves, ::testing::ValuesIn(TaskNames()));

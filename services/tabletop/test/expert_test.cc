@@ -1,8 +1,9 @@
 // Every scripted expert solves its task on >= 98% of 200 seeds (kinematics
 // and task logic only, no rendering: this is the fast test), and it
 // approaches its first object along a cone (expert.cc, Towards), it closes
-// once within half the grasp reach (InGraspGate), and it opens over a support as soon as the held object is inside its release gate
-// (expert.cc, ReleaseRadius).
+// once within half the grasp reach (InGraspGate), and it opens over a
+// support as soon as the held object is inside its release gate
+// (ReleaseRadius).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -102,7 +103,7 @@ TEST(ExpertReleases, InsideHalfTheSupportNotOnlyAtItsCentre) {
     }
     std::printf("%s: %d releases, %d of them more than 6 mm off the centre\n", task.c_str(), releases, wide);
     EXPECT_GE(releases, 58) << task;
-    EXPECT_GE(wide, releases / 4) << task;
+    EXPECT_GE(wide, releases / 4) << task;  // a 6 mm gate: 6 and 5 of 60; this one: 19 and 17
   }
 }
 

@@ -81,10 +81,8 @@ Move ForGoal(const World& w, const Goal& goal, float speed) {
       return Towards(g, o.x, o.y, gz, true, speed);
     }
     case Goal::kPlace: {
-      const Object& o = w.objects[g.held];
       const float rz = SupportHeight(w, goal.x, goal.y, g.held) - g.hold_dz + 0.004f;
       const float tx = goal.x - g.hold_dx, ty = goal.y - g.hold_dy;
-      (void)o;
       const bool over = std::hypot(g.x - tx, g.y - ty) <= ReleaseRadius(w, goal, g.held);
       if (over && g.z - rz <= kReleaseHeight) return {g.x, g.y, g.z, true};
       return Towards(g, tx, ty, rz, false, speed);

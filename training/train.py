@@ -53,10 +53,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
-         "decision_only", "decision_steps")
+         "decision_only", "decision_steps", "rehearse")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
-            "decision_only": False, "decision_steps": 3}  # absent from states of older runs
+            "decision_only": False, "decision_steps": 3, "rehearse": 0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -115,6 +115,10 @@ def parse_args(argv=None):
                     help="train on the decision steps alone: each window is an episode's prefix up to its last "
                          "decision step, the earlier steps only build the vaults; episodes without one are dropped")
     ap.add_argument("--decision-steps", type=int, default=3, help="decision steps per episode")
+    ap.add_argument("--rehearse", type=int, default=0,
+                    help="with --decision-only: keep the episodes without a decision step and walk them in one more "
+                         "stream, this many steps per iteration with the loss at every step, so that the control the "
+                         "model was initialised with is not forgotten (0 = off: they are dropped)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -140,6 +144,8 @@ def parse_args(argv=None):
         ap.error("--memory-pointer-weight needs a variant with memory")
     if args.decision_weight < 0 or args.decision_steps < 1:
         ap.error("--decision-weight must be >= 0 and --decision-steps >= 1")
+    if args.rehearse < 0 or (args.rehearse and not args.decision_only):
+        ap.error("--rehearse needs --decision-only and must be >= 0")
     if args.train_only and not args.init:
         ap.error("--train-only needs --init (what else would the frozen part hold?)")
     return args
@@ -243,8 +249,9 @@ def main(argv=None):
                 if not keep:
                     raise ValueError(f"--decision-only: no episode of {args.data} has a decision step "
                                      f"(only {'/'.join(decision.CANDIDATE_KIND)} do)")
-                episodes, decisions = [episodes[i] for i in keep], [decisions[i] for i in keep]
-                longest = max(d[-1] + 1 for d in decisions)
+                if not args.rehearse:  # with --rehearse the others are the rehearsal stream's episodes
+                    episodes, decisions = [episodes[i] for i in keep], [decisions[i] for i in keep]
+                longest = max(d[-1] + 1 for d in decisions if d)
                 if longest > args.window:
                     raise ValueError(f"--decision-only: a prefix up to the last decision step is {longest} steps, "
                                      f"--window is {args.window}")
@@ -314,7 +321,8 @@ def main(argv=None):
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
-                      args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only)
+                      args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only,
+                      args.rehearse)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:
@@ -402,6 +410,7 @@ def main(argv=None):
                 (f"; relational heads weight {args.relational_weight}" if args.relational_weight else "") +
                 (f"; decision steps weight {args.decision_weight}" if args.decision_weight != 1.0 else "") +
                 ("; decision steps only" if args.decision_only else "") +
+                (f"; rehearsal stream of {args.rehearse}-step windows" if args.rehearse else "") +
                 (f"; trained only {args.train_only} ({n_trained} parameters), the rest frozen at --init"
                  if args.train_only else ""))
         export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,

@@ -16,7 +16,11 @@ H_action in the long vault, the step-t VLM. Top-K selection is not
 differentiated. A window stops at the end of an episode; the stream then
 starts the next episode from the data order with empty vaults. The loss at
 a memory task's decision steps (decision.py) may be weighted, or taken
-there alone (train.py --decision-weight, --decision-only).
+there alone (train.py --decision-weight, --decision-only). With
+--decision-only, --rehearse N adds one rehearsal stream that walks the
+episodes without a decision step in ordinary windows of N steps, the loss at
+every step: the LLM learns the decision without forgetting the control it
+was initialised with (docs/TRAINING.md, "Fifteenth recipe").
 
 Not thread-safe.
 """
@@ -83,7 +87,7 @@ class Trainer:
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
                  dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
-                 decisions=None, decision_weight=1.0, decision_only=False):
+                 decisions=None, decision_weight=1.0, decision_only=False, rehearse=0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
@@ -101,23 +105,37 @@ class Trainer:
         self.decision_weight, self.decision_only = decision_weight, decision_only
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
-        self.order = EpisodeOrder(len(episodes), seed)
+        # The decision streams draw from the episodes with a decision step; with rehearse > 0 (decision_only only)
+        # one more stream walks the others (the control and the remaining memory tasks) rehearse steps at a time.
+        self.rehearse = rehearse
+        if rehearse and not decision_only:
+            raise ValueError("rehearse needs decision_only (without it every episode is trained whole already)")
+        every = list(range(len(episodes)))
+        self.pool = [i for i in every if decisions[i]] if decision_only else every
+        self.rehearsal_pool = [i for i in every if not decisions[i]] if rehearse else []
+        if rehearse and not self.rehearsal_pool:
+            raise ValueError("rehearse: every episode has a decision step, there is nothing to rehearse")
+        self.order = EpisodeOrder(len(self.pool), seed)
+        self.rehearsal_order = EpisodeOrder(len(self.rehearsal_pool), seed + 1) if rehearse else None
         self.streams = [Stream(cfg.memory.capacity) for _ in range(streams)]
+        self.rehearsal = Stream(cfg.memory.capacity) if rehearse else None
         self.seed = seed
 
-    def _window(self, s, gen):
-        if self.decision_only or s.episode is None or s.t >= len(self.episodes[s.episode]):
-            s.start(self.order.next())
+    def _window(self, s, gen, rehearsal=False):
+        only = self.decision_only and not rehearsal  # a decision stream: the prefix up to the last decision step
+        if only or s.episode is None or s.t >= len(self.episodes[s.episode]):
+            s.start(self.rehearsal_pool[self.rehearsal_order.next()] if rehearsal else self.pool[self.order.next()])
         ep = self.episodes[s.episode]
         dec = set(self.decisions[s.episode]) if self.decisions is not None else set()
-        end = max(dec) + 1 if self.decision_only else len(ep)
+        end = max(dec) + 1 if only else len(ep)
+        window = self.rehearse if rehearsal else self.window
         losses, steps = [], 0
-        while (self.decision_only or steps < self.window) and s.t < end:
+        while (only or steps < window) and s.t < end:
             trace = {}
             z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
                                         self.prompts[s.episode], trace)
             steps += 1
-            if self.decision_only and s.t not in dec:
+            if only and s.t not in dec:
                 s.t += 1
                 continue
             a0 = self.targets[s.episode][s.t]
@@ -150,21 +168,28 @@ class Trainer:
         Randomness comes from a generator seeded by (seed, it), so a resumed
         run draws exactly what an uninterrupted one would."""
         gen = torch.Generator().manual_seed(self.seed * 1000003 + it)
+        walks = [(s, False) for s in self.streams] + ([(self.rehearsal, True)] if self.rehearsal else [])
         total, steps = 0.0, 0
-        for s in self.streams:
-            loss, n = self._window(s, gen)
-            (loss / len(self.streams)).backward()
+        for s, rehearsal in walks:
+            loss, n = self._window(s, gen, rehearsal)
+            (loss / len(walks)).backward()
             s.short.detach_()
             s.long.detach_()
-            total += float(loss) / len(self.streams)
+            total += float(loss) / len(walks)
             steps += n
         return total, steps
 
     def state(self):
-        return dict(order=self.order.state(), streams=[s.state() for s in self.streams])
+        st = dict(order=self.order.state(), streams=[s.state() for s in self.streams])
+        if self.rehearsal:
+            st.update(rehearsal_order=self.rehearsal_order.state(), rehearsal=self.rehearsal.state())
+        return st
 
     def load(self, st):
         self.order.load(st["order"])
+        if self.rehearsal:
+            self.rehearsal_order.load(st["rehearsal_order"])
+            self.rehearsal.load(st["rehearsal"])
         if len(st["streams"]) != len(self.streams):
             raise ValueError(f"resume: state has {len(st['streams'])} streams, run asks for {len(self.streams)}")
         for s, ss in zip(self.streams, st["streams"]):

@@ -69,7 +69,7 @@ TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 
 def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0, decisions=None,
-                 decision_weight=1.0, decision_only=False):
+                 decision_weight=1.0, decision_only=False, rehearse=0):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
     eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
@@ -82,7 +82,8 @@ def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0
     tr = Trainer(model, cfg, mode, eps, [tok.encode(e.instruction) for e in eps], [norm(e.chunks) for e in eps],
                  abar, window, 1, 2, 0.0, 0, readout, aux_weight, heads,
                  [perception.targets(e.states) for e in eps], state_weight,
-                 decisions=decisions, decision_weight=decision_weight, decision_only=decision_only)
+                 decisions=decisions, decision_weight=decision_weight, decision_only=decision_only,
+                 rehearse=rehearse)
     return model, tr
 
 
@@ -677,6 +678,33 @@ class DecisionStepsTest(unittest.TestCase):
         self.assertEqual(sorted(seen[:2]), [0, 1])  # a new episode every iteration
         # The loss at step 3 alone: a curator gradient means steps 0-2 were forwarded through the vault.
         self.assertTrue(any(v is not None and float(v.abs().sum()) > 0 for v in grads(model, "curator.").values()))
+
+    def test_rehearsal_walks_the_other_episodes_in_windows_with_the_loss_at_every_step(self):
+        model, tr = make_trainer("full", window=1, n_episodes=3, decisions=[[3], [], []], decision_only=True,
+                                 rehearse=2)
+        self.assertEqual(tr.pool, [0])
+        self.assertEqual(tr.rehearsal_pool, [1, 2])
+        r = tr.rehearsal
+        loss, steps = tr.iteration(0)
+        self.assertEqual(tr.streams[0].episode, 0)
+        self.assertEqual(steps, 4 + 2)  # the decision prefix, then one 2-step rehearsal window
+        first = r.episode
+        self.assertIn(first, (1, 2))
+        self.assertEqual((r.t, len(r.short.units)), (2, 2))
+        tr.iteration(1)  # the rehearsal stream carries on in the same episode, its vaults too
+        self.assertEqual((r.episode, r.t, len(r.short.units)), (first, 4, min(4, tr.cfg.memory.capacity)))
+        # Every rehearsed step has a loss: the window's loss differs from the decision stream's alone.
+        _, alone = make_trainer("full", window=1, n_episodes=3, decisions=[[3], [], []], decision_only=True)
+        self.assertNotAlmostEqual(tr.iteration(2)[0], alone.iteration(2)[0], places=4)
+        # A resumed trainer continues the rehearsal where the state left it.
+        _, again = make_trainer("full", window=1, n_episodes=3, decisions=[[3], [], []], decision_only=True,
+                                rehearse=2)
+        again.load(tr.state())
+        self.assertEqual((again.rehearsal.episode, again.rehearsal.t), (r.episode, r.t))
+        with self.assertRaisesRegex(ValueError, "rehearse needs decision_only"):
+            make_trainer("full", window=1, n_episodes=2, decisions=[[3], []], rehearse=2)
+        with self.assertRaisesRegex(ValueError, "nothing to rehearse"):
+            make_trainer("full", window=1, n_episodes=2, decisions=[[3], [4]], decision_only=True, rehearse=2)
 
     def test_decision_steps_are_the_first_look_alike_steps_after_the_intro(self):
         # hidden-like episode: two cups (kind 3) and a ball; intro = steps 0-1; the waypoint reaches cup 1 from

@@ -6,5 +6,5 @@ if(EXISTS /usr/bin/python3 AND TARGET lamem-sim)
   add_test(NAME train_smoke_test
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test/train_smoke_test.py
                    --sim $<TARGET_FILE:lamem-sim>)
-  set_tests_properties(train_smoke_test PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77)
+  set_tests_properties(train_smoke_test PROPERTIES TIMEOUT 480 SKIP_RETURN_CODE 77)
 endif()

@@ -113,7 +113,8 @@ def parse_args(argv=None):
                          "--decision-steps steps after cue's or hidden's intro whose goal is a look-alike)")
     ap.add_argument("--decision-only", action="store_true",
                     help="train on the decision steps alone: each window is an episode's prefix up to its last "
-                         "decision step, the earlier steps only build the vaults; episodes without one are dropped")
+                         "decision step, the earlier steps only build the vaults; episodes without one are dropped "
+                         "(or rehearsed, --rehearse)")
     ap.add_argument("--decision-steps", type=int, default=3, help="decision steps per episode")
     ap.add_argument("--rehearse", type=int, default=0,
                     help="with --decision-only: keep the episodes without a decision step and walk them in one more "

@@ -693,7 +693,7 @@ class DecisionStepsTest(unittest.TestCase):
         self.assertEqual((r.t, len(r.short.units)), (2, 2))
         tr.iteration(1)  # the rehearsal stream carries on in the same episode, its vaults too
         self.assertEqual((r.episode, r.t, len(r.short.units)), (first, 4, min(4, tr.cfg.memory.capacity)))
-        # Every rehearsed step has a loss: the window's loss differs from the decision stream's alone.
+        # The rehearsal window adds its loss: the iteration's loss differs from the decision stream's alone.
         _, alone = make_trainer("full", window=1, n_episodes=3, decisions=[[3], [], []], decision_only=True)
         self.assertNotAlmostEqual(tr.iteration(2)[0], alone.iteration(2)[0], places=4)
         # A resumed trainer continues the rehearsal where the state left it.

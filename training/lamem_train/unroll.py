@@ -20,7 +20,10 @@ there alone (train.py --decision-weight, --decision-only). With
 --decision-only, --rehearse N adds one rehearsal stream that walks the
 episodes without a decision step in ordinary windows of N steps, the loss at
 every step: the LLM learns the decision without forgetting the control it
-was initialised with (docs/TRAINING.md, "Fifteenth recipe").
+was initialised with (docs/TRAINING.md, "Fifteenth recipe"); --prefix-weight
+W takes the loss at the prefix's other steps too, weighted W, so the steps
+before the decision are trained with the episode's own memory in the vaults
+("Sixteenth recipe").
 
 Not thread-safe.
 """
@@ -87,7 +90,7 @@ class Trainer:
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
                  dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
-                 decisions=None, decision_weight=1.0, decision_only=False, rehearse=0):
+                 decisions=None, decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
@@ -103,6 +106,12 @@ class Trainer:
         # of them (steps before it only build the vaults), so every iteration starts a new episode
         self.decisions = decisions
         self.decision_weight, self.decision_only = decision_weight, decision_only
+        # With prefix_weight > 0 (decision_only only) the prefix's other steps take the loss too, at that weight:
+        # without it the approach and grasp of cue and hidden are never trained with their own memory in the vaults
+        # (RESULTS.md, "Sixteenth recipe").
+        if prefix_weight < 0 or (prefix_weight and not decision_only):
+            raise ValueError("prefix_weight needs decision_only and must be >= 0")
+        self.prefix_weight = prefix_weight
         self.episodes, self.prompts, self.targets = episodes, prompts, targets
         self.abar, self.window, self.repeats, self.p_uncond = abar, window, repeats, p_uncond
         # The decision streams draw from the episodes with a decision step; with rehearse > 0 (decision_only only)
@@ -135,7 +144,7 @@ class Trainer:
             z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
                                         self.prompts[s.episode], trace)
             steps += 1
-            if only and s.t not in dec:
+            if only and s.t not in dec and not self.prefix_weight:
                 s.t += 1
                 continue
             a0 = self.targets[s.episode][s.t]
@@ -158,7 +167,7 @@ class Trainer:
                 if self.relational_weight > 0:
                     loss_t = loss_t + self.relational_weight * self.perception_heads["relational"].loss(
                         x, z[None], trace["attn"][None], trace["x_start"], tg["uv"], tg["goal"], tg["tip"])
-            losses.append(loss_t * (self.decision_weight if s.t in dec else 1.0))
+            losses.append(loss_t * (self.decision_weight if s.t in dec else self.prefix_weight if only else 1.0))
             s.t += 1
         return torch.stack(losses).mean(), steps
 

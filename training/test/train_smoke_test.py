@@ -69,7 +69,7 @@ TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 
 def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0, decisions=None,
-                 decision_weight=1.0, decision_only=False, rehearse=0):
+                 decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
     eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
@@ -83,7 +83,7 @@ def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0
                  abar, window, 1, 2, 0.0, 0, readout, aux_weight, heads,
                  [perception.targets(e.states) for e in eps], state_weight,
                  decisions=decisions, decision_weight=decision_weight, decision_only=decision_only,
-                 rehearse=rehearse)
+                 rehearse=rehearse, prefix_weight=prefix_weight)
     return model, tr
 
 
@@ -705,6 +705,21 @@ class DecisionStepsTest(unittest.TestCase):
             make_trainer("full", window=1, n_episodes=2, decisions=[[3], []], rehearse=2)
         with self.assertRaisesRegex(ValueError, "nothing to rehearse"):
             make_trainer("full", window=1, n_episodes=2, decisions=[[3], [4]], decision_only=True, rehearse=2)
+
+    def test_the_prefix_weight_adds_the_loss_at_the_steps_before_the_decision(self):
+        # Decision step 3: the prefix is steps 0-3, and with weight w > 0 the stream's loss is
+        # (w (l0 + l1 + l2) + l3) / 4 with the same draws at every w, so L(1.5) - L(1) = L(1) - L(0.5).
+        loss = {w: make_trainer("full", window=1, decisions=[[3]], decision_only=True,
+                                prefix_weight=w)[1].iteration(0)[0] for w in (0.5, 1.0, 1.5)}
+        self.assertGreater(loss[1.0] - loss[0.5], 0.0)
+        self.assertAlmostEqual(loss[1.5] - loss[1.0], loss[1.0] - loss[0.5], places=5)
+        # Off (0), the loss is step 3's alone: a different number, and the prefix's steps are still forwarded.
+        _, off = make_trainer("full", window=1, decisions=[[3]], decision_only=True)
+        alone, steps = off.iteration(0)
+        self.assertEqual(steps, 4)
+        self.assertNotAlmostEqual(alone, loss[1.0], places=4)
+        with self.assertRaisesRegex(ValueError, "prefix_weight needs decision_only"):
+            make_trainer("full", window=4, decisions=[[3]], prefix_weight=1.0)
 
     def test_decision_steps_are_the_first_look_alike_steps_after_the_intro(self):
         # hidden-like episode: two cups (kind 3) and a ball; intro = steps 0-1; the waypoint reaches cup 1 from

@@ -119,6 +119,30 @@ def main(argv):
           f"execution: {(models[0][1] if models else ref)['execution']}.")
     if all("mean_reach_cm" in r["tasks"][t] for _, r in rows for t in tasks):
         partial_table(rows, tasks, memory)
+    if memory and all("outcome" in e for _, r in rows for t in memory for e in r["tasks"][t]["episodes_detail"]):
+        outcome_table(rows, memory)
+
+
+def outcome_table(rows, memory):
+    """How the memory tasks' episodes ended: right (success), wrong (the
+    task's failure: a wrong choice committed, e.g. the block in another bowl,
+    another cup lifted, a press out of order or too many) or out of steps.
+    Right among the committed is the closed-loop decision, whatever the
+    share of episodes that get far enough to commit."""
+    print("\n| variant | " + " | ".join(f"{t} (M)" for t in memory) + " | right of committed, memory tasks |")
+    print("|" + "---|" * (len(memory) + 2))
+    for label, r in rows:
+        cells, right, committed = [PAPER_NAMES.get(label, label)], 0, 0
+        for t in memory:
+            ends = [e["outcome"] for e in r["tasks"][t]["episodes_detail"]]
+            k, f = ends.count("success"), ends.count("failure")
+            right, committed = right + k, committed + k + f
+            cells.append(f"{k} / {f} / {len(ends) - k - f}")
+        lo, hi = wilson(right, committed)
+        cells.append(f"{right}/{committed} [{100 * lo:.0f}, {100 * hi:.0f}] %" if committed else "-")
+        print("| " + " | ".join(cells) + " |")
+    print("\nEpisodes per memory task that ended right / wrong (the task's failure outcome: a wrong choice "
+          "committed) / out of steps; the last column pools the memory tasks, with its 95% Wilson interval.")
 
 
 def partial_table(rows, tasks, memory):

@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""results_table.py on hand-made lamem-eval files: the success table is
+paired (different seeds are refused) and the memory tasks' outcomes are
+counted right / wrong / out of steps, pooled over the committed episodes.
+Standard library only (no torch), so it runs wherever python3 does."""
+
+import io
+import json
+import os
+import sys
+import tempfile
+import unittest
+from contextlib import redirect_stdout
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import results_table  # noqa: E402
+
+
+def eval_file(path, outcomes, seeds=None):
+    """A lamem-eval JSON with one policy "model"; outcomes: task -> list of
+    "success" / "failure" / "out of steps" (pick_place is a control task)."""
+    tasks = {}
+    for t, ends in outcomes.items():
+        k = ends.count("success")
+        tasks[t] = {"memory_task": t != "pick_place", "episodes": len(ends), "successes": k,
+                    "rate": k / len(ends), "ci95": list(results_table.wilson(k, len(ends))),
+                    "episodes_detail": [{"seed": (seeds or range(len(ends)))[i], "outcome": e,
+                                         "success": e == "success"} for i, e in enumerate(ends)]}
+    with open(path, "w") as f:
+        json.dump({"seed_base": 0, "execution": "ensemble of the newest 2 chunks",
+                   "policies": {"model": {"checkpoint": "x", "tasks": tasks}}}, f)
+    return path
+
+
+class ResultsTableTest(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.TemporaryDirectory()
+
+    def tearDown(self):
+        self.dir.cleanup()
+
+    def table(self, *specs):
+        out = io.StringIO()
+        with redirect_stdout(out):
+            results_table.main(list(specs))
+        return out.getvalue()
+
+    def test_outcomes_count_right_wrong_and_out_of_steps(self):
+        d = self.dir.name
+        full = eval_file(os.path.join(d, "full.json"), {
+            "pick_place": ["success", "out of steps", "out of steps", "out of steps"],
+            "cue": ["success", "success", "failure", "out of steps"],
+            "hidden": ["failure", "out of steps", "out of steps", "success"]})
+        none = eval_file(os.path.join(d, "none.json"), {
+            "pick_place": ["out of steps"] * 4,
+            "cue": ["failure", "failure", "out of steps", "out of steps"],
+            "hidden": ["out of steps"] * 4})
+        text = self.table(f"full={full}", f"no_memory={none}")
+        self.assertIn("| LaMem-VLA (full) | 1 / 1 / 2 | 2 / 1 / 1 | 3/5 [", text)   # hidden, then cue
+        self.assertIn("| w/o Dual Memory | 0 / 0 / 4 | 0 / 2 / 2 | 0/2 [", text)
+        self.assertIn("**37.5**", text)  # full's memory average: 3 of 8
+        self.assertIn("| -37.5 | -25.0 |", text)  # w/o Dual Memory against full: memory 0 vs 3 of 8, control 0 vs 1 of 4
+
+    def test_different_seeds_are_not_a_paired_comparison(self):
+        d = self.dir.name
+        a = eval_file(os.path.join(d, "a.json"), {"cue": ["success", "failure"]})
+        b = eval_file(os.path.join(d, "b.json"), {"cue": ["success", "failure"]}, seeds=[5, 6])
+        with self.assertRaises(SystemExit) as e:
+            self.table(f"full={a}", f"no_memory={b}")
+        self.assertIn("not a paired comparison", str(e.exception))
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)

@@ -122,9 +122,9 @@ def parse_args(argv=None):
                          "stream, this many steps per iteration with the loss at every step, so that the control the "
                          "model was initialised with is not forgotten (0 = off: they are dropped)")
     ap.add_argument("--prefix-weight", type=float, default=0.0,
-                    help="with --decision-only: take the loss at the prefix's other steps too (intro, approach, "
-                         "grasp), scaled by this; they are then trained with the episode's own memory in the vaults "
-                         "(0 = off: they only build the vaults)")
+                    help="with --decision-only: take the loss at the prefix's other steps after the intro too (the "
+                         "approach and grasp before cue's decision), scaled by this; they are then trained with the "
+                         "episode's own memory in the vaults (0 = off: they only build the vaults)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,

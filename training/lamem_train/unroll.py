@@ -21,9 +21,9 @@ there alone (train.py --decision-weight, --decision-only). With
 episodes without a decision step in ordinary windows of N steps, the loss at
 every step: the LLM learns the decision without forgetting the control it
 was initialised with (docs/TRAINING.md, "Fifteenth recipe"); --prefix-weight
-W takes the loss at the prefix's other steps too, weighted W, so the steps
-before the decision are trained with the episode's own memory in the vaults
-("Sixteenth recipe").
+W takes the loss at the prefix's other steps after the intro too, weighted
+W, so the steps before the decision are trained with the episode's own
+memory in the vaults ("Sixteenth recipe").
 
 Not thread-safe.
 """
@@ -106,9 +106,9 @@ class Trainer:
         # of them (steps before it only build the vaults), so every iteration starts a new episode
         self.decisions = decisions
         self.decision_weight, self.decision_only = decision_weight, decision_only
-        # With prefix_weight > 0 (decision_only only) the prefix's other steps take the loss too, at that weight:
-        # without it the approach and grasp of cue and hidden are never trained with their own memory in the vaults
-        # (RESULTS.md, "Sixteenth recipe").
+        # With prefix_weight > 0 (decision_only only) the prefix's other steps after the intro take the loss too, at
+        # that weight: without it cue's approach and grasp are never trained with cue's memory in the vaults
+        # (RESULTS.md, "Sixteenth recipe"). The intro's steps stay loss-free: the arm is frozen there.
         if prefix_weight < 0 or (prefix_weight and not decision_only):
             raise ValueError("prefix_weight needs decision_only and must be >= 0")
         self.prefix_weight = prefix_weight
@@ -144,7 +144,7 @@ class Trainer:
             z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
                                         self.prompts[s.episode], trace)
             steps += 1
-            if only and s.t not in dec and not self.prefix_weight:
+            if only and s.t not in dec and (not self.prefix_weight or bool(ep.in_intro[s.t])):
                 s.t += 1
                 continue
             a0 = self.targets[s.episode][s.t]

@@ -706,18 +706,23 @@ class DecisionStepsTest(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "nothing to rehearse"):
             make_trainer("full", window=1, n_episodes=2, decisions=[[3], [4]], decision_only=True, rehearse=2)
 
-    def test_the_prefix_weight_adds_the_loss_at_the_steps_before_the_decision(self):
-        # Decision step 3: the prefix is steps 0-3, and with weight w > 0 the stream's loss is
-        # (w (l0 + l1 + l2) + l3) / 4 with the same draws at every w, so L(1.5) - L(1) = L(1) - L(0.5).
-        loss = {w: make_trainer("full", window=1, decisions=[[3]], decision_only=True,
+    def test_the_prefix_weight_adds_the_loss_at_the_steps_after_the_intro_before_the_decision(self):
+        # The synthetic episodes' intro is steps 0-2. Decision step 6: the prefix is steps 0-6, and with weight
+        # w > 0 the stream's loss is (w (l3 + l4 + l5) + l6) / 4 with the same draws at every w, so
+        # L(1.5) - L(1) = L(1) - L(0.5).
+        loss = {w: make_trainer("full", window=1, decisions=[[6]], decision_only=True,
                                 prefix_weight=w)[1].iteration(0)[0] for w in (0.5, 1.0, 1.5)}
         self.assertGreater(loss[1.0] - loss[0.5], 0.0)
         self.assertAlmostEqual(loss[1.5] - loss[1.0], loss[1.0] - loss[0.5], places=5)
-        # Off (0), the loss is step 3's alone: a different number, and the prefix's steps are still forwarded.
-        _, off = make_trainer("full", window=1, decisions=[[3]], decision_only=True)
+        # Off (0), the loss is step 6's alone: a different number, and the prefix's steps are still forwarded.
+        _, off = make_trainer("full", window=1, decisions=[[6]], decision_only=True)
         alone, steps = off.iteration(0)
-        self.assertEqual(steps, 4)
+        self.assertEqual(steps, 7)
         self.assertNotAlmostEqual(alone, loss[1.0], places=4)
+        # The intro's steps take no loss (the arm is frozen there): with decision step 3 every earlier step is in
+        # the intro, and weight 1 gives exactly the loss without it.
+        on = make_trainer("full", window=1, decisions=[[3]], decision_only=True, prefix_weight=1.0)[1].iteration(0)[0]
+        self.assertEqual(on, make_trainer("full", window=1, decisions=[[3]], decision_only=True)[1].iteration(0)[0])
         with self.assertRaisesRegex(ValueError, "prefix_weight needs decision_only"):
             make_trainer("full", window=4, decisions=[[3]], prefix_weight=1.0)
 

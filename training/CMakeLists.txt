@@ -6,7 +6,9 @@ if(EXISTS /usr/bin/python3 AND TARGET lamem-sim)
   add_test(NAME train_smoke_test
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test/train_smoke_test.py
                    --sim $<TARGET_FILE:lamem-sim>)
-  set_tests_properties(train_smoke_test PROPERTIES TIMEOUT 480 SKIP_RETURN_CODE 77)
+  # 106-182 s on the 2-core Zen 5 VM; about five times that on a 2-core Zen 1 VM (2.0 GHz, AVX2), where
+  # 480 s was too little: the timeout guards against a hang, not a speed.
+  set_tests_properties(train_smoke_test PROPERTIES TIMEOUT 1500 SKIP_RETURN_CODE 77)
 endif()
 # results_table.py needs only the standard library.
 find_program(LAMEM_PYTHON3 python3)

@@ -56,6 +56,8 @@ def load(label, path, policy):
     execution = j["execution"]
     if execution == "ensemble":  # files from before ensemble_chunks was recorded used 16
         execution = f"ensemble of the newest {j.get('ensemble_chunks', 16)} chunks"
+    if j.get("handoff"):  # lamem-eval --handoff: another protocol, never paired with the ordinary one
+        execution += "; the expert drives until the memory decision is ahead (--handoff)"
     return {"tasks": tasks, "seeds": seeds, "seed_base": j["seed_base"], "execution": execution,
             "checkpoint": j["policies"][key].get("checkpoint", "")}
 
@@ -121,6 +123,30 @@ def main(argv):
         partial_table(rows, tasks, memory)
     if memory and all("outcome" in e for _, r in rows for t in memory for e in r["tasks"][t]["episodes_detail"]):
         outcome_table(rows, memory)
+    decided = [t for t in tasks if all("chosen" in r["tasks"][t] for _, r in rows)]
+    if decided:
+        decision_table(rows, decided)
+
+
+def decision_table(rows, tasks):
+    """The memory decision read off closed loop (services/tabletop/progress.h):
+    per task the episodes whose fingertip first came down on the right
+    look-alike / a wrong one / none, and the pooled right share of those
+    that chose. Chance is one in three (three look-alikes)."""
+    print("\n| variant | " + " | ".join(f"{t}: chose right / wrong / none" for t in tasks) + " | right of chosen |")
+    print("|" + "---|" * (len(tasks) + 2))
+    for label, r in rows:
+        cells, right, chose = [PAPER_NAMES.get(label, label)], 0, 0
+        for t in tasks:
+            v = r["tasks"][t]
+            k, f = v["chosen"]["right"], v["chosen"]["wrong"]
+            right, chose = right + k, chose + k + f
+            cells.append(f"{k} / {f} / {v['episodes'] - k - f}")
+        lo, hi = wilson(right, chose)
+        cells.append(f"{right}/{chose} = {100 * right / chose:.0f} [{100 * lo:.0f}, {100 * hi:.0f}] %" if chose else "-")
+        print("| " + " | ".join(cells) + " |")
+    print("\nThe look-alike (cue's bowl, hidden's cup) the fingertip first came down on once the decision was ahead; "
+          "the last column pools the tasks, with its 95% Wilson interval; chance is 33 %.")
 
 
 def outcome_table(rows, memory):

@@ -14,6 +14,11 @@
 // one DDS domain, logs in --run-dir) for each pipeline policy; without it it
 // connects to a pipeline already running on --domain (e.g. lamem-launch's).
 // --inprocess runs the stages in this process instead (no DDS).
+// --handoff scores a pipeline policy's memory decision whatever its grasp:
+// the scripted expert drives each episode until the task's decision is ahead
+// (cue: the block in the hand), the policy from then on (expert_policy.h).
+// Every episode reports the look-alike its fingertip came down on first
+// (progress.h: cue's bowls, hidden's cups) as "chosen": right / wrong / none.
 //
 //   lamem-eval --launch --checkpoint checkpoints/tiny-untrained --policies expert,model,no-memory
 //              [--tasks restore,hidden] [--episodes 20] [--seed-base 1000000000] [--open-loop 8]
@@ -73,7 +78,7 @@ int main(int argc, char** argv) {
   int episodes = 10, wait_s = 180, deadline_ms = 10000, open_loop = 0, sheet_episodes = 1, image_size = 112;
   int ensemble_chunks = robot::RobotClientConfig{}.ensemble_chunks;
   int64_t seed_base = 1000000000, first_episode = 1;
-  bool launch = false, inprocess = false;
+  bool launch = false, inprocess = false, handoff = false;
   app.add_option("--checkpoint", flags.checkpoint, "checkpoint the services load (--launch, --inprocess)")
       ->envname("LAMEM_CHECKPOINT");
   app.add_option("--policies", policies_arg, "expert, model, no-memory, expert-replay (comma separated)");
@@ -90,6 +95,7 @@ int main(int argc, char** argv) {
   app.add_option("--sheet-episodes", sheet_episodes, "episodes per task and policy with a contact sheet");
   app.add_flag("--launch", launch, "start the four services for each pipeline policy");
   app.add_flag("--inprocess", inprocess, "run the stages in this process (no DDS)");
+  app.add_flag("--handoff", handoff, "the expert drives until the memory decision is ahead, the policy from then on");
   app.add_option("--run-dir", run_dir, "services' logs and data (default: a temp dir)");
   app.add_option("--wait-s", wait_s, "seconds to wait for the pipeline");
   app.add_option("--deadline-ms", deadline_ms, "per-query deadline before a retry");
@@ -105,6 +111,11 @@ int main(int argc, char** argv) {
     }
     if (p != "expert" && flags.checkpoint.empty() && (launch || inprocess)) {
       std::fprintf(stderr, "lamem-eval: policy %s needs --checkpoint\n", p.c_str());
+      return 2;
+    }
+    if (handoff && (p == "expert" || p == "expert-replay")) {
+      std::fprintf(stderr, "lamem-eval: --handoff hands over to a pipeline policy (model, no-memory), not %s\n",
+                   p.c_str());
       return 2;
     }
     if (p == "no-memory" && !launch && !inprocess) {
@@ -157,7 +168,7 @@ int main(int argc, char** argv) {
   nlohmann::json results = {{"benchmark", "lamem-tabletop"}, {"seed_base", seed_base}, {"episodes_per_task", episodes},
                             {"image_size", image_size},
                             {"execution", open_loop > 0 ? "open-loop " + std::to_string(open_loop) : "ensemble"},
-                            {"ensemble_chunks", ensemble_chunks},
+                            {"ensemble_chunks", ensemble_chunks}, {"handoff", handoff},
                             {"policies", nlohmann::json::object()}};
   std::map<std::string, std::map<std::string, std::string>> table;
   int64_t episode_id = first_episode;
@@ -208,12 +219,14 @@ int main(int argc, char** argv) {
         return 1;
       }
     }
-    ExpertPolicy expert(16, pname == "expert-replay" ? pipe.policy : nullptr);
-    robot::Policy* policy = (pname == "expert" || pname == "expert-replay") ? &expert : pipe.policy;
+    ExpertPolicy expert(16, pname == "expert-replay" || handoff ? pipe.policy : nullptr);
+    expert.SetHandoff(handoff);
+    robot::Policy* policy = (pname == "expert" || pname == "expert-replay" || handoff) ? &expert : pipe.policy;
 
     nlohmann::json ptasks = nlohmann::json::object();
     for (const auto& task : tasks) {
-      int ok = 0, grasped = 0, graspable = 0, reach_n = 0;
+      int ok = 0, grasped = 0, graspable = 0, reach_n = 0, chose_right = 0, chose_wrong = 0, handed = 0;
+      bool has_decision = false;
       double steps_sum = 0, reach_sum = 0, start_sum = 0;
       nlohmann::json detail = nlohmann::json::array();
       for (int i = 0; i < episodes; ++i) {
@@ -255,6 +268,16 @@ int main(int argc, char** argv) {
           start_sum += progress.start_cm();
           ++reach_n;
         }
+        if (handoff) {
+          ep["handoff_step"] = expert.handoff_step();
+          handed += expert.handoff_step() >= 0;
+        }
+        if (progress.has_decision()) {
+          has_decision = true;
+          ep["chosen"] = progress.chosen() < 0 ? nlohmann::json(nullptr) : nlohmann::json(progress.chose_right() ? "right" : "wrong");
+          chose_right += progress.chose_right();
+          chose_wrong += progress.chosen() >= 0 && !progress.chose_right();
+        }
         if (progress.graspable_goal()) {
           ep["grasped_goal"] = progress.grasped_goal();
           grasped += progress.grasped_goal();
@@ -280,6 +303,8 @@ int main(int argc, char** argv) {
                       {"mean_start_cm", reach_n ? start_sum / reach_n : -1.0},
                       {"grasped_goal", graspable ? nlohmann::json(grasped) : nlohmann::json(nullptr)},
                       {"graspable_episodes", graspable}};
+      if (has_decision) ptasks[task]["chosen"] = {{"right", chose_right}, {"wrong", chose_wrong}};
+      if (handoff) ptasks[task]["handed_over"] = handed;
       char cell[64];
       std::snprintf(cell, sizeof(cell), "%3d/%-3d %.2f [%.2f,%.2f]", ok, episodes, static_cast<double>(ok) / episodes, lo, hi);
       table[task][pname] = cell;
@@ -292,7 +317,12 @@ int main(int argc, char** argv) {
       } else if (reach_n) {
         std::strncat(partial, ")", sizeof(partial) - std::strlen(partial) - 1);
       }
-      std::printf("  %-14s %-11s %s%s\n", pname.c_str(), task.c_str(), cell, partial);
+      char decision[96] = "";
+      if (has_decision) std::snprintf(decision, sizeof(decision), "  (chose right %d, wrong %d, none %d)", chose_right,
+                                      chose_wrong, episodes - chose_right - chose_wrong);
+      if (handoff) std::snprintf(decision + std::strlen(decision), sizeof(decision) - std::strlen(decision),
+                                 "  (handed over %d/%d)", handed, episodes);
+      std::printf("  %-14s %-11s %s%s%s\n", pname.c_str(), task.c_str(), cell, partial, decision);
       std::fflush(stdout);
     }
     results["policies"][pname] = {{"checkpoint", pname == "expert" ? "" : ckpt}, {"tasks", ptasks}};

@@ -9,6 +9,7 @@ namespace lamem::tabletop {
 void ExpertPolicy::Reset(const TabletopEnv* env, uint64_t expert_seed) {
   env_ = env;
   expert_ = Expert({.seed = expert_seed});
+  handoff_step_ = -1;
 }
 
 void ExpertPolicy::SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
@@ -39,6 +40,13 @@ bool ExpertPolicy::Query(const msg::Observation& obs, robot::StepRecord* out, st
     out->chunk.episode_id = obs.episode_id;
     out->chunk.step = obs.step;
     out->chunk.stamp_ns = obs.stamp_ns;
+  }
+  if (through_ && handoff_ && handoff_step_ < 0 && !env_->in_intro() && env_->task().DecisionAhead(env_->world())) {
+    handoff_step_ = obs.step;
+  }
+  if (handoff_step_ >= 0) {
+    last_through_ = true;  // handed over: the pipeline's chunk to the end
+    return true;
   }
   if (through_ && share_ < 1.0 && Rng(share_seed_, static_cast<uint64_t>(obs.step)).Uniform() >= share_) {
     last_through_ = true;  // keep the pipeline's chunk

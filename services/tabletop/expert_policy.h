@@ -16,6 +16,15 @@
 //    keeps the pipeline's own chunk unless a seeded draw falls below the
 //    share; the on-policy recorder (on_policy.h) uses it to mix the expert
 //    into the model's rollouts (DAgger's beta).
+//  - `through` with a handoff (SetHandoff; lamem-eval --handoff): the
+//    expert's plan is executed until the task's memory decision is ahead
+//    (Task::DecisionAhead, outside the intro), the `through` policy's chunks
+//    from then to the end. In cue the expert picks the block up and the
+//    policy chooses the bowl: its memory decision is scored closed loop
+//    even while it cannot yet grasp. The policy still sees every step, so
+//    its vaults hold the whole episode, built from its own outputs on the
+//    expert's path (as in training). With CogACT's ensemble the first few
+//    actions after the handoff still average in the expert's last chunks.
 // Not thread-safe; one episode at a time (Reset before each).
 #pragma once
 
@@ -37,6 +46,12 @@ class ExpertPolicy : public robot::Policy {
     share_ = share;
     share_seed_ = seed;
   }
+  // Hands the episode over to the `through` policy once the decision is
+  // ahead (needs `through`; takes precedence over the share).
+  void SetHandoff(bool on) { handoff_ = on; }
+  // The step of the first query the `through` policy drove after a
+  // handoff; -1 before (Reset clears it).
+  int32_t handoff_step() const { return handoff_step_; }
   // Whether the last query executed the `through` policy's chunk.
   bool last_was_through() const { return last_through_; }
 
@@ -52,6 +67,8 @@ class ExpertPolicy : public robot::Policy {
   double share_ = 1.0;
   uint64_t share_seed_ = 0;
   bool last_through_ = false;
+  bool handoff_ = false;
+  int32_t handoff_step_ = -1;
 };
 
 }  // namespace lamem::tabletop

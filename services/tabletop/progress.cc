@@ -15,6 +15,26 @@ void EpisodeProgress::Observe(const TabletopEnv& env) {
       graspable_ = g.type != Goal::kPress;
     }
   }
+  answer_ = env.task().answer();
+  if (answer_ >= 0 && chosen_ < 0 && !env.in_intro()) {
+    for (int i : env.task().look_alikes()) {
+      const Object& c = w.objects[i];
+      if (env.task().DecisionAhead(w) && std::hypot(w.gripper.x - c.x, w.gripper.y - c.y) <= c.radius() &&
+          w.gripper.z <= c.top() + kChooseHeight) {
+        chosen_ = i;
+        break;
+      }
+    }
+    // A choice committed from higher up (the block dropped into a bowl, a
+    // cup lifted at once): the look-alike nearest the fingertip then.
+    if (chosen_ < 0 && env.outcome() != Outcome::kRunning) {
+      double best = 1e9;
+      for (int i : env.task().look_alikes()) {
+        const double d = std::hypot(w.gripper.x - w.objects[i].x, w.gripper.y - w.objects[i].y);
+        if (d < best) best = d, chosen_ = i;
+      }
+    }
+  }
   if (goal_ < 0) return;
   const Object& o = w.objects[goal_];
   const double d = std::hypot(w.gripper.x - o.x, w.gripper.y - o.y);

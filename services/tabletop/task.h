@@ -44,6 +44,18 @@ class Task {
   virtual Outcome Update(const World& w, const StepEvents& ev) = 0;
   virtual Goal NextGoal(const World& w) const = 0;
 
+  // The memory decision, for the evaluator's decision readout and handoff
+  // (progress.h, expert_policy.h): the look-alike objects that only the
+  // memory tells apart and the index of the one the task wants (empty / -1
+  // where the decision is not between objects).
+  virtual std::vector<int> look_alikes() const { return {}; }
+  virtual int answer() const { return -1; }
+  // True once what is left of the episode turns on the memory decision
+  // (asked outside the intro only). By default that is from the first step
+  // the policy controls; cue and restore hold their decision until the
+  // object is in the hand and only where it goes is left.
+  virtual bool DecisionAhead(const World& w) const { return true; }
+
   const std::string& instruction() const { return instruction_; }
 
  protected:

@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """results_table.py on hand-made lamem-eval files: the success table is
 paired (different seeds are refused) and the memory tasks' outcomes are
-counted right / wrong / out of steps, pooled over the committed episodes.
+counted right / wrong / out of steps, pooled over the committed episodes;
+the decision readout is pooled over the episodes that chose, and --handoff
+runs never pair with ordinary ones.
 Standard library only (no torch), so it runs wherever python3 does."""
 
 import io
@@ -16,9 +18,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import results_table  # noqa: E402
 
 
-def eval_file(path, outcomes, seeds=None):
+def eval_file(path, outcomes, seeds=None, chosen=None, handoff=False):
     """A lamem-eval JSON with one policy "model"; outcomes: task -> list of
-    "success" / "failure" / "out of steps" (pick_place is a control task)."""
+    "success" / "failure" / "out of steps" (pick_place is a control task);
+    chosen: task -> (right, wrong) counts of the decision readout."""
     tasks = {}
     for t, ends in outcomes.items():
         k = ends.count("success")
@@ -26,8 +29,10 @@ def eval_file(path, outcomes, seeds=None):
                     "rate": k / len(ends), "ci95": list(results_table.wilson(k, len(ends))),
                     "episodes_detail": [{"seed": (seeds or range(len(ends)))[i], "outcome": e,
                                          "success": e == "success"} for i, e in enumerate(ends)]}
+        if chosen and t in chosen:
+            tasks[t]["chosen"] = {"right": chosen[t][0], "wrong": chosen[t][1]}
     with open(path, "w") as f:
-        json.dump({"seed_base": 0, "execution": "ensemble of the newest 2 chunks",
+        json.dump({"seed_base": 0, "execution": "ensemble of the newest 2 chunks", "handoff": handoff,
                    "policies": {"model": {"checkpoint": "x", "tasks": tasks}}}, f)
     return path
 
@@ -68,6 +73,26 @@ class ResultsTableTest(unittest.TestCase):
         with self.assertRaises(SystemExit) as e:
             self.table(f"full={a}", f"no_memory={b}")
         self.assertIn("not a paired comparison", str(e.exception))
+
+    def test_the_decision_readout_pools_right_of_chosen(self):
+        d = self.dir.name
+        ends = ["success", "failure", "out of steps", "out of steps"]
+        full = eval_file(os.path.join(d, "full.json"), {"cue": ends, "hidden": ends},
+                         chosen={"cue": (3, 1), "hidden": (1, 1)}, handoff=True)
+        none = eval_file(os.path.join(d, "none.json"), {"cue": ends, "hidden": ends},
+                         chosen={"cue": (1, 2), "hidden": (0, 0)}, handoff=True)
+        text = self.table(f"full={full}", f"no_memory={none}")
+        self.assertIn("| LaMem-VLA (full) | 1 / 1 / 2 | 3 / 1 / 0 | 4/6 = 67 [", text)  # hidden, then cue
+        self.assertIn("| w/o Dual Memory | 0 / 0 / 4 | 1 / 2 / 1 | 1/3 = 33 [", text)
+        self.assertIn("(--handoff)", text)
+
+    def test_handoff_and_ordinary_runs_are_not_paired(self):
+        d = self.dir.name
+        a = eval_file(os.path.join(d, "a.json"), {"cue": ["success", "failure"]}, handoff=True)
+        b = eval_file(os.path.join(d, "b.json"), {"cue": ["success", "failure"]})
+        with self.assertRaises(SystemExit) as e:
+            self.table(f"full={a}", f"no_memory={b}")
+        self.assertIn("execution differs", str(e.exception))
 
 
 if __name__ == "__main__":

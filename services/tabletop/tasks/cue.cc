@@ -52,6 +52,11 @@ class Cue : public Task {
     return {Goal::kPlace, -1, w.objects[bowl_].x, w.objects[bowl_].y};
   }
 
+  std::vector<int> look_alikes() const override { return {0, 1, 2}; }
+  int answer() const override { return bowl_; }
+  // Picking the block up needs no memory; which bowl it goes to does.
+  bool DecisionAhead(const World& w) const override { return w.gripper.held == kBlock; }
+
  private:
   static constexpr int kBlock = 3;
   int bowl_ = 0;

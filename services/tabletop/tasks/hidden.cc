@@ -76,6 +76,9 @@ class Hidden : public Task {
 
   Goal NextGoal(const World& w) const override { return {Goal::kLift, cup_}; }
 
+  std::vector<int> look_alikes() const override { return {0, 1, 2}; }
+  int answer() const override { return cup_; }
+
  private:
   int cup_ = 0, ball_ = 3;
   float start_x_ = 0, start_y_ = 0;

@@ -69,6 +69,9 @@ class Restore : public Task {
     return {Goal::kPlace, -1, start_x_, start_y_};
   }
 
+  // The way to the plate is in the instruction; the way back is memory.
+  bool DecisionAhead(const World& w) const override { return visited_plate_ && w.gripper.held == block_; }
+
   float start_x() const { return start_x_; }
   float start_y() const { return start_y_; }
 

@@ -1,13 +1,15 @@
 // RecordOnPolicy (on_policy.h): the model's actions are executed, the
 // expert's plan from each visited state is the label; an expert share of 1
 // reproduces the expert's own demonstration exactly; a real checkpoint
-// drives it in-process.
+// drives it in-process. ExpertPolicy's handoff (expert_policy.h) hands the
+// episode over exactly where the task's decision is ahead.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "services/pipeline/inprocess_policy.h"
 #include "services/tabletop/expert.h"
+#include "services/tabletop/expert_policy.h"
 #include "services/tabletop/on_policy.h"
 #include "tests/support/pipeline_fixture.h"
 
@@ -108,6 +110,62 @@ TEST(OnPolicy, HalfShareMixesTheTwoReproducibly) {
   for (int t = 0; t < n; ++t)
     for (int i = 0; i < 7; ++i) ASSERT_EQ(a.episode.steps[t].action[i], b.episode.steps[t].action[i]);
   ExpectLabelsArePlans(a.episode, "restore", 5);
+}
+
+// The first step at which the expert, driving alone as lamem-eval runs it,
+// has the task's decision ahead.
+int32_t ExpertsDecisionStep(const std::string& task, uint64_t seed) {
+  auto env = Env(task, seed);
+  ExpertPolicy expert;
+  expert.Reset(env.get(), seed);
+  int32_t first = -1;
+  robot::EpisodeHooks hooks;
+  hooks.before_step = [&](int32_t t) {
+    if (first < 0 && !env->in_intro() && env->task().DecisionAhead(env->world())) first = t;
+  };
+  robot::RunEpisode(expert, robot::RobotClientConfig{}, 1, *env, 0, env->task().budget(), hooks);
+  EXPECT_TRUE(env->Success()) << task;
+  return first;
+}
+
+TEST(Handoff, TheExpertDrivesUntilTheDecisionIsAheadThenThePolicyToTheEnd) {
+  for (const std::string task : {"cue", "hidden", "restore"}) {
+    const uint64_t seed = 6;
+    auto env = Env(task, seed);
+    StillPolicy still;
+    ExpertPolicy handoff(16, &still);
+    handoff.SetHandoff(true);
+    handoff.Reset(env.get(), seed);
+    int32_t through_from = -1;
+    bool through_after = true;
+    robot::EpisodeHooks hooks;
+    hooks.after_step = [&](int32_t t, const cv::Mat&, const std::vector<robot::Action>&) {
+      if (handoff.last_was_through() && through_from < 0) through_from = t;
+      if (through_from >= 0) through_after = through_after && handoff.last_was_through();
+    };
+    robot::EpisodeResult r = robot::RunEpisode(handoff, robot::RobotClientConfig{}, 1, *env, 0, env->task().budget(), hooks);
+    const int32_t expected = ExpertsDecisionStep(task, seed);
+    ASSERT_GE(expected, 0) << task;
+    EXPECT_EQ(handoff.handoff_step(), expected) << task;
+    EXPECT_EQ(through_from, expected) << task;
+    EXPECT_TRUE(through_after) << task;  // once handed over, never back
+    EXPECT_EQ(still.queries, r.env_steps) << task;  // the policy saw every step
+    EXPECT_FALSE(env->Success()) << task;  // a still arm does not finish
+    if (task == "hidden") EXPECT_EQ(expected, env->task().intro_steps());  // its decision is the first step
+    if (task == "cue") {
+      EXPECT_GT(expected, env->task().intro_steps());  // the expert grasped first
+    }
+  }
+  // Reset clears the handoff for the next episode.
+  auto env = Env("cue", 1);
+  StillPolicy still;
+  ExpertPolicy handoff(16, &still);
+  handoff.SetHandoff(true);
+  handoff.Reset(env.get(), 1);
+  robot::RunEpisode(handoff, robot::RobotClientConfig{}, 1, *env, 0, env->task().budget(), {});
+  ASSERT_GE(handoff.handoff_step(), 0);
+  handoff.Reset(env.get(), 1);
+  EXPECT_EQ(handoff.handoff_step(), -1);
 }
 
 TEST(OnPolicy, RealCheckpointDrivesInProcess) {

@@ -23,6 +23,12 @@
 //   lamem-eval --launch --checkpoint checkpoints/tiny-untrained --policies expert,model,no-memory
 //              [--tasks restore,hidden] [--episodes 20] [--seed-base 1000000000] [--open-loop 8]
 //              [--out results.json] [--sheets DIR --sheet-episodes 1] [--run-dir DIR]
+//
+// SIGINT / SIGTERM: the episode in flight finishes, then the results of the
+// episodes that finished are written (JSON "interrupted": true, each task's
+// counts over the episodes it ran) and lamem-eval exits with status 130; the
+// launched services get SIGTERM. A second signal ends it at once.
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -50,6 +56,12 @@
 namespace {
 
 using namespace lamem;
+
+volatile sig_atomic_t g_stop = 0;
+void OnStopSignal(int sig) {
+  g_stop = 1;
+  ::signal(sig, SIG_DFL);  // a second one ends the process at once
+}
 using namespace lamem::tabletop;
 
 std::vector<std::string> Split(const std::string& s) {
@@ -71,6 +83,8 @@ struct Pipeline {
 }  // namespace
 
 int main(int argc, char** argv) {
+  ::signal(SIGINT, OnStopSignal);
+  ::signal(SIGTERM, OnStopSignal);
   CLI::App app{"lamem-eval: the tabletop benchmark through the LaMem-VLA pipeline"};
   service::CommonFlags flags;
   flags.Add(app, false);
@@ -229,7 +243,7 @@ int main(int argc, char** argv) {
       bool has_decision = false;
       double steps_sum = 0, reach_sum = 0, start_sum = 0;
       nlohmann::json detail = nlohmann::json::array();
-      for (int i = 0; i < episodes; ++i) {
+      for (int i = 0; i < episodes && !g_stop; ++i) {
         const uint64_t seed = static_cast<uint64_t>(seed_base + i);
         std::unique_ptr<TabletopEnv> env;
         if (Status s = TabletopEnv::Create(task, seed, {}, &env); !s.ok()) {
@@ -294,10 +308,12 @@ int main(int argc, char** argv) {
           sheet->Write(path, std::string(outcome) + " after " + std::to_string(r.env_steps) + " actions");
         }
       }
-      auto [lo, hi] = Wilson95(ok, episodes);
-      ptasks[task] = {{"successes", ok}, {"episodes", episodes}, {"rate", static_cast<double>(ok) / episodes},
+      const int ran = static_cast<int>(detail.size());  // fewer than --episodes if interrupted
+      if (ran == 0) break;
+      auto [lo, hi] = Wilson95(ok, ran);
+      ptasks[task] = {{"successes", ok}, {"episodes", ran}, {"rate", static_cast<double>(ok) / ran},
                       {"ci95", {lo, hi}}, {"memory_task", MakeTask(task)->needs_memory()},
-                      {"mean_env_steps", steps_sum / episodes}, {"episodes_detail", detail},
+                      {"mean_env_steps", steps_sum / ran}, {"episodes_detail", detail},
                       // Partial credit (progress.h): the first subgoal's object reached and grasped.
                       {"mean_reach_cm", reach_n ? reach_sum / reach_n : -1.0},
                       {"mean_start_cm", reach_n ? start_sum / reach_n : -1.0},
@@ -306,7 +322,7 @@ int main(int argc, char** argv) {
       if (has_decision) ptasks[task]["chosen"] = {{"right", chose_right}, {"wrong", chose_wrong}};
       if (handoff) ptasks[task]["handed_over"] = handed;
       char cell[64];
-      std::snprintf(cell, sizeof(cell), "%3d/%-3d %.2f [%.2f,%.2f]", ok, episodes, static_cast<double>(ok) / episodes, lo, hi);
+      std::snprintf(cell, sizeof(cell), "%3d/%-3d %.2f [%.2f,%.2f]", ok, ran, static_cast<double>(ok) / ran, lo, hi);
       table[task][pname] = cell;
       char partial[96] = "";
       if (reach_n) std::snprintf(partial, sizeof(partial), "  (first subgoal: %.1f -> %.1f cm",
@@ -319,14 +335,16 @@ int main(int argc, char** argv) {
       }
       char decision[96] = "";
       if (has_decision) std::snprintf(decision, sizeof(decision), "  (chose right %d, wrong %d, none %d)", chose_right,
-                                      chose_wrong, episodes - chose_right - chose_wrong);
+                                      chose_wrong, ran - chose_right - chose_wrong);
       if (handoff) std::snprintf(decision + std::strlen(decision), sizeof(decision) - std::strlen(decision),
-                                 "  (handed over %d/%d)", handed, episodes);
+                                 "  (handed over %d/%d)", handed, ran);
       std::printf("  %-14s %-11s %s%s%s\n", pname.c_str(), task.c_str(), cell, partial, decision);
       std::fflush(stdout);
     }
-    results["policies"][pname] = {{"checkpoint", pname == "expert" ? "" : ckpt}, {"tasks", ptasks}};
+    if (!ptasks.empty()) results["policies"][pname] = {{"checkpoint", pname == "expert" ? "" : ckpt}, {"tasks", ptasks}};
+    if (g_stop) break;
   }
+  results["interrupted"] = g_stop != 0;
   std::printf("\n%-11s %-7s", "task", "memory");
   for (const auto& p : policies) std::printf(" %-28s", p.c_str());
   std::printf("\n");
@@ -340,5 +358,9 @@ int main(int argc, char** argv) {
     std::printf("results: %s\n", out_path.c_str());
   }
   if (!sheets.empty()) std::printf("contact sheets: %s\n", sheets.c_str());
+  if (g_stop) {
+    std::fprintf(stderr, "lamem-eval: interrupted; the results hold the episodes that finished\n");
+    return 130;
+  }
   return 0;
 }

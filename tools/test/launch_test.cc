@@ -2,7 +2,9 @@
 // exits with the sim's status and stops every service with SIGTERM; a
 // service killed with SIGKILL is restarted and counted; a service that can
 // never start (corrupt vault store) is given up on with its log's reason.
-// A launcher killed with SIGKILL leaves no service running.
+// A launcher killed with SIGKILL leaves no service running. lamem-eval
+// refuses a reused run dir and a handoff to the expert, and on SIGTERM
+// writes the episodes that finished.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -189,6 +191,38 @@ TEST(Launch, EvalRefusesARunDirWithAnEarlierEvaluationsVaults) {
   kept >> content;
   EXPECT_EQ(content, "earlier");
   EXPECT_FALSE(std::filesystem::exists(dir + "/run/model/lamem-memory.log")) << "no service was started";
+}
+
+// SIGTERM mid-run: lamem-eval finishes the episode in flight, writes the
+// episodes that finished (counts over those, "interrupted": true) and exits
+// 130. The scripted expert runs in-process, so no service is needed.
+TEST(Launch, EvalWritesTheEpisodesThatFinishedOnSigterm) {
+  const std::string dir = MakeTempDir("lamem-eval-term");
+  ChildProcess eval({"lamem-eval", "--policies", "expert", "--tasks", "hidden", "--episodes", "100000", "--out",
+                     dir + "/results.json"},
+                    dir + "/eval.out");
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  eval.Signal(SIGTERM);
+  ASSERT_EQ(eval.Wait(std::chrono::seconds(60)), 130) << eval.ReadLog();
+  EXPECT_NE(eval.ReadLog().find("interrupted"), std::string::npos) << eval.ReadLog();
+  auto r = ReadJson(dir + "/results.json");
+  EXPECT_EQ(r["interrupted"], true);
+  const auto& hidden = r["policies"]["expert"]["tasks"]["hidden"];
+  const int ran = hidden["episodes"];
+  EXPECT_GT(ran, 0);
+  EXPECT_LT(ran, 100000);
+  EXPECT_EQ(hidden["episodes_detail"].size(), static_cast<size_t>(ran));
+  EXPECT_EQ(hidden["successes"], ran);  // the expert's ceiling, over the episodes that ran
+  EXPECT_EQ(hidden["chosen"]["right"], ran);
+}
+
+// --handoff hands over to a pipeline policy; asked for the expert alone it
+// is a usage error before anything runs.
+TEST(Launch, EvalRefusesAHandoffToTheExpert) {
+  const std::string dir = MakeTempDir("lamem-eval-handoff");
+  ChildProcess eval({"lamem-eval", "--policies", "expert", "--handoff", "--episodes", "1"}, dir + "/eval.out");
+  EXPECT_EQ(eval.Wait(std::chrono::seconds(30)), 2);
+  EXPECT_NE(eval.ReadLog().find("--handoff hands over to a pipeline policy"), std::string::npos) << eval.ReadLog();
 }
 
 }  // namespace

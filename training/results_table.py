@@ -128,25 +128,33 @@ def main(argv):
         decision_table(rows, decided)
 
 
+def right_wrong_table(rows, tasks, head, last, counts, note):
+    """One row per variant: per task "right / wrong / neither" from
+    counts(task result) -> (right, wrong, episodes), then right over
+    right + wrong pooled over the tasks, with its 95% Wilson interval."""
+    print("\n| variant | " + " | ".join(head(t) for t in tasks) + f" | {last} |")
+    print("|" + "---|" * (len(tasks) + 2))
+    for label, r in rows:
+        cells, right, either = [PAPER_NAMES.get(label, label)], 0, 0
+        for t in tasks:
+            k, f, n = counts(r["tasks"][t])
+            right, either = right + k, either + k + f
+            cells.append(f"{k} / {f} / {n - k - f}")
+        lo, hi = wilson(right, either)
+        cells.append(f"{right}/{either} = {100 * right / either:.0f} [{100 * lo:.0f}, {100 * hi:.0f}] %" if either else "-")
+        print("| " + " | ".join(cells) + " |")
+    print("\n" + note)
+
+
 def decision_table(rows, tasks):
     """The memory decision read off closed loop (services/tabletop/progress.h):
     per task the episodes whose fingertip first came down on the right
     look-alike / a wrong one / none, and the pooled right share of those
     that chose. Chance is one in three (three look-alikes)."""
-    print("\n| variant | " + " | ".join(f"{t}: chose right / wrong / none" for t in tasks) + " | right of chosen |")
-    print("|" + "---|" * (len(tasks) + 2))
-    for label, r in rows:
-        cells, right, chose = [PAPER_NAMES.get(label, label)], 0, 0
-        for t in tasks:
-            v = r["tasks"][t]
-            k, f = v["chosen"]["right"], v["chosen"]["wrong"]
-            right, chose = right + k, chose + k + f
-            cells.append(f"{k} / {f} / {v['episodes'] - k - f}")
-        lo, hi = wilson(right, chose)
-        cells.append(f"{right}/{chose} = {100 * right / chose:.0f} [{100 * lo:.0f}, {100 * hi:.0f}] %" if chose else "-")
-        print("| " + " | ".join(cells) + " |")
-    print("\nThe look-alike (cue's bowl, hidden's cup) the fingertip first came down on once the decision was ahead; "
-          "the last column pools the tasks, with its 95% Wilson interval; chance is 33 %.")
+    right_wrong_table(rows, tasks, lambda t: f"{t}: chose right / wrong / none", "right of chosen",
+                      lambda v: (v["chosen"]["right"], v["chosen"]["wrong"], v["episodes"]),
+                      "The look-alike (cue's bowl, hidden's cup) the fingertip first came down on once the decision was "
+                      "ahead; the last column pools the tasks, with its 95% Wilson interval; chance is 33 %.")
 
 
 def outcome_table(rows, memory):
@@ -155,20 +163,12 @@ def outcome_table(rows, memory):
     another cup lifted, a press out of order or too many) or out of steps.
     Right among the committed is the closed-loop decision, whatever the
     share of episodes that get far enough to commit."""
-    print("\n| variant | " + " | ".join(f"{t} (M)" for t in memory) + " | right of committed, memory tasks |")
-    print("|" + "---|" * (len(memory) + 2))
-    for label, r in rows:
-        cells, right, committed = [PAPER_NAMES.get(label, label)], 0, 0
-        for t in memory:
-            ends = [e["outcome"] for e in r["tasks"][t]["episodes_detail"]]
-            k, f = ends.count("success"), ends.count("failure")
-            right, committed = right + k, committed + k + f
-            cells.append(f"{k} / {f} / {len(ends) - k - f}")
-        lo, hi = wilson(right, committed)
-        cells.append(f"{right}/{committed} [{100 * lo:.0f}, {100 * hi:.0f}] %" if committed else "-")
-        print("| " + " | ".join(cells) + " |")
-    print("\nEpisodes per memory task that ended right / wrong (the task's failure outcome: a wrong choice "
-          "committed) / out of steps; the last column pools the memory tasks, with its 95% Wilson interval.")
+    def counts(v):
+        ends = [e["outcome"] for e in v["episodes_detail"]]
+        return ends.count("success"), ends.count("failure"), len(ends)
+    right_wrong_table(rows, memory, lambda t: f"{t} (M)", "right of committed, memory tasks", counts,
+                      "Episodes per memory task that ended right / wrong (the task's failure outcome: a wrong choice "
+                      "committed) / out of steps; the last column pools the memory tasks, with its 95% Wilson interval.")
 
 
 def partial_table(rows, tasks, memory):

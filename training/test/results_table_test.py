@@ -61,8 +61,8 @@ class ResultsTableTest(unittest.TestCase):
             "cue": ["failure", "failure", "out of steps", "out of steps"],
             "hidden": ["out of steps"] * 4})
         text = self.table(f"full={full}", f"no_memory={none}")
-        self.assertIn("| LaMem-VLA (full) | 1 / 1 / 2 | 2 / 1 / 1 | 3/5 [", text)   # hidden, then cue
-        self.assertIn("| w/o Dual Memory | 0 / 0 / 4 | 0 / 2 / 2 | 0/2 [", text)
+        self.assertIn("| LaMem-VLA (full) | 1 / 1 / 2 | 2 / 1 / 1 | 3/5 = 60 [", text)   # hidden, then cue
+        self.assertIn("| w/o Dual Memory | 0 / 0 / 4 | 0 / 2 / 2 | 0/2 = 0 [", text)
         self.assertIn("**37.5**", text)  # full's memory average: 3 of 8
         self.assertIn("| -37.5 | -25.0 |", text)  # w/o Dual Memory against full: memory 0 vs 3 of 8, control 0 vs 1 of 4
 

@@ -9,8 +9,8 @@
 // For the tasks whose memory decision is between look-alikes (cue's bowls,
 // hidden's cups: Task::look_alikes) it also reads off the decision itself,
 // closed loop and whatever the grasp: the first look-alike the fingertip
-// comes down on (inside its footprint, at most kChooseHeight above its top)
-// once the decision is ahead (Task::DecisionAhead; in cue, with the block in
+// comes down on (inside its footprint, and below its top or, holding
+// something, at most kChooseHeight above it) once the decision is ahead (Task::DecisionAhead; in cue, with the block in
 // the hand), or, if the episode's outcome is settled first (the block
 // dropped into a bowl from higher up), the look-alike nearest the fingertip
 // then.
@@ -40,7 +40,7 @@ class EpisodeProgress {
   int chosen() const { return chosen_; }
   bool chose_right() const { return chosen_ >= 0 && chosen_ == answer_; }
 
-  static constexpr float kChooseHeight = 0.03f;  // metres above the look-alike's top
+  static constexpr float kChooseHeight = 0.03f;  // metres above the look-alike's top, holding something
 
  private:
   int goal_ = -1;

@@ -75,7 +75,9 @@ EpisodeProgress DriveWithExpertOf(TabletopEnv* env, TabletopEnv* planned, uint64
 TEST(DecisionReadout, TheExpertChoosesTheAnswerAndAnotherAnswersExpertChoosesWrong) {
   for (const std::string task : {"cue", "hidden"}) {
     int wrong_runs = 0;
-    for (uint64_t seed = 0; seed < 20; ++seed) {
+    // 300 seeds: an earlier rule (3 cm of slack empty-handed too) scored the
+    // expert's path low over another cup as a choice in 7 of 1000 hidden seeds.
+    for (uint64_t seed = 0; seed < 300; ++seed) {
       std::unique_ptr<TabletopEnv> env, same;
       ASSERT_TRUE(TabletopEnv::Create(task, seed, {}, &env).ok());
       ASSERT_TRUE(TabletopEnv::Create(task, seed, {}, &same).ok());
@@ -98,7 +100,7 @@ TEST(DecisionReadout, TheExpertChoosesTheAnswerAndAnotherAnswersExpertChoosesWro
         break;
       }
     }
-    EXPECT_EQ(wrong_runs, 20) << task;
+    EXPECT_EQ(wrong_runs, 300) << task;
   }
 }
 

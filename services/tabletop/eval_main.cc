@@ -56,13 +56,13 @@
 namespace {
 
 using namespace lamem;
+using namespace lamem::tabletop;
 
 volatile sig_atomic_t g_stop = 0;
 void OnStopSignal(int sig) {
   g_stop = 1;
   ::signal(sig, SIG_DFL);  // a second one ends the process at once
 }
-using namespace lamem::tabletop;
 
 std::vector<std::string> Split(const std::string& s) {
   std::vector<std::string> out;

@@ -17,15 +17,16 @@ void EpisodeProgress::Observe(const TabletopEnv& env) {
   }
   answer_ = env.task().answer();
   if (answer_ >= 0 && chosen_ < 0 && !env.in_intro()) {
-    for (int i : env.task().look_alikes()) {
-      const Object& c = w.objects[i];
-      // Empty-handed, choosing is reaching into the look-alike's height (a
-      // grasp); holding something, bringing it to just above it (a placement).
-      const float reach = w.gripper.held >= 0 ? kChooseHeight : 0.f;
-      if (env.task().DecisionAhead(w) && std::hypot(w.gripper.x - c.x, w.gripper.y - c.y) <= c.radius() &&
-          w.gripper.z <= c.top() + reach) {
-        chosen_ = i;
-        break;
+    // Empty-handed, choosing is reaching into the look-alike's height (a
+    // grasp); holding something, bringing it to just above it (a placement).
+    const float reach = w.gripper.held >= 0 ? kChooseHeight : 0.f;
+    if (env.task().DecisionAhead(w)) {
+      for (int i : env.task().look_alikes()) {
+        const Object& c = w.objects[i];
+        if (std::hypot(w.gripper.x - c.x, w.gripper.y - c.y) <= c.radius() && w.gripper.z <= c.top() + reach) {
+          chosen_ = i;
+          break;
+        }
       }
     }
     // A choice committed from higher up (the block dropped into a bowl, a

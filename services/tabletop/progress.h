@@ -10,10 +10,10 @@
 // hidden's cups: Task::look_alikes) it also reads off the decision itself,
 // closed loop and whatever the grasp: the first look-alike the fingertip
 // comes down on (inside its footprint, and below its top or, holding
-// something, at most kChooseHeight above it) once the decision is ahead (Task::DecisionAhead; in cue, with the block in
-// the hand), or, if the episode's outcome is settled first (the block
-// dropped into a bowl from higher up), the look-alike nearest the fingertip
-// then.
+// something, at most kChooseHeight above it) once the decision is ahead
+// (Task::DecisionAhead; in cue, with the block in the hand), or, if the
+// episode's outcome is settled first (the block dropped into a bowl from
+// higher up), the look-alike nearest the fingertip then.
 // Observe() after every executed step; a value type, not thread-safe.
 #pragma once
 

@@ -7,6 +7,7 @@
 
 #include <cstdlib>
 #include <mutex>
+#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -18,9 +19,13 @@ uint32_t ClaimTestDomain() {
   std::call_once(once, [] {
     const std::string dir = "/tmp/lamem-test-domains";
     ::mkdir(dir.c_str(), 0777);
-    // Start at a pid-dependent id so concurrent claimers rarely contend.
+    // Start at a random id so concurrent claimers rarely contend. Not the pid
+    // alone: CI containers with their own /tmp but a shared loopback start
+    // their processes with the same pids, so a pid-derived start put two runs'
+    // tests on one domain (an echo test once read another run's vault state).
     const uint32_t span = kLastTestDomain - kFirstTestDomain + 1;
-    const uint32_t start = static_cast<uint32_t>(::getpid()) % span;
+    std::random_device entropy;
+    const uint32_t start = (entropy() ^ static_cast<uint32_t>(::getpid())) % span;
     for (uint32_t i = 0; i < span; ++i) {
       uint32_t id = kFirstTestDomain + (start + i) % span;
       std::string path = dir + "/" + std::to_string(id);

@@ -4,6 +4,7 @@
 // itself run as a child process (topics, echo, vault, record + timeline).
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -475,7 +476,13 @@ TEST(Cli, TopicsCyclonePeerSeenByFastDdsInspector) { ExpectTopicsCliSees(Vendor:
 TEST(Cli, TopicsFastDdsPeerSeenByCycloneInspector) { ExpectTopicsCliSees(Vendor::kCyclone, Vendor::kFastDds); }
 
 TEST(Cli, EchoPrintsTransientLocalStateOfTheOtherVendor) {
-  auto peer = transport::Participant::Create(Opts(Vendor::kCyclone, "inspect-echo-peer"));
+  // `echo --count 1` prints whatever sample comes first, so the peer and the
+  // echo share a partition of their own: a pipeline that happens to be on this
+  // domain (another CI run on a shared loopback) cannot answer in its place.
+  const std::string partition = "inspect-echo-" + std::to_string(::getpid());
+  transport::Options o = Opts(Vendor::kCyclone, "inspect-echo-peer");
+  o.partitions = {partition};
+  auto peer = transport::Participant::Create(o);
   auto w = peer->CreateWriter<msg::VaultState>(topics::kVaultState.name, topics::kVaultState.qos);
   msg::VaultState v;
   v.episode_id = 31;
@@ -486,7 +493,7 @@ TEST(Cli, EchoPrintsTransientLocalStateOfTheOtherVendor) {
   ASSERT_TRUE(w->Write(v));
   const std::string dir = MakeTempDir("lamem-inspect");
   ChildProcess child(Cat({"lamem-inspect", "echo", topics::kVaultState.name, "--count", "1", "--timeout-s", "30"},
-                         DdsArgs(Vendor::kFastDds)),
+                         Cat(DdsArgs(Vendor::kFastDds), {"--partition", partition})),
                      dir + "/echo.log");
   ASSERT_EQ(child.Wait(60s), 0) << child.ReadLog();
   EXPECT_NE(child.ReadLog().find("VaultState ep=31 last_step=4 open capacity=8 short=1 units (0 merges) [1:0-4x5]"),

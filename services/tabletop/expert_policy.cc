@@ -44,11 +44,13 @@ bool ExpertPolicy::Query(const msg::Observation& obs, robot::StepRecord* out, st
   if (through_ && handoff_ && handoff_step_ < 0 && !env_->in_intro() && env_->task().DecisionAhead(env_->world())) {
     handoff_step_ = obs.step;
   }
-  if (handoff_step_ >= 0) {
-    last_through_ = true;  // handed over: the pipeline's chunk to the end
-    return true;
-  }
-  if (through_ && share_ < 1.0 && Rng(share_seed_, static_cast<uint64_t>(obs.step)).Uniform() >= share_) {
+  // Before the handoff the expert drives alone; after it the policy does,
+  // unless a share was set (then the draw decides, as without a handoff).
+  const bool handed_over = handoff_step_ >= 0;
+  const double share = share_.value_or(handed_over ? 0.0 : 1.0);
+  const bool expert_only = handoff_ && !handed_over;
+  if (through_ && !expert_only && share < 1.0 &&
+      Rng(share_seed_, static_cast<uint64_t>(obs.step)).Uniform() >= share) {
     last_through_ = true;  // keep the pipeline's chunk
     return true;
   }

@@ -16,7 +16,8 @@
 //    keeps the pipeline's own chunk unless a seeded draw falls below the
 //    share; the on-policy recorder (on_policy.h) uses it to mix the expert
 //    into the model's rollouts (DAgger's beta).
-//  - `through` with a handoff (SetHandoff; lamem-eval --handoff): the
+//  - `through` with a handoff (SetHandoff; lamem-eval --handoff,
+//    lamem-record --handoff): the
 //    expert's plan is executed until the task's memory decision is ahead
 //    (Task::DecisionAhead, outside the intro), the `through` policy's chunks
 //    from then to the end. In cue the expert picks the block up and the
@@ -27,6 +28,8 @@
 //    actions after the handoff still average in the expert's last chunks.
 // Not thread-safe; one episode at a time (Reset before each).
 #pragma once
+
+#include <optional>
 
 #include "services/robot/robot_client.h"
 #include "services/tabletop/env.h"
@@ -40,14 +43,16 @@ class ExpertPolicy : public robot::Policy {
   // The environment the next episode runs on, and the expert's noise seed.
   void Reset(const TabletopEnv* env, uint64_t expert_seed);
   // The probability that a query executes the expert's plan rather than the
-  // `through` policy's chunk (1 unless set; needs `through` below 1). The
-  // draw for query t is a pure function of (seed, t).
+  // `through` policy's chunk (needs `through`; unset: 1, or 0 after a
+  // handoff). The draw for query t is a pure function of (seed, t).
   void SetExpertShare(double share, uint64_t seed) {
     share_ = share;
     share_seed_ = seed;
   }
   // Hands the episode over to the `through` policy once the decision is
-  // ahead (needs `through`; takes precedence over the share).
+  // ahead (needs `through`): the expert alone drives before it, whatever
+  // the share; after it the share, if set, still mixes the expert in (the
+  // on-policy recorder's handoff), else the `through` policy drives alone.
   void SetHandoff(bool on) { handoff_ = on; }
   // The step of the first query the `through` policy drove after a
   // handoff; -1 before (Reset clears it).
@@ -64,7 +69,7 @@ class ExpertPolicy : public robot::Policy {
   robot::Policy* through_;
   const TabletopEnv* env_ = nullptr;
   Expert expert_;
-  double share_ = 1.0;
+  std::optional<double> share_;
   uint64_t share_seed_ = 0;
   bool last_through_ = false;
   bool handoff_ = false;

@@ -21,6 +21,7 @@ OnPolicyResult RecordOnPolicy(TabletopEnv& env, robot::Policy& model, const OnPo
   ExpertPolicy mixed(o.horizon, &model);
   mixed.Reset(&env, o.expert_seed);
   mixed.SetExpertShare(o.expert_share, o.expert_seed ^ 0x64616767ull);
+  mixed.SetHandoff(o.handoff);
   const Expert labeller({.seed = o.expert_seed});
 
   robot::RobotClientConfig cfg;

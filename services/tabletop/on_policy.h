@@ -34,6 +34,11 @@ struct OnPolicyOptions {
   int image_size = 112;
   int horizon = 16;
   double expert_share = 0.0;  // DAgger's beta: probability a query executes the expert's plan
+  // The expert alone drives until the task's memory decision is ahead (as
+  // lamem-eval --handoff), the share applies from then on: the episodes show
+  // what comes after the decision (in cue, the carry and the release over
+  // the chosen bowl) from the model's own states.
+  bool handoff = false;
   int ensemble_chunks = robot::RobotClientConfig{}.ensemble_chunks;  // execution, as at evaluation
 };
 

@@ -41,6 +41,9 @@ int main(int argc, char** argv) {
   app.add_option("--policy", policy_ckpt, "on-policy (DAgger): this checkpoint drives, the expert labels");
   app.add_option("--expert-share", expert_share, "with --policy: probability a query executes the expert's plan")
       ->check(CLI::Range(0.0, 1.0));
+  bool handoff = false;
+  app.add_flag("--handoff", handoff,
+               "with --policy: the expert alone drives until the memory decision is ahead, the share from then on");
   int ensemble_chunks = lamem::robot::RobotClientConfig{}.ensemble_chunks;
   app.add_option("--ensemble-chunks", ensemble_chunks, "with --policy: chunks the ensemble averages")
       ->check(CLI::Range(1, 64));
@@ -49,6 +52,10 @@ int main(int argc, char** argv) {
   std::stringstream ss(tasks_arg);
   for (std::string t; std::getline(ss, t, ',');) if (!t.empty()) tasks.push_back(t);
   if (tasks.empty()) tasks = TaskNames();
+  if (handoff && policy_ckpt.empty()) {
+    std::fprintf(stderr, "lamem-record: --handoff hands the episode over to a --policy; none was given\n");
+    return 2;
+  }
   if (seed + static_cast<uint64_t>(episodes) > 1000000000ull) {
     std::fprintf(stderr, "lamem-record: seeds >= 1e9 are the evaluator's held-out seeds\n");
     return 2;
@@ -82,7 +89,8 @@ int main(int argc, char** argv) {
         OnPolicyResult r = RecordOnPolicy(*env, *model,
                                           {.episode_id = episode_id++, .expert_seed = seed + i,
                                            .policy_seed = static_cast<int64_t>(seed + i), .image_size = image_size,
-                                           .expert_share = expert_share, .ensemble_chunks = ensemble_chunks});
+                                           .expert_share = expert_share, .handoff = handoff,
+                                           .ensemble_chunks = ensemble_chunks});
         if (!r.errors.empty()) {
           std::fprintf(stderr, "lamem-record: %s seed %llu: %s: %s (kept the %zu steps before it)\n", task.c_str(),
                        static_cast<unsigned long long>(seed + i), r.errors.front().stage.c_str(),

@@ -151,7 +151,9 @@ TEST(Handoff, TheExpertDrivesUntilTheDecisionIsAheadThenThePolicyToTheEnd) {
     EXPECT_TRUE(through_after) << task;  // once handed over, never back
     EXPECT_EQ(still.queries, r.env_steps) << task;  // the policy saw every step
     EXPECT_FALSE(env->Success()) << task;  // a still arm does not finish
-    if (task == "hidden") EXPECT_EQ(expected, env->task().intro_steps());  // its decision is the first step
+    if (task == "hidden") {
+      EXPECT_EQ(expected, env->task().intro_steps());  // its decision is the first step
+    }
     if (task == "cue") {
       EXPECT_GT(expected, env->task().intro_steps());  // the expert grasped first
     }
@@ -166,6 +168,41 @@ TEST(Handoff, TheExpertDrivesUntilTheDecisionIsAheadThenThePolicyToTheEnd) {
   ASSERT_GE(handoff.handoff_step(), 0);
   handoff.Reset(env.get(), 1);
   EXPECT_EQ(handoff.handoff_step(), -1);
+}
+
+TEST(OnPolicy, HandoffRecordsTheExpertUntilTheDecisionThenTheShare) {
+  const uint64_t seed = 6;
+  const int32_t decision = ExpertsDecisionStep("cue", seed);
+  ASSERT_GT(decision, 0);
+  auto record = [&](double share) {
+    auto env = Env("cue", seed);
+    StillPolicy still;
+    OnPolicyResult r = RecordOnPolicy(
+        *env, still, {.episode_id = 1, .expert_seed = seed, .expert_share = share, .handoff = true});
+    EXPECT_EQ(still.queries, static_cast<int>(r.episode.steps.size()));  // the model saw every step
+    return r;
+  };
+  auto demo_env = Env("cue", seed);
+  StillPolicy unused;
+  const DemoEpisode demo =
+      RecordOnPolicy(*demo_env, unused, {.episode_id = 1, .expert_seed = seed, .expert_share = 1.0}).episode;
+  for (double share : {0.0, 0.5}) {
+    const OnPolicyResult r = record(share);
+    const int n = static_cast<int>(r.episode.steps.size());
+    ASSERT_GT(n, decision) << share;
+    // Up to the decision the expert alone drove, whatever the share: the
+    // executed actions are its demonstration's.
+    for (int t = 0; t < decision; ++t)
+      for (int i = 0; i < 7; ++i) ASSERT_EQ(r.episode.steps[t].action[i], demo.steps[t].action[i]) << t;
+    if (share == 0.0) {
+      EXPECT_EQ(r.model_queries, n - decision);  // the model alone from the decision on
+      EXPECT_FALSE(r.episode.success);           // a still arm does not put the block in a bowl
+    } else {
+      EXPECT_GT(r.model_queries, (n - decision) / 4);  // the share still mixes the expert in after it
+      EXPECT_LT(r.model_queries, 3 * (n - decision) / 4);
+    }
+    ExpectLabelsArePlans(r.episode, "cue", seed);
+  }
 }
 
 TEST(OnPolicy, RealCheckpointDrivesInProcess) {

@@ -53,11 +53,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
-         "decision_only", "decision_steps", "rehearse", "prefix_weight")
+         "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
             "decision_only": False, "decision_steps": 3, "rehearse": 0,
-            "prefix_weight": 0.0}  # absent from states of older runs
+            "prefix_weight": 0.0, "rehearse_all": False}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -121,6 +121,9 @@ def parse_args(argv=None):
                     help="with --decision-only: keep the episodes without a decision step and walk them in one more "
                          "stream, this many steps per iteration with the loss at every step, so that the control the "
                          "model was initialised with is not forgotten (0 = off: they are dropped)")
+    ap.add_argument("--rehearse-all", action="store_true",
+                    help="with --rehearse: the rehearsal stream walks the episodes with a decision step too, whole, "
+                         "the loss at every step (what comes after the decision: cue's carry and release)")
     ap.add_argument("--prefix-weight", type=float, default=0.0,
                     help="with --decision-only: take the loss at the prefix's other steps after the intro too (the "
                          "approach and grasp before cue's decision), scaled by this; they are then trained with the "
@@ -152,6 +155,8 @@ def parse_args(argv=None):
         ap.error("--decision-weight must be >= 0 and --decision-steps >= 1")
     if args.rehearse < 0 or (args.rehearse and not args.decision_only):
         ap.error("--rehearse needs --decision-only and must be >= 0")
+    if args.rehearse_all and not args.rehearse:
+        ap.error("--rehearse-all needs --rehearse")
     if args.prefix_weight < 0 or (args.prefix_weight and not args.decision_only):
         ap.error("--prefix-weight needs --decision-only and must be >= 0")
     if args.train_only and not args.init:
@@ -330,7 +335,7 @@ def main(argv=None):
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
                       args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only,
-                      args.rehearse, args.prefix_weight)
+                      args.rehearse, args.prefix_weight, args.rehearse_all)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:
@@ -419,6 +424,7 @@ def main(argv=None):
                 (f"; decision steps weight {args.decision_weight}" if args.decision_weight != 1.0 else "") +
                 ("; decision steps only" if args.decision_only else "") +
                 (f"; rehearsal stream of {args.rehearse}-step windows" if args.rehearse else "") +
+                (" over every episode" if args.rehearse_all else "") +
                 (f"; the prefix's other steps weight {args.prefix_weight}" if args.prefix_weight else "") +
                 (f"; trained only {args.train_only} ({n_trained} parameters), the rest frozen at --init"
                  if args.train_only else ""))

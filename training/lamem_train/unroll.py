@@ -23,7 +23,8 @@ every step: the LLM learns the decision without forgetting the control it
 was initialised with (docs/TRAINING.md, "Fifteenth recipe"); --prefix-weight
 W takes the loss at the prefix's other steps after the intro too, weighted
 W, so the steps before the decision are trained with the episode's own
-memory in the vaults ("Sixteenth recipe").
+memory in the vaults ("Sixteenth recipe"); --rehearse-all walks the episodes
+with a decision step in the rehearsal stream too ("Eighteenth recipe").
 
 Not thread-safe.
 """
@@ -90,7 +91,8 @@ class Trainer:
     def __init__(self, model, cfg, mode, episodes, prompts, targets, abar, window, streams, repeats, p_uncond, seed,
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
                  dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
-                 decisions=None, decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0):
+                 decisions=None, decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0,
+                 rehearse_all=False):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
@@ -121,7 +123,11 @@ class Trainer:
             raise ValueError("rehearse needs decision_only (without it every episode is trained whole already)")
         every = list(range(len(episodes)))
         self.pool = [i for i in every if decisions[i]] if decision_only else every
-        self.rehearsal_pool = [i for i in every if not decisions[i]] if rehearse else []
+        # rehearse_all: the episodes with a decision step are walked whole too, so what comes after the decision
+        # (in cue the carry and the release over the chosen bowl) is trained with the episode's memory in the vaults
+        if rehearse_all and not rehearse:
+            raise ValueError("rehearse_all needs rehearse")
+        self.rehearsal_pool = [i for i in every if rehearse_all or not decisions[i]] if rehearse else []
         if rehearse and not self.rehearsal_pool:
             raise ValueError("rehearse: every episode has a decision step, there is nothing to rehearse")
         self.order = EpisodeOrder(len(self.pool), seed)

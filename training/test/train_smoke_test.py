@@ -69,7 +69,7 @@ TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 
 def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0, decisions=None,
-                 decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0):
+                 decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0, rehearse_all=False):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
     eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
@@ -83,7 +83,7 @@ def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0
                  abar, window, 1, 2, 0.0, 0, readout, aux_weight, heads,
                  [perception.targets(e.states) for e in eps], state_weight,
                  decisions=decisions, decision_weight=decision_weight, decision_only=decision_only,
-                 rehearse=rehearse, prefix_weight=prefix_weight)
+                 rehearse=rehearse, prefix_weight=prefix_weight, rehearse_all=rehearse_all)
     return model, tr
 
 
@@ -705,6 +705,23 @@ class DecisionStepsTest(unittest.TestCase):
             make_trainer("full", window=1, n_episodes=2, decisions=[[3], []], rehearse=2)
         with self.assertRaisesRegex(ValueError, "nothing to rehearse"):
             make_trainer("full", window=1, n_episodes=2, decisions=[[3], [4]], decision_only=True, rehearse=2)
+
+    def test_rehearse_all_walks_the_decision_episodes_too(self):
+        _, tr = make_trainer("full", window=1, n_episodes=3, decisions=[[3], [], [5]], decision_only=True,
+                             rehearse=2, rehearse_all=True)
+        self.assertEqual(tr.pool, [0, 2])  # the decision streams are unchanged
+        self.assertEqual(tr.rehearsal_pool, [0, 1, 2])
+        # with every episode a decision episode there is now something to rehearse
+        _, every = make_trainer("full", window=1, n_episodes=2, decisions=[[3], [4]], decision_only=True,
+                                rehearse=2, rehearse_all=True)
+        self.assertEqual(every.rehearsal_pool, [0, 1])
+        for it in range(3):  # 2-step windows walking a decision episode, past its decision prefix
+            loss, steps = every.iteration(it)
+            self.assertTrue(math.isfinite(loss))
+            self.assertIn(every.rehearsal.episode, (0, 1))
+            self.assertEqual(every.rehearsal.t, 2 * (it + 1))
+        with self.assertRaisesRegex(ValueError, "rehearse_all needs rehearse"):
+            make_trainer("full", window=1, n_episodes=2, decisions=[[3], []], decision_only=True, rehearse_all=True)
 
     def test_the_prefix_weight_adds_the_loss_at_the_steps_after_the_intro_before_the_decision(self):
         # The synthetic episodes' intro is steps 0-2. Decision step 6: the prefix is steps 0-6, and with weight

@@ -9,7 +9,7 @@
 # docs/OPERATIONS.md for why this is used rather than network_mode: host.
 #
 # The checkpoint inside the image is the default, tiny-tabletop: trained, but
-# not yet a working memory policy (0-6 % task success, docs/RESULTS.md).
+# not yet a working memory policy (0-14 % task success, docs/RESULTS.md).
 x-lamem: &lamem
   image: localhost/lamem:latest
   environment:

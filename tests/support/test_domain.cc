@@ -20,9 +20,11 @@ uint32_t ClaimTestDomain() {
     const std::string dir = "/tmp/lamem-test-domains";
     ::mkdir(dir.c_str(), 0777);
     // Start at a random id so concurrent claimers rarely contend. Not the pid
-    // alone: CI containers with their own /tmp but a shared loopback start
-    // their processes with the same pids, so a pid-derived start put two runs'
-    // tests on one domain (an echo test once read another run's vault state).
+    // alone: runs in containers with their own /tmp but a shared loopback
+    // cannot see each other's locks and number their processes alike, so a
+    // pid-derived start tends to put them on the same id. (A CI run once had
+    // inspect_test's echo read pipeline_test's vault state; this is the
+    // likeliest way two processes got one domain.)
     const uint32_t span = kLastTestDomain - kFirstTestDomain + 1;
     std::random_device entropy;
     const uint32_t start = (entropy() ^ static_cast<uint32_t>(::getpid())) % span;

@@ -13,7 +13,9 @@ episode count (checked), so the comparison is paired.
 The left side of '=' is the row label (a variant name from
 lamem_train/variants.py gets the paper's name); a JSON holding several
 policies is read at --policy, except the label "expert", read at "expert".
-Standard library only.
+A row evaluated in several runs on disjoint tasks is LABEL=a.json+b.json: the
+files must share the seed base and the execution (checked), so the row is
+one paired evaluation split over processes. Standard library only.
 """
 
 import argparse
@@ -46,6 +48,22 @@ def wilson(k, n, z=1.959964):
 
 
 def load(label, path, policy):
+    """One row: a file, or several joined by '+' (disjoint tasks, same protocol)."""
+    parts = [load_one(label, p, policy) for p in path.split("+")]
+    row = parts[0]
+    for p, part in zip(path.split("+")[1:], parts[1:]):
+        if part["seed_base"] != row["seed_base"] or part["execution"] != row["execution"]:
+            sys.exit(f"{label}: {p} has another seed base or execution than {path.split('+')[0]}: "
+                     "not one evaluation")
+        twice = sorted(set(part["tasks"]) & set(row["tasks"]))
+        if twice:
+            sys.exit(f"{label}: {p} evaluates {', '.join(twice)} again")
+        row["tasks"].update(part["tasks"])
+        row["seeds"].update(part["seeds"])
+    return row
+
+
+def load_one(label, path, policy):
     with open(path) as f:
         j = json.load(f)
     key = "expert" if label == "expert" else policy

@@ -2,8 +2,8 @@
 """results_table.py on hand-made lamem-eval files: the success table is
 paired (different seeds are refused) and the memory tasks' outcomes are
 counted right / wrong / out of steps, pooled over the committed episodes;
-the decision readout is pooled over the episodes that chose, and --handoff
-runs never pair with ordinary ones.
+the decision readout is pooled over the episodes that chose, --handoff
+runs never pair with ordinary ones, and a row may join runs on disjoint tasks.
 Standard library only (no torch), so it runs wherever python3 does."""
 
 import io
@@ -93,6 +93,23 @@ class ResultsTableTest(unittest.TestCase):
         with self.assertRaises(SystemExit) as e:
             self.table(f"full={a}", f"no_memory={b}")
         self.assertIn("execution differs", str(e.exception))
+
+    def test_a_row_joins_runs_on_disjoint_tasks(self):
+        d = self.dir.name
+        full = eval_file(os.path.join(d, "full.json"), {"pick_place": ["success", "out of steps"],
+                                                        "cue": ["success", "success"]})
+        a = eval_file(os.path.join(d, "a.json"), {"pick_place": ["out of steps", "out of steps"]})
+        b = eval_file(os.path.join(d, "b.json"), {"cue": ["success", "failure"]})
+        text = self.table(f"full={full}", f"no_memory={a}+{b}")
+        self.assertIn("| w/o Dual Memory | 0 [", text)  # pick_place from a.json
+        self.assertIn("| -50.0 | -50.0 |", text)       # cue from b.json: 1 of 2 against 2 of 2
+        with self.assertRaises(SystemExit) as e:         # a task twice is two evaluations, not one
+            self.table(f"full={full}", f"no_memory={a}+{b}+{b}")
+        self.assertIn("evaluates cue again", str(e.exception))
+        h = eval_file(os.path.join(d, "h.json"), {"cue": ["success", "failure"]}, handoff=True)
+        with self.assertRaises(SystemExit) as e:         # another protocol
+            self.table(f"full={full}", f"no_memory={a}+{h}")
+        self.assertIn("not one evaluation", str(e.exception))
 
 
 if __name__ == "__main__":

@@ -14,8 +14,8 @@ The left side of '=' is the row label (a variant name from
 lamem_train/variants.py gets the paper's name); a JSON holding several
 policies is read at --policy, except the label "expert", read at "expert".
 A row evaluated in several runs on disjoint tasks is LABEL=a.json+b.json: the
-files must share the seed base and the execution (checked), so the row is
-one paired evaluation split over processes. Standard library only.
+files must share the checkpoint, the seed base and the execution (checked),
+so the row is one paired evaluation split over processes. Standard library only.
 """
 
 import argparse
@@ -48,12 +48,13 @@ def wilson(k, n, z=1.959964):
 
 
 def load(label, path, policy):
-    """One row: a file, or several joined by '+' (disjoint tasks, same protocol)."""
-    parts = [load_one(label, p, policy) for p in path.split("+")]
-    row = parts[0]
-    for p, part in zip(path.split("+")[1:], parts[1:]):
-        if part["seed_base"] != row["seed_base"] or part["execution"] != row["execution"]:
-            sys.exit(f"{label}: {p} has another seed base or execution than {path.split('+')[0]}: "
+    """One row: a file, or several joined by '+' (disjoint tasks, same checkpoint and protocol)."""
+    paths = path.split("+")
+    row = load_one(label, paths[0], policy)
+    for p in paths[1:]:
+        part = load_one(label, p, policy)
+        if any(part[k] != row[k] for k in ("seed_base", "execution", "checkpoint")):
+            sys.exit(f"{label}: {p} has another seed base, execution or checkpoint than {paths[0]}: "
                      "not one evaluation")
         twice = sorted(set(part["tasks"]) & set(row["tasks"]))
         if twice:

@@ -18,7 +18,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import results_table  # noqa: E402
 
 
-def eval_file(path, outcomes, seeds=None, chosen=None, handoff=False):
+def eval_file(path, outcomes, seeds=None, chosen=None, handoff=False, checkpoint="x"):
     """A lamem-eval JSON with one policy "model"; outcomes: task -> list of
     "success" / "failure" / "out of steps" (pick_place is a control task);
     chosen: task -> (right, wrong) counts of the decision readout."""
@@ -33,7 +33,7 @@ def eval_file(path, outcomes, seeds=None, chosen=None, handoff=False):
             tasks[t]["chosen"] = {"right": chosen[t][0], "wrong": chosen[t][1]}
     with open(path, "w") as f:
         json.dump({"seed_base": 0, "execution": "ensemble of the newest 2 chunks", "handoff": handoff,
-                   "policies": {"model": {"checkpoint": "x", "tasks": tasks}}}, f)
+                   "policies": {"model": {"checkpoint": checkpoint, "tasks": tasks}}}, f)
     return path
 
 
@@ -107,9 +107,11 @@ class ResultsTableTest(unittest.TestCase):
             self.table(f"full={full}", f"no_memory={a}+{b}+{b}")
         self.assertIn("evaluates cue again", str(e.exception))
         h = eval_file(os.path.join(d, "h.json"), {"cue": ["success", "failure"]}, handoff=True)
-        with self.assertRaises(SystemExit) as e:         # another protocol
-            self.table(f"full={full}", f"no_memory={a}+{h}")
-        self.assertIn("not one evaluation", str(e.exception))
+        c = eval_file(os.path.join(d, "c.json"), {"cue": ["success", "failure"]}, checkpoint="y")
+        for other in (h, c):                             # another protocol, another model
+            with self.assertRaises(SystemExit) as e:
+                self.table(f"full={full}", f"no_memory={a}+{other}")
+            self.assertIn("not one evaluation", str(e.exception))
 
 
 if __name__ == "__main__":

@@ -77,7 +77,72 @@ Status ParseConsumer(const json& m, MemoryConsumer* out) {
                               name + "\"");
 }
 
+constexpr struct {
+  ActionRepresentation value;
+  const char* name;
+} kRepresentations[] = {{ActionRepresentation::kDelta, "delta"}, {ActionRepresentation::kAbsolute, "absolute"}};
+
+// "state" (optional; absent or empty: S = 0). Sizes and names are checked by
+// ValidateConfig.
+Status ParseState(const json& j, StateConfig* out) {
+  if (!j.contains("state")) return Status::Ok();
+  const json& s = j["state"];
+  if (!s.is_object()) return InvalidArgumentError("config: state must be an object {names, units}");
+  LAMEM_RETURN_IF_ERROR(Get(s, "state", "names", &out->names, true));
+  LAMEM_RETURN_IF_ERROR(Get(s, "state", "units", &out->units, true));
+  return Status::Ok();
+}
+
+// "action_space" (optional; absent: the delta defaults). When present it
+// must be complete: a checkpoint that names its action space names all of it.
+Status ParseActionSpace(const json& j, ActionSpaceConfig* out) {
+  if (!j.contains("action_space")) return Status::Ok();
+  const json& a = j["action_space"];
+  if (!a.is_object()) return InvalidArgumentError("config: action_space must be an object {representation, names, units}");
+  std::string rep;
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_space", "representation", &rep));
+  bool known = false;
+  for (const auto& r : kRepresentations)
+    if (rep == r.name) {
+      out->representation = r.value;
+      known = true;
+    }
+  if (!known)
+    return InvalidArgumentError("config: action_space.representation must be \"delta\" or \"absolute\", got \"" +
+                                rep + "\"");
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_space", "names", &out->names));
+  LAMEM_RETURN_IF_ERROR(Get(a, "action_space", "units", &out->units));
+  return Status::Ok();
+}
+
+// names.size() == units.size(), names non-empty and unique.
+Status CheckNames(const std::string& section, const std::vector<std::string>& names,
+                  const std::vector<std::string>& units) {
+  if (names.size() != units.size())
+    return InvalidArgumentError("config: " + section + ".names has " + std::to_string(names.size()) + " entries, " +
+                                section + ".units " + std::to_string(units.size()));
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (names[i].empty()) return InvalidArgumentError("config: " + section + ".names[" + std::to_string(i) + "] is empty");
+    for (size_t k = 0; k < i; ++k)
+      if (names[k] == names[i])
+        return InvalidArgumentError("config: " + section + ".names[" + std::to_string(i) + "] \"" + names[i] +
+                                    "\" repeats names[" + std::to_string(k) + "]");
+  }
+  return Status::Ok();
+}
+
 }  // namespace
+
+const char* ActionRepresentationName(ActionRepresentation r) {
+  for (const auto& k : kRepresentations)
+    if (k.value == r) return k.name;
+  return "unknown";
+}
+
+bool ActionSpaceConfig::IsDefault() const {
+  const ActionSpaceConfig d;
+  return representation == d.representation && names == d.names && units == d.units;
+}
 
 const char* MemoryConsumerName(MemoryConsumer c) {
   for (const auto& k : kConsumers)
@@ -130,7 +195,7 @@ ConditioningRows ModelConfig::PolicyMemoryLongRows() const {
 }
 
 int ModelConfig::SequenceLength(int n_prompt) const {
-  return n_prompt + NumMemoryTokens() + NumPatches() + llm.n_action_queries;
+  return n_prompt + NumMemoryTokens() + NumPatches() + NumStateTokens() + llm.n_action_queries;
 }
 
 Status ParseConfig(const std::string& text, ModelConfig* out) {
@@ -192,6 +257,8 @@ Status ParseConfig(const std::string& text, ModelConfig* out) {
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "train_steps", &c.action_expert.train_steps));
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "inference_steps", &c.action_expert.inference_steps));
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "cfg_scale", &c.action_expert.cfg_scale));
+  LAMEM_RETURN_IF_ERROR(ParseState(j, &c.state));
+  LAMEM_RETURN_IF_ERROR(ParseActionSpace(j, &c.action_space));
   LAMEM_RETURN_IF_ERROR(ValidateConfig(c));
   *out = std::move(c);
   return Status::Ok();
@@ -261,6 +328,20 @@ Status ValidateConfig(const ModelConfig& c) {
   if (a.train_steps % a.inference_steps)
     return InvalidArgumentError("config: action_expert.train_steps must be a multiple of inference_steps");
   if (!(a.cfg_scale >= 0)) return InvalidArgumentError("config: action_expert.cfg_scale must be >= 0");
+  LAMEM_RETURN_IF_ERROR(CheckNames("state", c.state.names, c.state.units));
+  if (c.state.dim() > StateConfig::kMaxStateDim)
+    return InvalidArgumentError("config: state.names has " + std::to_string(c.state.dim()) + " entries, at most " +
+                                std::to_string(StateConfig::kMaxStateDim));
+  const auto& as = c.action_space;
+  LAMEM_RETURN_IF_ERROR(CheckNames("action_space", as.names, as.units));
+  if (static_cast<int>(as.names.size()) != a.action_dim)
+    return InvalidArgumentError("config: action_space.names has " + std::to_string(as.names.size()) +
+                                " entries, action_expert.action_dim is " + std::to_string(a.action_dim));
+  // The robot converts an absolute row [x, y, z, roll, pitch, yaw, gripper]
+  // itself (services/robot/robot_client.h); no other layout is defined.
+  if (as.representation == ActionRepresentation::kAbsolute && a.action_dim != 7)
+    return InvalidArgumentError("config: action_space.representation \"absolute\" needs action_expert.action_dim 7, got " +
+                                std::to_string(a.action_dim));
   return Status::Ok();
 }
 
@@ -290,6 +371,12 @@ std::string ConfigToJson(const ModelConfig& c) {
   j["action_expert"] = {{"hidden", a.hidden}, {"depth", a.depth}, {"heads", a.heads}, {"horizon", a.horizon},
                         {"action_dim", a.action_dim}, {"train_steps", a.train_steps},
                         {"inference_steps", a.inference_steps}, {"cfg_scale", a.cfg_scale}};
+  // Written only when they say something: a checkpoint without them reads
+  // back unchanged (no state token, delta actions).
+  if (c.state.dim() > 0) j["state"] = {{"names", c.state.names}, {"units", c.state.units}};
+  if (!c.action_space.IsDefault())
+    j["action_space"] = {{"representation", ActionRepresentationName(c.action_space.representation)},
+                         {"names", c.action_space.names}, {"units", c.action_space.units}};
   return j.dump(2);
 }
 
@@ -357,7 +444,10 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
     // Table-4 ablations: policy_memory.embed Linear(C, H) and one position per slot.
     if (!c.WeavesMemory()) p.policy_memory = C * H + H + c.PolicyMemorySlots() * H;
   }
-  p.total = p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert + p.policy_memory;
+  // state_projector: Linear(S, C) (the state token s_t).
+  if (c.StateDim() > 0) p.state_projector = C * c.StateDim() + C;
+  p.total = p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert + p.policy_memory +
+            p.state_projector;
   return p;
 }
 

@@ -8,7 +8,9 @@
 //  "memory": {n_short_tokens, capacity, top_k, n_query_slots, n_short_latents, n_long_latents,
 //             heads, mlp_ratio, blocks, use_short, use_long, consumer?, time_code?, curator_residual?},
 //   (consumer: weaver | policy_side | raw_retrieval | weaver_raw)
-//  "action_expert": {hidden, depth, heads, horizon, action_dim, train_steps, inference_steps, cfg_scale}}
+//  "action_expert": {hidden, depth, heads, horizon, action_dim, train_steps, inference_steps, cfg_scale},
+//  "state"?: {names: [S strings], units: [S strings]},
+//  "action_space"?: {representation: "delta" | "absolute", names: [action_dim strings], units: [...]}}
 // Plain values: thread-compatible.
 #pragma once
 
@@ -98,6 +100,34 @@ struct ActionExpertConfig {
   float cfg_scale = 1.f;  // 1 = no classifier-free guidance
 };
 
+// The proprioceptive vector q the checkpoint reads (docs/MODEL.md "State
+// token"): S = names.size() values in the order and units named; S = 0
+// (section absent or empty) means no state token. S <= kMaxStateDim.
+struct StateConfig {
+  static constexpr int kMaxStateDim = 32;
+  std::vector<std::string> names;
+  std::vector<std::string> units;
+  int dim() const { return static_cast<int>(names.size()); }
+};
+
+// What an action row means (docs/MODEL.md "Action space"):
+//   kDelta    [dx, dy, dz, droll, dpitch, dyaw, gripper]: end-effector deltas (m, rad)
+//   kAbsolute [x, y, z, roll, pitch, yaw, gripper]: end-effector targets in the
+//             robot's base frame (m, rad); the robot converts them to deltas
+//             against its current state as it executes them
+// gripper > 0.5 = open in both. JSON "action_space.representation": "delta"
+// (default when absent) or "absolute".
+enum class ActionRepresentation { kDelta, kAbsolute };
+const char* ActionRepresentationName(ActionRepresentation r);
+
+struct ActionSpaceConfig {
+  ActionRepresentation representation = ActionRepresentation::kDelta;
+  // One per action dimension (action_expert.action_dim of them).
+  std::vector<std::string> names{"dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"};
+  std::vector<std::string> units{"m", "m", "m", "rad", "rad", "rad", "open"};
+  bool IsDefault() const;
+};
+
 struct ModelConfig {
   std::string name;
   std::string note;
@@ -106,6 +136,8 @@ struct ModelConfig {
   LlmConfig llm;
   MemoryConfig memory;
   ActionExpertConfig action_expert;
+  StateConfig state;
+  ActionSpaceConfig action_space;
 
   int GridSize() const { return vision.empty() ? 0 : image_size / vision[0].patch; }
   int NumPatches() const { return GridSize() * GridSize(); }  // N_i
@@ -133,7 +165,11 @@ struct ModelConfig {
   // Learned slot positions policy_memory.pos (ablations.n_slots): short
   // rows use slots [0, short max), long rows start at the short max.
   int PolicyMemorySlots() const { return PolicyMemoryShortRows().max + PolicyMemoryLongRows().max; }
-  // Length of S_t for a prompt of n_prompt tokens (BOS included), eq. 9.
+  // S, and the state tokens s_t in S_t: 1 when the checkpoint reads a state, else 0.
+  int StateDim() const { return state.dim(); }
+  int NumStateTokens() const { return state.dim() > 0 ? 1 : 0; }
+  // Length of S_t for a prompt of n_prompt tokens (BOS included), eq. 9
+  // with the state token.
   int SequenceLength(int n_prompt) const;
 };
 
@@ -153,6 +189,7 @@ struct ParameterBreakdown {
   long long memory = 0;         // curator/seeker/condenser (see config.cc for the assumed layout)
   long long action_expert = 0;
   long long policy_memory = 0;  // policy_memory.embed + .pos (memory.consumer != weaver)
+  long long state_projector = 0;  // state_projector.weight + .bias (S > 0)
   long long total = 0;
 };
 ParameterBreakdown ParameterCount(const ModelConfig& c);

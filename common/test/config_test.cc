@@ -1,5 +1,6 @@
-// Config schema: the committed configs parse, bad fields are named, and the
-// paper-size parameter count is computed without allocating the model.
+// Config schema: the committed configs parse, bad fields are named (the
+// optional state and action_space sections too), and the paper-size
+// parameter count is computed without allocating the model.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -175,6 +176,130 @@ TEST(Config, MemoryCuratorResidual) {
   EXPECT_NE(st.message().find("memory.curator_residual"), std::string::npos) << st.message();
 }
 
+// "state": the proprioceptive vector the checkpoint reads (absent: S = 0).
+TEST(Config, State) {
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(ConfigPath("tiny"), &c).ok());
+  EXPECT_EQ(c.StateDim(), 0);  // absent: no state token, and not written back
+  EXPECT_EQ(c.NumStateTokens(), 0);
+  const std::string j = ConfigToJson(c);
+  EXPECT_EQ(j.find("\"state\""), std::string::npos);
+  EXPECT_EQ(c.SequenceLength(20), 20 + 12 + 64 + 4);
+  auto with = [&](const std::string& section) {
+    std::string s = j;
+    s.replace(s.find("\"image_size\""), 0, "\"state\": " + section + ", ");
+    return s;
+  };
+  ModelConfig a;
+  Status st = ParseConfig(with(R"({"names": ["ee_x", "ee_y", "ee_z", "gripper_width"], "units": ["m", "m", "m", "m"]})"), &a);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(a.StateDim(), 4);
+  EXPECT_EQ(a.NumStateTokens(), 1);
+  EXPECT_EQ(a.state.names[3], "gripper_width");
+  EXPECT_EQ(a.state.units[0], "m");
+  EXPECT_EQ(a.SequenceLength(20), 20 + 12 + 64 + 1 + 4);  // s_t is one more token of S_t
+  EXPECT_EQ(ParameterCount(a).state_projector, 256 * 4 + 256);
+  EXPECT_EQ(ParameterCount(a).total, ParameterCount(c).total + 256 * 4 + 256);
+  ModelConfig b;
+  ASSERT_TRUE(ParseConfig(ConfigToJson(a), &b).ok());  // round trip
+  EXPECT_EQ(b.state.names, a.state.names);
+  EXPECT_EQ(b.state.units, a.state.units);
+  // Empty section: S = 0, as if absent.
+  ASSERT_TRUE(ParseConfig(with("{}"), &b).ok());
+  EXPECT_EQ(b.StateDim(), 0);
+  ASSERT_TRUE(ParseConfig(with(R"({"names": [], "units": []})"), &b).ok());
+  EXPECT_EQ(b.StateDim(), 0);
+  // Bad sections are refused, naming the field.
+  std::string many_names, many_units;
+  for (int i = 0; i < 33; ++i) {
+    many_names += std::string(i ? ", " : "") + "\"q" + std::to_string(i) + "\"";
+    many_units += std::string(i ? ", " : "") + "\"rad\"";
+  }
+  const std::pair<std::string, std::string> bad[] = {
+      {R"({"names": ["ee_x", "ee_y"], "units": ["m"]})", "state.units"},
+      {R"({"names": ["ee_x"]})", "state.units"},
+      {R"({"names": ["ee_x", ""], "units": ["m", "m"]})", "state.names[1]"},
+      {R"({"names": ["ee_x", "ee_x"], "units": ["m", "m"]})", "state.names[1]"},
+      {R"({"names": ["ee_x", 3], "units": ["m", "m"]})", "state.names"},
+      {R"({"names": "ee_x", "units": "m"})", "state.names"},
+      {R"(["ee_x"])", "state"},
+      {"{\"names\": [" + many_names + "], \"units\": [" + many_units + "]}", "at most 32"},
+  };
+  for (const auto& [section, field] : bad) {
+    ModelConfig out;
+    st = ParseConfig(with(section), &out);
+    EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument) << section;
+    EXPECT_NE(st.message().find(field), std::string::npos) << section << ": " << st.message();
+  }
+  // 32 is the bound itself.
+  std::string names32 = many_names.substr(0, many_names.rfind(", ")), units32 = many_units.substr(0, many_units.rfind(", "));
+  ASSERT_TRUE(ParseConfig(with("{\"names\": [" + names32 + "], \"units\": [" + units32 + "]}"), &b).ok());
+  EXPECT_EQ(b.StateDim(), 32);
+}
+
+// "action_space": what an action row means (absent: the delta defaults).
+TEST(Config, ActionSpace) {
+  ModelConfig c;
+  ASSERT_TRUE(LoadConfig(ConfigPath("tiny"), &c).ok());
+  EXPECT_EQ(c.action_space.representation, ActionRepresentation::kDelta);
+  EXPECT_EQ(c.action_space.names,
+            (std::vector<std::string>{"dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"}));
+  EXPECT_EQ(c.action_space.units, (std::vector<std::string>{"m", "m", "m", "rad", "rad", "rad", "open"}));
+  const std::string j = ConfigToJson(c);
+  EXPECT_EQ(j.find("action_space"), std::string::npos);  // the default is not written back
+  auto with = [&](const std::string& section) {
+    std::string s = j;
+    s.replace(s.find("\"image_size\""), 0, "\"action_space\": " + section + ", ");
+    return s;
+  };
+  const std::string absolute =
+      R"({"representation": "absolute", "names": ["x", "y", "z", "roll", "pitch", "yaw", "gripper"],)"
+      R"( "units": ["m", "m", "m", "rad", "rad", "rad", "open"]})";
+  ModelConfig a;
+  Status st = ParseConfig(with(absolute), &a);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(a.action_space.representation, ActionRepresentation::kAbsolute);
+  EXPECT_EQ(a.action_space.names[0], "x");
+  EXPECT_EQ(a.SequenceLength(20), c.SequenceLength(20));  // no token of its own
+  ModelConfig b;
+  ASSERT_TRUE(ParseConfig(ConfigToJson(a), &b).ok());  // round trip
+  EXPECT_EQ(b.action_space.representation, ActionRepresentation::kAbsolute);
+  EXPECT_EQ(b.action_space.names, a.action_space.names);
+  EXPECT_NE(ConfigToJson(a).find("\"representation\": \"absolute\""), std::string::npos);
+  // An explicit delta section with the default names reads as the default.
+  ASSERT_TRUE(ParseConfig(with(R"({"representation": "delta", "names": ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"],)"
+                               R"( "units": ["m", "m", "m", "rad", "rad", "rad", "open"]})"),
+                          &b).ok());
+  EXPECT_TRUE(b.action_space.IsDefault());
+  const std::pair<std::string, std::string> bad[] = {
+      {R"({"representation": "relative", "names": ["x", "y", "z", "roll", "pitch", "yaw", "gripper"], "units": ["m", "m", "m", "rad", "rad", "rad", "open"]})",
+       "action_space.representation"},
+      {R"({"names": ["x", "y", "z", "roll", "pitch", "yaw", "gripper"], "units": ["m", "m", "m", "rad", "rad", "rad", "open"]})",
+       "action_space.representation"},
+      {R"({"representation": "absolute", "names": ["x", "y", "z", "roll", "pitch", "yaw"], "units": ["m", "m", "m", "rad", "rad", "rad"]})",
+       "action_expert.action_dim"},
+      {R"({"representation": "absolute", "names": ["x", "y", "z", "roll", "pitch", "yaw", "gripper"], "units": ["m"]})",
+       "action_space.units"},
+      {R"({"representation": "absolute", "names": ["x", "y", "z", "roll", "pitch", "yaw", "x"], "units": ["m", "m", "m", "rad", "rad", "rad", "open"]})",
+       "action_space.names[6]"},
+      {R"({"representation": "absolute", "units": ["m", "m", "m", "rad", "rad", "rad", "open"]})", "action_space.names"},
+      {R"("absolute")", "action_space"},
+  };
+  for (const auto& [section, field] : bad) {
+    ModelConfig out;
+    st = ParseConfig(with(section), &out);
+    EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument) << section;
+    EXPECT_NE(st.message().find(field), std::string::npos) << section << ": " << st.message();
+  }
+  // ValidateConfig holds the same rules for configs built in code.
+  a.action_expert.action_dim = 6;
+  a.action_space.names.pop_back();
+  a.action_space.units.pop_back();
+  st = ValidateConfig(a);
+  EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("absolute"), std::string::npos) << st.message();
+}
+
 TEST(Config, PaperParameterCount) {
   ModelConfig c;
   ASSERT_TRUE(LoadConfig(ConfigPath("paper"), &c).ok());
@@ -193,6 +318,7 @@ TEST(Config, PaperParameterCount) {
   // Three 2-block memory transformers at C=4096 are ~1.2B on their own.
   EXPECT_GT(p.memory, 1'000'000'000LL);
   EXPECT_EQ(p.total, p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert);
+  EXPECT_EQ(p.state_projector, 0);  // no state section
 }
 
 TEST(Config, ParameterCountMatchesReferenceCheckpoint) {

@@ -27,3 +27,22 @@ def grid_size(cfg):
 def num_memory_tokens(cfg):
     m = cfg.memory
     return (m.n_short_latents if m.use_short else 0) + (m.n_long_latents if m.use_long else 0)
+
+
+DELTA_NAMES = ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"]
+
+
+def state_names(cfg):
+    """The proprioceptive vector the checkpoint reads ("state": {names, units});
+    [] when it declares none (no state token)."""
+    st = cfg.raw.get("state") or {}
+    return list(st.get("names", []))
+
+
+def state_dim(cfg):
+    return len(state_names(cfg))
+
+
+def action_representation(cfg):
+    """"delta" (the default when "action_space" is absent) or "absolute"."""
+    return (cfg.raw.get("action_space") or {}).get("representation", "delta")

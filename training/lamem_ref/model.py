@@ -1,11 +1,13 @@
 """The whole LaMem-VLA reference: state_dict keys vision.<i>.*, projector.*,
-llm.*, weaver.*, action_expert.* (and the memory engineer's curator.*,
-seeker.*, condenser.* from memory.py)."""
+state_projector.* (only when the config declares a state), llm.*, weaver.*,
+action_expert.* (and the memory engineer's curator.*, seeker.*, condenser.*
+from memory.py)."""
 
 import torch
 import torch.nn as nn
 
 from .action_expert import DiT
+from .config import state_dim
 from .llm import Llama
 from .vision import Projector, ViT
 from .weaver import Weaver
@@ -18,6 +20,10 @@ class LaMemVLA(nn.Module):
         self.vision = nn.ModuleList([ViT(v, cfg.image_size) for v in cfg.vision])
         f = sum(v.width for v in cfg.vision)
         self.projector = Projector(f, cfg.llm.hidden)
+        # s_t = W q_norm + b: the robot's normalised state as one token of S_t
+        # (services/encoder/state_projector.h).
+        if state_dim(cfg) > 0:
+            self.state_projector = nn.Linear(state_dim(cfg), cfg.llm.hidden)
         self.llm = Llama(cfg.llm)
         self.weaver = Weaver(cfg.llm)
         self.action_expert = DiT(cfg.action_expert, cfg.llm.hidden, cfg.llm.n_action_queries)

@@ -35,6 +35,7 @@ class Episode:
     states: torch.Tensor = None  # float32 [T, 9]: Step.state (perception.py), None if not recorded
     objects: torch.Tensor = None  # float32 [T, n, 9]: Step.objects (perception.py), None if not recorded
     pixels: torch.Tensor = None   # float32 [T, 4]: Step.pixels, None if not recorded
+    obs_states: torch.Tensor = None  # float32 [T, S]: Step.observation_state (what the robot reports), None if not recorded
 
     def __len__(self):
         return self.images.shape[0]
@@ -87,7 +88,16 @@ def from_record(ep):
                    in_intro=torch.tensor([bool(s["in_intro"]) for s in steps]), seed=int(ep["seed"]),
                    states=(torch.tensor([s["state"] for s in steps], dtype=torch.float32)
                            if all(len(s.get("state", [])) == 9 for s in steps) else None),
+                   obs_states=_observation_states(steps),
                    **_scene(steps))
+
+
+def _observation_states(steps):
+    """Step.observation_state as [T, S], or None when a step lacks it or sizes differ."""
+    n = len(steps[0].get("observation_state", []))
+    if n == 0 or any(len(s.get("observation_state", [])) != n for s in steps):
+        return None
+    return torch.tensor([s["observation_state"] for s in steps], dtype=torch.float32)
 
 
 def _scene(steps):

@@ -4,6 +4,11 @@
 
 namespace lamem::msg {
 
+bool IsKnownActionRepresentation(uint8_t code) {
+  return code == static_cast<uint8_t>(ActionRepresentation::kDelta) ||
+         code == static_cast<uint8_t>(ActionRepresentation::kAbsolute);
+}
+
 // std::tie keeps each comparison a one-liner that lists every field; a field
 // added to a struct but not here is the bug to look for in review.
 bool operator==(const RetrievalTrace& a, const RetrievalTrace& b) {
@@ -17,12 +22,12 @@ bool operator==(const VaultUnitInfo& a, const VaultUnitInfo& b) {
 }
 bool operator==(const Observation& a, const Observation& b) {
   return std::tie(a.episode_id, a.step, a.stamp_ns, a.seed, a.instruction, a.image_format, a.width, a.height,
-                  a.image) == std::tie(b.episode_id, b.step, b.stamp_ns, b.seed, b.instruction, b.image_format,
-                                       b.width, b.height, b.image);
+                  a.image, a.state) == std::tie(b.episode_id, b.step, b.stamp_ns, b.seed, b.instruction,
+                                                b.image_format, b.width, b.height, b.image, b.state);
 }
 bool operator==(const EncodedObservation& a, const EncodedObservation& b) {
-  return std::tie(a.episode_id, a.step, a.stamp_ns, a.seed, a.visual_tokens, a.instruction_tokens) ==
-         std::tie(b.episode_id, b.step, b.stamp_ns, b.seed, b.visual_tokens, b.instruction_tokens);
+  return std::tie(a.episode_id, a.step, a.stamp_ns, a.seed, a.visual_tokens, a.instruction_tokens, a.state_tokens) ==
+         std::tie(b.episode_id, b.step, b.stamp_ns, b.seed, b.visual_tokens, b.instruction_tokens, b.state_tokens);
 }
 bool operator==(const MemoryTokens& a, const MemoryTokens& b) {
   return std::tie(a.episode_id, a.step, a.stamp_ns, a.memory_short, a.memory_long, a.trace) ==
@@ -33,8 +38,8 @@ bool operator==(const ActionTokens& a, const ActionTokens& b) {
          std::tie(b.episode_id, b.step, b.stamp_ns, b.seed, b.action_tokens, b.memory_short, b.memory_long);
 }
 bool operator==(const ActionChunk& a, const ActionChunk& b) {
-  return std::tie(a.episode_id, a.step, a.stamp_ns, a.actions) ==
-         std::tie(b.episode_id, b.step, b.stamp_ns, b.actions);
+  return std::tie(a.episode_id, a.step, a.stamp_ns, a.actions, a.representation) ==
+         std::tie(b.episode_id, b.step, b.stamp_ns, b.actions, b.representation);
 }
 bool operator==(const EpisodeControl& a, const EpisodeControl& b) {
   return std::tie(a.episode_id, a.command, a.stamp_ns, a.seed, a.instruction, a.task) ==

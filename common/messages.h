@@ -24,6 +24,10 @@ struct Observation {
   uint32_t width = 0;
   uint32_t height = 0;
   std::vector<uint8_t> image;
+  // The proprioceptive vector the robot reports (services/robot/environment.h
+  // Environment::State), in the units the checkpoint's config.json "state"
+  // section declares. A checkpoint without a state section ignores it.
+  std::vector<float> state;
 };
 
 struct EncodedObservation {
@@ -33,6 +37,7 @@ struct EncodedObservation {
   int64_t seed = 0;
   Tensor visual_tokens;       // X_t [N_i x C]
   Tensor instruction_tokens;  // I   [N_I x C]
+  Tensor state_tokens;        // s_t [1 x C] f32 when the checkpoint reads a state, else [0 x C]
 };
 
 struct RetrievalTrace {
@@ -66,11 +71,19 @@ struct ActionTokens {
   Tensor memory_long;
 };
 
+// What ActionChunk.actions rows are (the checkpoint's action_space):
+// kDelta end-effector deltas [dx, dy, dz, droll, dpitch, dyaw, gripper],
+// kAbsolute end-effector targets [x, y, z, roll, pitch, yaw, gripper] in the
+// robot's base frame (m, rad); gripper > 0.5 = open in both.
+enum class ActionRepresentation : uint8_t { kDelta = 0, kAbsolute = 1 };
+bool IsKnownActionRepresentation(uint8_t code);
+
 struct ActionChunk {
   int64_t episode_id = 0;
   int32_t step = 0;
   int64_t stamp_ns = 0;
   Tensor actions;  // [H x 7]
+  uint8_t representation = 0;  // ActionRepresentation; kept raw so receivers can reject unknown codes
 };
 
 enum class EpisodeCommand : uint8_t { kStart = 0, kReset = 1, kEnd = 2 };

@@ -140,6 +140,15 @@ Status ValidateObservation(const msg::Observation& o, const ObservationLimits& l
   LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(o.episode_id, o.step));
   LAMEM_RETURN_IF_ERROR(ValidateText(o.instruction, limits.max_instruction_bytes, "instruction"));
   if (o.instruction.empty()) return {ErrorCode::kInvalidArgument, "instruction: empty"};
+  if (o.state.size() > limits.max_state_values) {
+    return {ErrorCode::kOutOfRange, "observation.state: " + std::to_string(o.state.size()) +
+                                        " values exceeds the bound " + std::to_string(limits.max_state_values)};
+  }
+  for (size_t i = 0; i < o.state.size(); ++i) {
+    if (!std::isfinite(o.state[i])) {
+      return {ErrorCode::kNonFinite, "observation.state[" + std::to_string(i) + "]: not finite"};
+    }
+  }
   if (o.image.size() > limits.max_image_bytes) {
     return {ErrorCode::kOutOfRange, "image: " + std::to_string(o.image.size()) + " bytes exceeds the bound " +
                                         std::to_string(limits.max_image_bytes)};

@@ -42,11 +42,15 @@ struct ObservationLimits {
   uint32_t max_height = 4096;
   size_t max_image_bytes = size_t{64} << 20;
   size_t max_instruction_bytes = 1024;
+  // Proprioceptive values (Observation.state); whether their count matches
+  // the checkpoint is the encoder's check (services/encoder/state_projector.h).
+  size_t max_state_values = 64;
 };
 
 // Episode id > 0, step >= 0, known image format, raw RGB8 size = w*h*3,
 // non-empty encoded payload, instruction valid UTF-8 without control bytes
-// (other than none) and within bounds.
+// (other than none) and within bounds, state at most max_state_values finite
+// values.
 Status ValidateObservation(const msg::Observation& o, const ObservationLimits& limits = {});
 
 // Valid UTF-8, no NUL or C0 control characters except '\t' and '\n'.

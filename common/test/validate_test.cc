@@ -123,6 +123,32 @@ TEST(ValidateObservation, RawAndEncodedImages) {
   EXPECT_NE(ValidateObservation(o).message().find("step"), std::string::npos);
 }
 
+TEST(ValidateObservation, State) {
+  msg::Observation o;
+  o.episode_id = 3;
+  o.instruction = "stack the blocks";
+  o.width = 2;
+  o.height = 2;
+  o.image.assign(2 * 2 * 3, 7);
+  EXPECT_TRUE(ValidateObservation(o).ok());  // no state: fine (a checkpoint may read none)
+  o.state = {0.1f, -0.2f, 0.3f, 0.056f};
+  EXPECT_TRUE(ValidateObservation(o).ok());
+  for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                    -std::numeric_limits<float>::infinity()}) {
+    o.state[2] = bad;
+    const Status s = ValidateObservation(o);
+    EXPECT_EQ(s.code(), ErrorCode::kNonFinite) << bad;
+    EXPECT_NE(s.message().find("observation.state[2]"), std::string::npos) << s.message();
+  }
+  o.state.assign(64, 0.5f);
+  EXPECT_TRUE(ValidateObservation(o).ok());  // the bound itself
+  o.state.push_back(0.5f);
+  const Status s = ValidateObservation(o);
+  EXPECT_EQ(s.code(), ErrorCode::kOutOfRange);
+  EXPECT_NE(s.message().find("observation.state"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("65"), std::string::npos) << s.message();
+}
+
 TEST(Tensor, HalfAndBFloat16RoundTrip) {
   // Exactly representable values survive both formats; others round to nearest.
   for (float v : {0.f, -0.f, 1.f, -2.5f, 65504.f, 6.1035156e-05f, 5.9604645e-08f}) {

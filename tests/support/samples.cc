@@ -53,6 +53,8 @@ msg::Observation MakeSample(uint64_t seed, size_t n) {
   o.width = static_cast<uint32_t>(std::max<size_t>(1, n / 3));
   o.height = 1;
   o.image = Bytes(seed, o.width * 3);
+  // A tabletop-like proprioceptive vector; its length varies with the seed (0 included).
+  for (uint64_t i = 0; i < seed % 5; ++i) o.state.push_back(0.01f * static_cast<float>(seed % 37) - 0.125f * static_cast<float>(i));
   return o;
 }
 
@@ -65,6 +67,7 @@ msg::EncodedObservation MakeSample(uint64_t seed, size_t n) {
   e.seed = -static_cast<int64_t>(seed);
   e.visual_tokens = SizedTensor(seed, n);
   e.instruction_tokens = MakeTensor(seed + 7, 3, 5).ToDType(DType::kBF16);
+  e.state_tokens = MakeTensor(seed + 11, static_cast<uint32_t>(seed % 2), 5);  // s_t [1 x C], or [0 x C]
   return e;
 }
 
@@ -105,6 +108,7 @@ msg::ActionChunk MakeSample(uint64_t seed, size_t n) {
   c.step = static_cast<int32_t>(seed % 73);
   c.stamp_ns = static_cast<int64_t>(Mix(seed) >> 6);
   c.actions = n == 0 ? Tensor::Zeros(DType::kF32, {0, 7}) : MakeTensor(seed, static_cast<uint32_t>(std::max<size_t>(1, n / 28)), 7);
+  c.representation = static_cast<uint8_t>(seed % 2);  // delta or absolute
   return c;
 }
 

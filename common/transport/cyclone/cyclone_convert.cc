@@ -89,9 +89,11 @@ size_t TensorBound(const Tensor& t) { return 8 + Seq(t.shape) + Seq(t.data); }
 
 }  // namespace
 
-size_t SerializedSizeBound(const msg::Observation& m) { return kFixedBound + Str(m.instruction) + Seq(m.image); }
+size_t SerializedSizeBound(const msg::Observation& m) {
+  return kFixedBound + Str(m.instruction) + Seq(m.image) + Seq(m.state);
+}
 size_t SerializedSizeBound(const msg::EncodedObservation& m) {
-  return kFixedBound + TensorBound(m.visual_tokens) + TensorBound(m.instruction_tokens);
+  return kFixedBound + TensorBound(m.visual_tokens) + TensorBound(m.instruction_tokens) + TensorBound(m.state_tokens);
 }
 size_t SerializedSizeBound(const msg::MemoryTokens& m) {
   return kFixedBound + TensorBound(m.memory_short) + TensorBound(m.memory_long) + Seq(m.trace.short_unit_ids) +
@@ -120,6 +122,7 @@ void ToWire(const msg::Observation& m, lamem_wire_Observation* w) {
   w->width = m.width;
   w->height = m.height;
   Borrow(m.image, &w->image);
+  Borrow(m.state, &w->state);
 }
 
 void FromWire(const lamem_wire_Observation& w, msg::Observation* m) {
@@ -132,6 +135,7 @@ void FromWire(const lamem_wire_Observation& w, msg::Observation* m) {
   m->width = w.width;
   m->height = w.height;
   Copy(w.image, &m->image);
+  Copy(w.state, &m->state);
 }
 
 void ToWire(const msg::EncodedObservation& m, lamem_wire_EncodedObservation* w) {
@@ -141,6 +145,7 @@ void ToWire(const msg::EncodedObservation& m, lamem_wire_EncodedObservation* w) 
   w->seed = m.seed;
   TensorToWire(m.visual_tokens, &w->visual_tokens);
   TensorToWire(m.instruction_tokens, &w->instruction_tokens);
+  TensorToWire(m.state_tokens, &w->state_tokens);
 }
 
 void FromWire(const lamem_wire_EncodedObservation& w, msg::EncodedObservation* m) {
@@ -150,6 +155,7 @@ void FromWire(const lamem_wire_EncodedObservation& w, msg::EncodedObservation* m
   m->seed = w.seed;
   TensorFromWire(w.visual_tokens, &m->visual_tokens);
   TensorFromWire(w.instruction_tokens, &m->instruction_tokens);
+  TensorFromWire(w.state_tokens, &m->state_tokens);
 }
 
 void ToWire(const msg::MemoryTokens& m, lamem_wire_MemoryTokens* w) {
@@ -195,6 +201,7 @@ void ToWire(const msg::ActionChunk& m, lamem_wire_ActionChunk* w) {
   w->step = m.step;
   w->stamp_ns = m.stamp_ns;
   TensorToWire(m.actions, &w->actions);
+  w->representation = m.representation;
 }
 
 void FromWire(const lamem_wire_ActionChunk& w, msg::ActionChunk* m) {
@@ -202,6 +209,8 @@ void FromWire(const lamem_wire_ActionChunk& w, msg::ActionChunk* m) {
   m->step = w.step;
   m->stamp_ns = w.stamp_ns;
   TensorFromWire(w.actions, &m->actions);
+  // Kept raw, like dtype: an unknown code is the receiver's to reject.
+  m->representation = w.representation;
 }
 
 void ToWire(const msg::EpisodeControl& m, lamem_wire_EpisodeControl* w) {

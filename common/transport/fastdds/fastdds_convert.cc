@@ -27,6 +27,7 @@ void ToWire(const msg::Observation& m, wire::Observation* w) {
   w->width(m.width);
   w->height(m.height);
   w->image(m.image);
+  w->state(m.state);
 }
 void FromWire(wire::Observation&& w, msg::Observation* m) {
   m->episode_id = w.episode_id();
@@ -38,6 +39,7 @@ void FromWire(wire::Observation&& w, msg::Observation* m) {
   m->width = w.width();
   m->height = w.height();
   m->image = std::move(w.image());
+  m->state = std::move(w.state());
 }
 
 void ToWire(const msg::EncodedObservation& m, wire::EncodedObservation* w) {
@@ -47,6 +49,7 @@ void ToWire(const msg::EncodedObservation& m, wire::EncodedObservation* w) {
   w->seed(m.seed);
   ToWire(m.visual_tokens, &w->visual_tokens());
   ToWire(m.instruction_tokens, &w->instruction_tokens());
+  ToWire(m.state_tokens, &w->state_tokens());
 }
 void FromWire(wire::EncodedObservation&& w, msg::EncodedObservation* m) {
   m->episode_id = w.episode_id();
@@ -55,6 +58,7 @@ void FromWire(wire::EncodedObservation&& w, msg::EncodedObservation* m) {
   m->seed = w.seed();
   FromWire(std::move(w.visual_tokens()), &m->visual_tokens);
   FromWire(std::move(w.instruction_tokens()), &m->instruction_tokens);
+  FromWire(std::move(w.state_tokens()), &m->state_tokens);
 }
 
 void ToWire(const msg::RetrievalTrace& m, wire::RetrievalTrace* w) {
@@ -115,12 +119,15 @@ void ToWire(const msg::ActionChunk& m, wire::ActionChunk* w) {
   w->step(m.step);
   w->stamp_ns(m.stamp_ns);
   ToWire(m.actions, &w->actions());
+  w->representation(m.representation);
 }
 void FromWire(wire::ActionChunk&& w, msg::ActionChunk* m) {
   m->episode_id = w.episode_id();
   m->step = w.step();
   m->stamp_ns = w.stamp_ns();
   FromWire(std::move(w.actions()), &m->actions);
+  // Kept raw, like dtype: an unknown code is the receiver's to reject.
+  m->representation = w.representation();
 }
 
 void ToWire(const msg::EpisodeControl& m, wire::EpisodeControl* w) {

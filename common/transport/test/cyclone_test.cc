@@ -80,6 +80,23 @@ TEST(CycloneTest, DefaultConstructedMessagesRoundTrip) {
   });
 }
 
+// The robot's state, the state token and every ActionChunk.representation
+// code (an unknown one too: it travels raw, the receiver rejects it).
+TEST(CycloneTest, StateAndRepresentationRoundTrip) {
+  auto p = CreateCycloneParticipant(TestOptions());
+  msg::Observation o = lamem::testing::MakeSample<msg::Observation>(3, 64);
+  o.state = {0.125f, -0.25f, 0.0625f, 0.056f};
+  ExpectRoundTrip<msg::Observation>(*p, "test/state/obs", o);
+  msg::EncodedObservation e = lamem::testing::MakeSample<msg::EncodedObservation>(5, 64);
+  e.state_tokens = lamem::testing::MakeTensor(9, 1, 16);
+  ExpectRoundTrip<msg::EncodedObservation>(*p, "test/state/enc", e);
+  for (uint8_t code : {uint8_t{0}, uint8_t{1}, uint8_t{200}}) {
+    msg::ActionChunk c = lamem::testing::MakeSample<msg::ActionChunk>(7, 448);
+    c.representation = code;
+    ExpectRoundTrip<msg::ActionChunk>(*p, "test/state/chunk" + std::to_string(code), c);
+  }
+}
+
 TEST(CycloneTest, TensorPayloadsAreByteIdentical) {
   auto p = CreateCycloneParticipant(TestOptions());
   Collector<msg::ActionTokens> got;

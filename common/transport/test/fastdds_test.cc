@@ -132,6 +132,50 @@ TYPED_TEST(FastDdsTypeTest, RoundTripsEveryField) {
   EXPECT_FALSE(got[0] == sent[1]);
 }
 
+// The robot's state, the state token and every ActionChunk.representation
+// code (an unknown one too: it travels raw, the receiver rejects it).
+TEST_F(FastDdsTest, StateAndRepresentationRoundTrip) {
+  Inbox<msg::Observation> obs_in;
+  auto ro = sub_->CreateReader<msg::Observation>("test/state/obs", Qos::kStream, obs_in.Sink());
+  auto wo = pub_->CreateWriter<msg::Observation>("test/state/obs", Qos::kStream);
+  Inbox<msg::EncodedObservation> enc_in;
+  auto re = sub_->CreateReader<msg::EncodedObservation>("test/state/enc", Qos::kStream, enc_in.Sink());
+  auto we = pub_->CreateWriter<msg::EncodedObservation>("test/state/enc", Qos::kStream);
+  Inbox<msg::ActionChunk> chunk_in;
+  auto rc = sub_->CreateReader<msg::ActionChunk>("test/state/chunk", Qos::kStream, chunk_in.Sink());
+  auto wc = pub_->CreateWriter<msg::ActionChunk>("test/state/chunk", Qos::kStream);
+  WaitMatched(*wo, *ro);
+  WaitMatched(*we, *re);
+  WaitMatched(*wc, *rc);
+  msg::Observation o = testing::MakeSample<msg::Observation>(3, 64);
+  o.state = {0.125f, -0.25f, 0.0625f, 0.056f};
+  ASSERT_TRUE(wo->Write(o));
+  msg::EncodedObservation e = testing::MakeSample<msg::EncodedObservation>(5, 64);
+  e.state_tokens = testing::MakeTensor(9, 1, 16);
+  ASSERT_TRUE(we->Write(e));
+  const uint8_t codes[] = {0, 1, 200};
+  for (uint8_t code : codes) {
+    msg::ActionChunk c = testing::MakeSample<msg::ActionChunk>(7, 448);
+    c.step = code;
+    c.representation = code;
+    ASSERT_TRUE(wc->Write(c));
+  }
+  ASSERT_TRUE(obs_in.WaitFor(1, 5s));
+  ASSERT_TRUE(enc_in.WaitFor(1, 5s));
+  ASSERT_TRUE(chunk_in.WaitFor(3, 5s));
+  const auto got_o = obs_in.Take();
+  EXPECT_EQ(got_o.front().state, o.state);
+  EXPECT_TRUE(got_o.front() == o);
+  const auto got_e = enc_in.Take();
+  EXPECT_TRUE(got_e.front().state_tokens == e.state_tokens);
+  EXPECT_TRUE(got_e.front() == e);
+  const auto got_c = chunk_in.Take();
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(got_c[i].representation, codes[i]);
+    EXPECT_EQ(got_c[i].step, codes[i]);
+  }
+}
+
 // ---- tensor payload sizes ------------------------------------------------------
 
 class FastDdsTensorTest : public FastDdsTest, public ::testing::WithParamInterface<uint32_t> {};

@@ -12,6 +12,7 @@ Status EncoderStage::Create(const weights::Checkpoint& ckpt, std::unique_ptr<Enc
   auto s = std::unique_ptr<EncoderStage>(new EncoderStage());
   s->config_ = ckpt.config;
   LAMEM_RETURN_IF_ERROR(s->encoder_.Load(*ckpt.weights, ckpt.config, ckpt.tokenizer_path));
+  LAMEM_RETURN_IF_ERROR(s->state_.Load(*ckpt.weights, ckpt.config, ckpt.statistics_path));
   *out = std::move(s);
   return Status::Ok();
 }
@@ -20,6 +21,7 @@ Status EncoderStage::Warmup() {
   const int n = config_.image_size;
   std::vector<uint8_t> gray(static_cast<size_t>(n) * n * 3, 128);
   LAMEM_RETURN_IF_ERROR(encoder_.EncodeImage(gray.data(), gray.size(), n, n, &x_));
+  LAMEM_RETURN_IF_ERROR(state_.Forward(state_.stats().mean, &s_));
   std::vector<int> ids;
   nn::Mat prompt;
   return encoder_.EncodeInstruction("warm up", &ids, &prompt);
@@ -36,6 +38,9 @@ Status EncoderStage::Process(const msg::Observation& obs, msg::EncodedObservatio
     *out = std::move(*cached);
     return Status::Ok();
   }
+  // The state first: a robot reporting the wrong vector is told so before
+  // any image work (s_t is [0 x C] when the checkpoint reads no state).
+  LAMEM_RETURN_IF_ERROR(state_.Forward(obs.state, &s_));
   // Decode to packed RGB8.
   const uint8_t* rgb = obs.image.data();
   size_t nbytes = obs.image.size();
@@ -69,6 +74,7 @@ Status EncoderStage::Process(const msg::Observation& obs, msg::EncodedObservatio
   out->seed = obs.seed;
   out->visual_tokens = service::MatToTensor(x_);
   out->instruction_tokens = service::MatToTensor(p.embeddings);
+  out->state_tokens = service::MatToTensor(s_);
   replies_.Put(obs.episode_id, obs.step, *out);
   return Status::Ok();
 }

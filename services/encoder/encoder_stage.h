@@ -1,8 +1,10 @@
 // EncoderStage: the encoder service's logic, shared by the lamem-encoder
 // executable and the in-process policy.
 //
-// Observation -> EncodedObservation (X_t, I): validates the message (common/
-// validate.h), decodes PNG/JPEG or takes raw RGB8, runs the Encoder, and
+// Observation -> EncodedObservation (X_t, I, s_t): validates the message
+// (common/validate.h), checks the state against the checkpoint's (S values
+// when it declares a state, else ignored; state_projector.h), decodes
+// PNG/JPEG or takes raw RGB8, runs the Encoder and the StateProjector, and
 // caches the tokenised instruction per episode (re-tokenised only when the
 // instruction changes). A repeated (episode, step) is answered with the
 // first result. Thread-safety: none; one worker thread.
@@ -17,6 +19,7 @@
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/encoder/encoder.h"
+#include "services/encoder/state_projector.h"
 
 namespace lamem::encoder {
 
@@ -36,10 +39,11 @@ class EncoderStage {
   };
   ModelConfig config_;
   Encoder encoder_;
+  StateProjector state_;
   std::map<int64_t, Prompt> prompts_;
   service::StepCache<msg::EncodedObservation> replies_{4};
   std::vector<uint8_t> decoded_;
-  nn::Mat x_;
+  nn::Mat x_, s_;
 };
 
 }  // namespace lamem::encoder

@@ -149,7 +149,7 @@ void BenchModel(const char* label, const ModelConfig& c, Engine* e, int iters) {
     std::printf("%s: instruction failed: %s\n", label, s.ToString().c_str());
     return;
   }
-  const double t_llm = MedianMs(iters, [&] { s = e->weaver.Forward(prompt, x_t, &ms, &ml, &z); });
+  const double t_llm = MedianMs(iters, [&] { s = e->weaver.Forward(prompt, x_t, nullptr, &ms, &ml, &z); });
   if (!s.ok()) {
     std::printf("%s: weaver failed: %s\n", label, s.ToString().c_str());
     return;
@@ -196,7 +196,7 @@ void BenchWeaverRaw(const ModelConfig& tiny, const std::string& units_cfg, const
     Mat ms(c.MemoryShortRows().max, C), ml(c.MemoryLongRows().max, C);
     FillRandom(&ms, 1, 1.f);
     FillRandom(&ml, 2, 1.f);
-    const double t = MedianMs(iters, [&] { s = w->Forward(prompt, x_t, &ms, &ml, &z); });
+    const double t = MedianMs(iters, [&] { s = w->Forward(prompt, x_t, nullptr, &ms, &ml, &z); });
     *tokens = w->last_sequence_input().rows();
     return s.ok() ? t : -1.0;
   };

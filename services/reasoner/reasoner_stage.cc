@@ -29,6 +29,16 @@ Status ReasonerStage::ValidateEncoded(const msg::EncodedObservation& e) const {
   i.max_dim = static_cast<uint32_t>(config_.llm.max_instruction_tokens + 1);
   LAMEM_RETURN_IF_ERROR(ValidateTensor(e.instruction_tokens, i, "instruction_tokens"));
   if (e.instruction_tokens.shape[0] == 0) return {ErrorCode::kInvalidArgument, "instruction_tokens: no tokens (BOS missing)"};
+  // s_t: one row when the checkpoint declares a state, none otherwise.
+  TensorSpec st;
+  st.dims = {config_.NumStateTokens(), config_.llm.hidden};
+  if (Status s = ValidateTensor(e.state_tokens, st, "state_tokens"); !s.ok()) {
+    return {s.code(), s.message() + " (the checkpoint " +
+                          (config_.StateDim() > 0 ? "declares a state of " + std::to_string(config_.StateDim()) +
+                                                        " values: one state token"
+                                                  : std::string("declares no state: no state token")) +
+                          ")"};
+  }
   return Status::Ok();
 }
 
@@ -65,6 +75,11 @@ void ReasonerStage::TryRun(const Key& key) {
   if (!p.encoded || (uses_memory_ && !p.memory)) return;
   service::TensorToMat(p.encoded->visual_tokens, &x_);
   service::TensorToMat(p.encoded->instruction_tokens, &prompt_);
+  const nn::Mat* st = nullptr;
+  if (config_.NumStateTokens() == 1) {  // validated in OnEncoded: [1 x C]
+    service::TensorToMat(p.encoded->state_tokens, &state_);
+    st = &state_;
+  }
   const nn::Mat* ms = nullptr;
   const nn::Mat* ml = nullptr;
   if (uses_memory_ && config_.WeavesMemory()) {  // eq. 9: memory woven into S_t
@@ -92,7 +107,7 @@ void ReasonerStage::TryRun(const Key& key) {
     out.memory_long = out.memory_short;
   }
   pending_.erase(it);
-  if (Status s = weaver_.Forward(prompt_, x_, ms, ml, &z_); !s.ok()) return fail_(key.first, key.second, s);
+  if (Status s = weaver_.Forward(prompt_, x_, st, ms, ml, &z_); !s.ok()) return fail_(key.first, key.second, s);
   out.action_tokens = service::MatToTensor(z_);
   replies_.Put(key.first, key.second, out);
   emit_(out);
@@ -115,10 +130,11 @@ void ReasonerStage::Tick(Clock::time_point now) {
 Status ReasonerStage::Warmup() {
   const int c = config_.llm.hidden;
   // The longest memory rows (weaver_raw: K units each), so scratch is sized once.
-  nn::Mat prompt(12, c), x(config_.NumPatches(), c), ms(config_.MemoryShortRows().max, c),
+  nn::Mat prompt(12, c), x(config_.NumPatches(), c), st(1, c), ms(config_.MemoryShortRows().max, c),
       ml(config_.MemoryLongRows().max, c);
   const bool woven = config_.WeavesMemory();
-  return weaver_.Forward(prompt, x, woven && config_.memory.use_short ? &ms : nullptr,
+  return weaver_.Forward(prompt, x, config_.NumStateTokens() == 1 ? &st : nullptr,
+                         woven && config_.memory.use_short ? &ms : nullptr,
                          woven && config_.memory.use_long ? &ml : nullptr, &z_);
 }
 

@@ -3,7 +3,10 @@
 //
 // Joins EncodedObservation(e, t) with MemoryTokens(e, t) (DDS delivers the two
 // topics in any order), runs the weaver over S_t (eq. 9) and emits
-// ActionTokens(e, t) carrying the request's seed. A half that waits longer
+// ActionTokens(e, t) carrying the request's seed. EncodedObservation's
+// state_tokens must have the row count the checkpoint declares (1 with a
+// state, 0 without), else the step fails with INVALID_ARGUMENT; the token
+// goes into S_t right after X_t. A half that waits longer
 // than `join_timeout` for its partner is dropped with DEADLINE_EXCEEDED
 // naming what is missing. When the checkpoint switches both vaults off, no
 // MemoryTokens are awaited. A repeated (e, t) is answered from a cache.
@@ -65,7 +68,7 @@ class ReasonerStage {
   Fail fail_;
   std::map<Key, Pending> pending_;
   service::StepCache<msg::ActionTokens> replies_{4};
-  nn::Mat x_, prompt_, m_short_, m_long_, z_;
+  nn::Mat x_, prompt_, state_, m_short_, m_long_, z_;
 };
 
 }  // namespace lamem::reasoner

@@ -38,13 +38,19 @@ Status CheckInput(const char* what, const Mat& m, ConditioningRows rows, int col
 }
 }  // namespace
 
-Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* m_short, const Mat* m_long, Mat* z) {
+Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* state, const Mat* m_short, const Mat* m_long,
+                       Mat* z) {
   const int C = cfg_.llm.hidden, Na = cfg_.llm.n_action_queries;
   if (prompt.rows() < 1 || prompt.rows() > cfg_.llm.max_instruction_tokens)
     return nn::OutOfRangeError("weaver: prompt has " + std::to_string(prompt.rows()) + " tokens, allowed 1.." +
                                std::to_string(cfg_.llm.max_instruction_tokens));
   LAMEM_RETURN_IF_ERROR(CheckInput("prompt", prompt, Exactly(prompt.rows()), C));
   LAMEM_RETURN_IF_ERROR(CheckInput("X_t", x_t, Exactly(cfg_.NumPatches()), C));
+  if ((state != nullptr) != (cfg_.NumStateTokens() == 1))
+    return nn::InvalidArgumentError(state ? "weaver: a state token given, but the config declares no state"
+                                          : "weaver: no state token, but the config declares a state of " +
+                                                std::to_string(cfg_.StateDim()) + " values");
+  if (state) LAMEM_RETURN_IF_ERROR(CheckInput("s_t", *state, Exactly(1), C));
   if ((m_short && !cfg_.memory.use_short) || (m_long && !cfg_.memory.use_long))
     return nn::InvalidArgumentError("weaver: memory tokens given for a vault the config switches off");
   if ((m_short || m_long) && !cfg_.WeavesMemory())
@@ -53,7 +59,8 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* m_short, co
   if (m_short) LAMEM_RETURN_IF_ERROR(CheckInput("M_short", *m_short, cfg_.MemoryShortRows(), C));
   if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, cfg_.MemoryLongRows(), C));
   const int ns = m_short ? m_short->rows() : 0, nl = m_long ? m_long->rows() : 0;
-  const int T = prompt.rows() + ns + nl + x_t.rows() + Na;
+  const int nst = state ? 1 : 0;
+  const int T = prompt.rows() + ns + nl + x_t.rows() + nst + Na;
   s_.Resize(T, C);
   int r = 0;
   s_.CopyRowsFrom(prompt, 0, 1, r++);  // BOS
@@ -63,6 +70,7 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* m_short, co
     for (int k = 0; k < C; ++k) s_.at(r, k) = m_long->at(i, k) + b_l_.data()[k];
   s_.CopyRowsFrom(x_t, 0, x_t.rows(), r);
   r += x_t.rows();
+  if (state) s_.CopyRowsFrom(*state, 0, 1, r++);  // s_t right after X_t
   s_.CopyRowsFrom(prompt, 1, prompt.rows() - 1, r);
   r += prompt.rows() - 1;
   s_.CopyRowsFrom(queries_, 0, Na, r);

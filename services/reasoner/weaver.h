@@ -1,11 +1,16 @@
-// lamem::reasoner::Weaver: the latent memory weaver + reasoner (paper eq. 9)
-//   S_t = [BOS; M_short + 1 b_s^T; M_long + 1 b_l^T; X_t; I; Q_action]
+// lamem::reasoner::Weaver: the latent memory weaver + reasoner (paper eq. 9,
+// extended by the robot's state token s_t, docs/MODEL.md "State token")
+//   S_t = [BOS; M_short + 1 b_s^T; M_long + 1 b_l^T; X_t; s_t; I; Q_action]
 //   Z_action = final-norm hidden states of the last N_a positions.
 // The prompt embeddings I come with BOS in row 0 (tokenizer order); BOS is
-// placed first and the memory tokens right after it. A vault switched off
-// (null pointer) leaves its tokens out; tokens for a vault the config
-// switches off (memory.use_short/use_long false) are an error. Keys: weaver.b_s, weaver.b_l,
-// weaver.action_queries [N_a x C], plus the llm.* decoder.
+// placed first and the memory tokens right after it; s_t (the encoder's
+// state projector, [1 x C]) sits right after X_t, before the rest of the
+// prompt, and only when the config declares a state (null otherwise). A
+// vault switched off (null pointer) leaves its tokens out; tokens for a vault
+// the config switches off (memory.use_short/use_long false) are an error, and
+// so is a state token the config does not declare or a missing one it does.
+// Keys: weaver.b_s, weaver.b_l, weaver.action_queries [N_a x C], plus the
+// llm.* decoder.
 // Not thread-safe (owns scratch); one instance per serving thread.
 #pragma once
 
@@ -18,12 +23,13 @@ class Weaver {
  public:
   nn::Status Load(const weights::SafeTensors& st, const ModelConfig& c,
                   nn::GemmPrecision precision = nn::GemmPrecision::kF32);
-  // prompt [n x C] (BOS first), x_t [N_i x C], m_short [L_s x C] or null,
+  // prompt [n x C] (BOS first), x_t [N_i x C], state s_t [1 x C] or null
+  // (null iff the config declares no state), m_short [L_s x C] or null,
   // m_long [L_l x C] or null -> z_action [N_a x C]. Under memory.consumer
   // weaver_raw m_short / m_long are the retrieved units Z_v [k N_s x C] /
   // Z_c [k N_a x C], 0 <= k <= K (ModelConfig::MemoryShortRows).
-  nn::Status Forward(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat* m_short, const nn::Mat* m_long,
-                     nn::Mat* z_action);
+  nn::Status Forward(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat* state, const nn::Mat* m_short,
+                     const nn::Mat* m_long, nn::Mat* z_action);
   Llama& llm() { return llm_; }
   // The assembled S_t of the last Forward (before the decoder), for tests.
   const nn::Mat& last_sequence_input() const { return s_in_; }

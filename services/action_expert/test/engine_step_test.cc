@@ -56,7 +56,7 @@ TEST(EngineStep, TinyCheckpointEndToEnd) {
   auto step = [&](uint64_t seed, nn::Mat* out) {
     ASSERT_TRUE(enc.EncodeImage(img.data(), img.size(), 480, 640, &x_t).ok());
     ASSERT_TRUE(enc.EncodeInstruction("Put the eggplant in the basket", &ids, &prompt).ok());
-    ASSERT_TRUE(weaver.Forward(prompt, x_t, &ms, &ml, &z).ok());
+    ASSERT_TRUE(weaver.Forward(prompt, x_t, nullptr, &ms, &ml, &z).ok());
     ASSERT_TRUE(expert.Sample(z, seed, out).ok());
     ASSERT_TRUE(action_expert::Unnormalize(stats, out).ok());
   };

@@ -74,7 +74,7 @@ TEST(ToyPolicy, TrainedTinyFollowsInstructionsWithMemory) {
       enc.EncodeResized(img.data(), &x_t);
       s = memory.Read(t, x_t, prompt, &ro);
       ASSERT_TRUE(s.ok()) << s.ToString();
-      s = weaver.Forward(prompt, x_t, c.memory.use_short ? &ro.m_short : nullptr,
+      s = weaver.Forward(prompt, x_t, nullptr, c.memory.use_short ? &ro.m_short : nullptr,
                          c.memory.use_long ? &ro.m_long : nullptr, &z);
       ASSERT_TRUE(s.ok()) << s.ToString();
       ASSERT_TRUE(expert.Sample(z, 1000 + 100 * ep + t, &actions).ok());

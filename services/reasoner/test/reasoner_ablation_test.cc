@@ -6,6 +6,7 @@
 // fields are [0 x C]. Under weaver_raw the retrieved units (k per vault as
 // the vaults fill) are woven in place of M_short / M_long: Z_action equals
 // the reference weaver over them (tests/fixtures/ablation/weaver_raw).
+// EncodedObservation.state_tokens must have the rows the config declares.
 #include <gtest/gtest.h>
 
 #include <optional>
@@ -15,6 +16,7 @@
 #include "services/action_expert/test/ablation_fixture.h"
 #include "services/reasoner/reasoner_stage.h"
 #include "services/reasoner/weaver.h"
+#include "tests/support/samples.h"
 
 namespace lamem::reasoner {
 namespace {
@@ -39,6 +41,9 @@ struct Harness {
     encoded.seed = 11;
     encoded.visual_tokens = service::MatToTensor(fx.Gold("x_t"));
     encoded.instruction_tokens = service::MatToTensor(prompt);
+    // s_t as the encoder sends it: one row with a state, none without.
+    encoded.state_tokens = ckpt.config.StateDim() > 0 ? testing::MakeTensor(17, 1, static_cast<uint32_t>(fx.cfg.llm.hidden))
+                                                       : Tensor::Zeros(DType::kF32, {0, static_cast<uint32_t>(fx.cfg.llm.hidden)});
   }
   // Sends step t's halves; returns the emitted tokens, if any.
   std::optional<msg::ActionTokens> Step(int32_t t, const Tensor& ms, const Tensor& ml) {
@@ -190,6 +195,47 @@ TEST(ReasonerWeaver, MemoryFieldsOfActionTokensAreEmpty) {
   const Tensor empty = Tensor::Zeros(DType::kF32, {0, static_cast<uint32_t>(fx.cfg.llm.hidden)});
   EXPECT_TRUE(a->memory_short == empty);
   EXPECT_TRUE(a->memory_long == empty);
+}
+
+// EncodedObservation.state_tokens must have the rows the checkpoint
+// declares: none without a state, one with; s_t then reaches Z_action.
+TEST(ReasonerWeaver, StateTokenRowsFollowTheConfig) {
+  testing::EngineFixture fx;
+  fx.Load();
+  const uint32_t C = static_cast<uint32_t>(fx.cfg.llm.hidden);
+  const Tensor ms = service::MatToTensor(fx.Gold("m_short")), ml = service::MatToTensor(fx.Gold("m_long"));
+  weights::Checkpoint plain;
+  plain.config = fx.cfg;
+  ASSERT_TRUE(weights::SafeTensors::Open(testing::FixtureDir() + "/model.safetensors", &plain.weights).ok());
+  Harness h;
+  h.Create(plain, fx);
+  h.encoded.state_tokens = testing::MakeTensor(17, 1, C);
+  EXPECT_FALSE(h.Step(0, ms, ml).has_value());
+  ASSERT_EQ(h.errors.size(), 1u);
+  EXPECT_EQ(h.errors[0].code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(h.errors[0].message().find("state_tokens"), std::string::npos) << h.errors[0].message();
+  EXPECT_NE(h.errors[0].message().find("declares no state"), std::string::npos) << h.errors[0].message();
+
+  weights::Checkpoint with_state;
+  with_state.config = fx.cfg;
+  with_state.config.state.names = {"ee_x", "ee_y", "ee_z", "gripper_width"};
+  with_state.config.state.units = {"m", "m", "m", "m"};
+  ASSERT_TRUE(weights::SafeTensors::Open(testing::FixtureDir() + "/model.safetensors", &with_state.weights).ok());
+  Harness hs;
+  hs.Create(with_state, fx);
+  auto a = hs.Step(0, ms, ml);
+  ASSERT_TRUE(a.has_value()) << (hs.errors.empty() ? "" : hs.errors[0].ToString());
+  nn::Mat z;
+  service::TensorToMat(a->action_tokens, &z);
+  // The token is woven in: Z_action moves away from the sequence without it.
+  EXPECT_GT(nn::MaxAbsDiff(z, fx.Gold("z_action")), 1e-4f);
+  for (uint32_t rows : {0u, 2u}) {
+    hs.encoded.state_tokens = testing::MakeTensor(17, rows, C);
+    EXPECT_FALSE(hs.Step(static_cast<int32_t>(1 + rows), ms, ml).has_value()) << rows;
+    ASSERT_EQ(hs.errors.size(), 1u) << rows;
+    EXPECT_NE(hs.errors[0].message().find("state_tokens.shape[0]"), std::string::npos) << hs.errors[0].message();
+    EXPECT_NE(hs.errors[0].message().find("state of 4 values"), std::string::npos) << hs.errors[0].message();
+  }
 }
 
 }  // namespace

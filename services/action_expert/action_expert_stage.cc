@@ -58,6 +58,10 @@ Status ActionExpertStage::Process(const msg::ActionTokens& t, msg::ActionChunk* 
   out->step = t.step;
   out->stamp_ns = t.stamp_ns;
   out->actions = service::MatToTensor(actions_);
+  // The robot reads the rows as the checkpoint was trained to write them.
+  out->representation = static_cast<uint8_t>(config_.action_space.representation == ActionRepresentation::kAbsolute
+                                                 ? msg::ActionRepresentation::kAbsolute
+                                                 : msg::ActionRepresentation::kDelta);
   replies_.Put(t.episode_id, t.step, *out);
   return Status::Ok();
 }

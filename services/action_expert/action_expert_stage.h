@@ -5,7 +5,8 @@
 // raw_retrieval the memory rows memory_short / memory_long) -> ActionChunk
 // [H x 7]: validates the tokens (common/memory_conditioning.h for the memory
 // rows), DDIM-samples from noise seeded by the request's seed, un-normalises with
-// the checkpoint's dataset statistics. Stateless apart from a cache that
+// the checkpoint's dataset statistics, and marks the chunk's representation
+// (delta or absolute) from the checkpoint's action_space. Stateless apart from a cache that
 // answers a repeated (episode, step) with the first chunk.
 // Thread-safety: none; one worker thread per instance.
 #pragma once

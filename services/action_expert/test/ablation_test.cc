@@ -4,7 +4,8 @@
 // sample_chunk; fixtures by training/make_ablation_fixtures.py): the memory
 // rows become extra DiT tokens before Z_action, the CFG null branch has none.
 // Also: no rows = the plain DiT bit for bit, row-count checks, the stage's
-// wire validation, and the parameter count of the ablation models.
+// wire validation, and the parameter count of the ablation models; the
+// stage marks each chunk with the checkpoint's action representation.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -206,6 +207,41 @@ TEST(WeaverStage, EmptyMemoryFieldsAreAcceptedAndRowsRefused) {
   c.memory.use_long = false;  // a vault switched off has no rows
   EXPECT_EQ(ValidateMemoryConditioning(c, Tensor::Zeros(DType::kF32, {2, 64}), true, "m").code(),
             ErrorCode::kInvalidArgument);
+}
+
+// The chunk says what its rows are: the checkpoint's action_space (delta by
+// default); the representation labels the rows, it does not change them.
+TEST(ActionExpertStage, ChunkCarriesTheCheckpointsRepresentation) {
+  testing::EngineFixture fx;
+  fx.Load();
+  msg::ActionTokens t;
+  t.episode_id = 3;
+  t.step = 0;
+  t.seed = 5;
+  nn::Mat z(fx.cfg.llm.n_action_queries, fx.cfg.llm.hidden);
+  for (size_t i = 0; i < z.size(); ++i) z.data()[i] = 0.01f * static_cast<float>(i % 17);
+  t.action_tokens = service::MatToTensor(z);
+  t.memory_short = t.memory_long = Tensor::Zeros(DType::kF32, {0, static_cast<uint32_t>(fx.cfg.llm.hidden)});
+  msg::ActionChunk chunks[2];
+  for (int absolute = 0; absolute < 2; ++absolute) {
+    weights::Checkpoint ckpt;
+    ckpt.config = fx.cfg;
+    if (absolute) {
+      ckpt.config.action_space.representation = ActionRepresentation::kAbsolute;
+      ckpt.config.action_space.names = {"x", "y", "z", "roll", "pitch", "yaw", "gripper"};
+      ASSERT_TRUE(ValidateConfig(ckpt.config).ok());
+    }
+    ASSERT_TRUE(weights::SafeTensors::Open(testing::FixtureDir() + "/model.safetensors", &ckpt.weights).ok());
+    ckpt.statistics_path = testing::FixtureDir() + "/dataset_statistics.json";
+    std::unique_ptr<ActionExpertStage> stage;
+    Status s = ActionExpertStage::Create(ckpt, &stage);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    s = stage->Process(t, &chunks[absolute]);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+  }
+  EXPECT_EQ(chunks[0].representation, static_cast<uint8_t>(msg::ActionRepresentation::kDelta));
+  EXPECT_EQ(chunks[1].representation, static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute));
+  EXPECT_TRUE(chunks[0].actions == chunks[1].actions);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 # The robot side: a synthetic tabletop, CogACT's action ensemble and the DDS
 # robot client that drives the pipeline.
-add_library(lamem_robot STATIC scene.cc ensembler.cc robot_client.cc)
+add_library(lamem_robot STATIC scene.cc ensembler.cc action_space.cc robot_client.cc)
 target_link_libraries(lamem_robot PUBLIC lamem_transport ${OpenCV_LIBS})
 target_include_directories(lamem_robot PUBLIC ${OpenCV_INCLUDE_DIRS})
 

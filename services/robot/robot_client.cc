@@ -5,6 +5,7 @@
 #include "common/log.h"
 #include "common/status.h"
 #include "common/transport/topics.h"
+#include "services/robot/action_space.h"
 
 namespace lamem::robot {
 namespace {
@@ -151,14 +152,24 @@ EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_
   policy.SendControl(episode_id, msg::EpisodeCommand::kStart, policy_seed, result.instruction);
   ActionEnsembler ensembler(config.ensemble_chunks, config.ensemble_alpha);
   result.completed = true;
-  auto apply = [&](int32_t t, const Action& act) {
-    if (Status s = env.Apply(act.data()); !s.ok()) {
+  // Runs one action of the chunk's representation: an absolute target becomes
+  // a delta against the state the environment reports now, action by action
+  // (action_space.h). *applied receives what Apply got.
+  auto apply = [&](int32_t t, uint8_t representation, const Action& act, Action* applied) {
+    Status s = ToDelta(representation, act, env.State(), applied);
+    if (s.ok()) s = env.Apply(applied->data());
+    if (!s.ok()) {
       log::Event(spdlog::level::warn, episode_id, t, "bad_action", "{}", s.message());
       result.errors.push_back(RobotError(episode_id, t, s.code(), "action rejected: " + s.message()));
-      return;
+      return false;
     }
     ++result.env_steps;
+    return true;
   };
+  // The ensembler averages chunks of one representation only: a policy that
+  // switches (an expert's deltas mixed with a checkpoint's absolute targets)
+  // starts a fresh ensemble rather than averaging the two.
+  int last_representation = -1;
   for (int32_t t = 0; t < num_queries && !env.Done(); ++t) {
     if (hooks.before_step) hooks.before_step(t);
     cv::Mat rgb = env.Render(config.image_size);
@@ -172,6 +183,7 @@ EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_
     obs.width = static_cast<uint32_t>(rgb.cols);
     obs.height = static_cast<uint32_t>(rgb.rows);
     obs.image.assign(rgb.data, rgb.data + rgb.total() * rgb.elemSize());
+    obs.state = env.State();
     StepRecord rec;
     if (!policy.Query(obs, &rec, &result.errors)) {
       log::Event(spdlog::level::err, episode_id, t, "step_failed", "errors={}", result.errors.size());
@@ -187,17 +199,28 @@ EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_
       result.completed = false;
       break;
     }
+    const uint8_t representation = rec.chunk.representation;
+    if (Status s = CheckRepresentation(representation); !s.ok()) {
+      log::Event(spdlog::level::err, episode_id, t, "bad_chunk", "{}", s.message());
+      result.errors.push_back(RobotError(episode_id, t, s.code(), "action chunk " + s.message()));
+      result.completed = false;
+      break;
+    }
+    if (last_representation >= 0 && last_representation != representation) ensembler.Reset();
+    last_representation = representation;
     std::vector<Action> chunk(a.shape[0]);
     for (size_t i = 0; i < chunk.size(); ++i) std::memcpy(chunk[i].data(), a.f32() + 7 * i, sizeof(Action));
-    std::vector<Action> executed;
+    std::vector<Action> planned;
     if (config.ensemble) {
-      executed.push_back(ensembler.Step(chunk));
+      planned.push_back(ensembler.Step(chunk));  // absolute targets average like deltas; converted below
     } else {
-      executed.assign(chunk.begin(), chunk.begin() + std::min<int>(config.execute_steps, static_cast<int>(chunk.size())));
+      planned.assign(chunk.begin(), chunk.begin() + std::min<int>(config.execute_steps, static_cast<int>(chunk.size())));
     }
-    size_t ran = 0;
-    for (; ran < executed.size() && !env.Done(); ++ran) apply(t, executed[ran]);
-    executed.resize(ran);
+    std::vector<Action> executed;
+    for (size_t i = 0; i < planned.size() && !env.Done(); ++i) {
+      Action applied{};
+      if (apply(t, representation, planned[i], &applied)) executed.push_back(applied);
+    }
     if (hooks.after_step) hooks.after_step(t, rgb, executed);
     result.steps.push_back(std::move(rec));
   }

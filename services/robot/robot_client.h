@@ -1,9 +1,15 @@
 // RobotClient: the robot side of the pipeline.
 //
 // Per episode it publishes EpisodeControl(start), then for every query t an
-// Observation(e, t) rendered from the scene, waits for ActionChunk(e, t),
-// executes it (the first k actions open-loop, or CogACT's adaptive ensemble)
-// and finally publishes EpisodeControl(end). A step with no chunk within the
+// Observation(e, t) rendered from the scene, with the environment's State()
+// in Observation.state, waits for ActionChunk(e, t), executes it (the first k
+// actions open-loop, or CogACT's adaptive ensemble) and finally publishes
+// EpisodeControl(end). A chunk whose representation is absolute (the
+// checkpoint's action_space) is ensembled as it comes (averaging targets is
+// fine) and each executed action is converted to a delta against the state
+// the environment reports at that moment (action_space.h):
+// delta[0:3] = a[0:3] - State()[0:3], delta[3:6] = 0, gripper = a[6]; then
+// Environment::Apply as for deltas (which still clamps each axis). A step with no chunk within the
 // deadline is re-sent unchanged: every stage answers a repeated (e, t) with
 // its first result, so a retry never corrupts a vault. A ServiceError for
 // (e, t) with a permanent code ends the episode and is reported.
@@ -84,15 +90,20 @@ struct EpisodeHooks {
   // Runs before each query (tests use it to crash and restart services).
   std::function<void(int32_t step)> before_step;
   // After each query's actions ran: the image the query saw and the actions
-  // executed for it (the evaluator's contact sheets, the recorder).
+  // executed for it, as deltas (what Environment::Apply took, absolute targets
+  // converted; actions the environment rejected left out) (the evaluator's
+  // contact sheets, the recorder).
   std::function<void(int32_t step, const cv::Mat& rgb, const std::vector<Action>& executed)> after_step;
 };
 
 // Drives one episode of `env` through `policy`: start, one Observation per
 // query (seeded by StepSeed), execute each chunk (ensemble or open loop),
-// end. Stops early once env.Done(). A chunk that is not [H x 7] float32 ends
-// the episode with a ServiceError from stage "robot" in result.errors; an
-// action the environment rejects (non-finite) is skipped and reported there.
+// end. Stops early once env.Done(). Every Observation carries env.State().
+// A chunk that is not [H x 7] float32, or has an unknown representation
+// code, ends the episode with a ServiceError from stage "robot" in
+// result.errors; an action the environment rejects (non-finite) is skipped
+// and reported there. A chunk whose representation differs from the
+// previous chunk's resets the ensemble (only chunks of one kind average).
 EpisodeResult RunEpisode(Policy& policy, const RobotClientConfig& config, int64_t episode_id, Environment& env,
                          int64_t policy_seed, int num_queries, const EpisodeHooks& hooks = {});
 

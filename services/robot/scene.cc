@@ -110,6 +110,15 @@ Status SyntheticScene::Apply(const float a[7]) {
   return Status::Ok();
 }
 
+std::vector<float> SyntheticScene::State() const {
+  // Half the finger spacing: the tabletop's numbers, so a policy trained on
+  // either reads the same widths (closed fingers stop at the held block).
+  constexpr float kOpenHalf = 0.028f, kClosedHalf = 0.012f, kPadHalf = 0.004f;
+  float half = open_ ? kOpenHalf : kClosedHalf;
+  if (!open_ && held_ >= 0) half = std::clamp(kBlockSize / 2 + kPadHalf, kClosedHalf, kOpenHalf);
+  return {gripper_[0], gripper_[1], gripper_[2], 2 * half};
+}
+
 cv::Mat SyntheticScene::Render(int size) const {
   cv::Mat img(size, size, CV_8UC3, cv::Scalar(235, 225, 215));  // wall
   // Table top as a projected quad.

@@ -9,7 +9,10 @@
 // follows the gripper, opening releases it onto the table below.
 // Non-finite actions are rejected; out-of-range deltas are clamped.
 // Success: the first block rests on the second (the instruction); no terminal
-// state. The benchmark tasks live in services/tabletop/.
+// state. State(): [gripper x, y, z, finger spacing] in metres, the spacing
+// by the tabletop's rule (services/tabletop/world.h FingerSpacing): open
+// 2 * 0.028, closed 2 * 0.012, closed on a block 2 * (half its edge + 0.004).
+// The benchmark tasks live in services/tabletop/.
 // Value type; not thread-safe.
 #pragma once
 
@@ -43,6 +46,7 @@ class SyntheticScene : public Environment {
   cv::Mat Render(int size) const override;
   // Applies one 7-DoF action; rejects non-finite values.
   Status Apply(const float action[7]) override;
+  std::vector<float> State() const override;
 
   const std::vector<Block>& blocks() const { return blocks_; }
   const std::array<float, 3>& gripper() const { return gripper_; }

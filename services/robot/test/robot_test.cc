@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "services/robot/action_space.h"
 #include "services/robot/ensembler.h"
 #include "services/robot/robot_client.h"
 #include "services/robot/scene.h"
@@ -85,6 +86,154 @@ TEST(ActionEnsembler, AveragesOnlyTheNewestKChunks) {
   const Action a = e.Step(std::vector<Action>(16, Action{4, 0, 0, 0, 0, 0, 0}));
   EXPECT_FLOAT_EQ(a[0], 3.f);
   EXPECT_EQ(RobotClientConfig{}.ensemble_chunks, 2) << "docs/RESULTS.md 'Sixth recipe' measured the default";
+}
+
+TEST(SyntheticScene, StateIsFingertipAndFingerSpacing) {
+  SyntheticScene s(3);
+  auto st = s.State();
+  ASSERT_EQ(st.size(), 4u);
+  EXPECT_EQ(st[0], s.gripper()[0]);
+  EXPECT_EQ(st[1], s.gripper()[1]);
+  EXPECT_EQ(st[2], s.gripper()[2]);
+  EXPECT_FLOAT_EQ(st[3], 2 * 0.028f);  // open
+  float close_high[7] = {0, 0, 0, 0, 0, 0, 0};  // closes far above every block: holds nothing
+  ASSERT_TRUE(s.Apply(close_high).ok());
+  ASSERT_EQ(s.held(), -1);
+  EXPECT_FLOAT_EQ(s.State()[3], 2 * 0.012f);  // closed on nothing
+  float open[7] = {0, 0, 0, 0, 0, 0, 1};
+  ASSERT_TRUE(s.Apply(open).ok());
+  const auto target = s.blocks()[0].pos;
+  for (int i = 0; i < 40; ++i) {
+    float a[7] = {target[0] - s.gripper()[0], target[1] - s.gripper()[1],
+                  SyntheticScene::kBlockSize - s.gripper()[2], 0, 0, 0, 1};
+    ASSERT_TRUE(s.Apply(a).ok());
+  }
+  float grasp[7] = {0, 0, 0, 0, 0, 0, 0};
+  ASSERT_TRUE(s.Apply(grasp).ok());
+  ASSERT_EQ(s.held(), 0);
+  EXPECT_FLOAT_EQ(s.State()[3], 2 * (SyntheticScene::kBlockSize / 2 + 0.004f));  // stopped by the block
+}
+
+TEST(ActionSpace, DeltaPassesAndAbsoluteConvertsAgainstTheState) {
+  const std::vector<float> state = {0.1f, -0.05f, 0.2f, 0.056f};
+  const Action a = {0.13f, -0.1f, 0.05f, 0.3f, -0.2f, 0.1f, 0.f};
+  Action d{};
+  ASSERT_TRUE(ToDelta(static_cast<uint8_t>(msg::ActionRepresentation::kDelta), a, state, &d).ok());
+  EXPECT_EQ(d, a);
+  ASSERT_TRUE(ToDelta(static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute), a, state, &d).ok());
+  EXPECT_FLOAT_EQ(d[0], 0.13f - 0.1f);
+  EXPECT_FLOAT_EQ(d[1], -0.1f + 0.05f);
+  EXPECT_FLOAT_EQ(d[2], 0.05f - 0.2f);
+  EXPECT_EQ(d[3], 0.f);  // the orientation target is fixed: no rotation
+  EXPECT_EQ(d[4], 0.f);
+  EXPECT_EQ(d[5], 0.f);
+  EXPECT_EQ(d[6], 0.f);  // gripper as commanded
+  Status s = ToDelta(static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute), a, {0.1f, 0.2f}, &d);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("2 values"), std::string::npos) << s.message();
+  s = ToDelta(7, a, state, &d);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("representation"), std::string::npos) << s.message();
+}
+
+// A policy answering every query with one fixed chunk, recording what it saw.
+class FixedPolicy : public Policy {
+ public:
+  FixedPolicy(Tensor actions, uint8_t representation) : actions_(std::move(actions)), representation_(representation) {}
+  bool Query(const msg::Observation& obs, StepRecord* out, std::vector<msg::ServiceError>*) override {
+    seen.push_back(obs.state);
+    out->step = obs.step;
+    out->chunk.actions = actions_;
+    out->chunk.representation = representation_;
+    return true;
+  }
+  void SendControl(int64_t, msg::EpisodeCommand, int64_t, const std::string&) override {}
+  std::vector<std::vector<float>> seen;
+  Tensor actions_;
+  uint8_t representation_;
+};
+
+TEST(RunEpisode, ObservationsCarryTheStateAndAbsoluteTargetsAreReached) {
+  SyntheticScene scene(3);
+  // Every row the same absolute target: 12 cm away in x, so the 5 cm clamp
+  // takes three actions; rotation targets are ignored, the gripper closes.
+  const std::array<float, 3> start = scene.gripper();
+  const Action target = {start[0] + 0.12f, start[1] - 0.03f, start[2] - 0.02f, 0.5f, 0.5f, 0.5f, 1.f};
+  std::vector<float> rows;
+  for (int i = 0; i < 16; ++i) rows.insert(rows.end(), target.begin(), target.end());
+  FixedPolicy p(Tensor::F32({16, 7}, rows.data()), static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute));
+  std::vector<std::array<float, 3>> before;
+  std::vector<Action> applied;
+  EpisodeHooks hooks;
+  hooks.before_step = [&](int32_t) { before.push_back(scene.gripper()); };
+  hooks.after_step = [&](int32_t, const cv::Mat&, const std::vector<Action>& executed) {
+    applied.insert(applied.end(), executed.begin(), executed.end());
+  };
+  EpisodeResult r = RunEpisode(p, RobotClientConfig{}, 1, scene, 1, 4, hooks);
+  ASSERT_TRUE(r.completed);
+  EXPECT_TRUE(r.errors.empty());
+  ASSERT_EQ(p.seen.size(), 4u);
+  for (size_t t = 0; t < 4; ++t) {
+    ASSERT_EQ(p.seen[t].size(), 4u) << t;  // env.State() before each query
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(p.seen[t][i], before[t][i]) << t;
+  }
+  EXPECT_FLOAT_EQ(p.seen[0][3], 2 * 0.028f);
+  // The hooks see the deltas Apply took: clamped to the target's remainder.
+  ASSERT_EQ(applied.size(), 4u);
+  EXPECT_NEAR(applied[0][0], 0.12f, 1e-6);
+  EXPECT_NEAR(applied[1][0], 0.12f - SyntheticScene::kMaxDelta, 1e-6);
+  for (const Action& d : applied) EXPECT_EQ(d[3] + d[4] + d[5], 0.f);
+  EXPECT_NEAR(scene.gripper()[0], target[0], 1e-5);
+  EXPECT_NEAR(scene.gripper()[1], target[1], 1e-5);
+  EXPECT_NEAR(scene.gripper()[2], target[2], 1e-5);
+  EXPECT_NEAR(applied[3][0], 0.f, 1e-5);  // reached: nothing more to do
+}
+
+TEST(RunEpisode, UnknownRepresentationEndsTheEpisodeWithARobotError) {
+  SyntheticScene scene(3);
+  FixedPolicy p(Tensor::Zeros(DType::kF32, {16, 7}), 9);
+  EpisodeResult r = RunEpisode(p, RobotClientConfig{}, 1, scene, 1, 4);
+  EXPECT_FALSE(r.completed);
+  ASSERT_EQ(r.errors.size(), 1u);
+  EXPECT_EQ(r.errors[0].stage, "robot");
+  EXPECT_EQ(r.errors[0].code, static_cast<int32_t>(ErrorCode::kInvalidArgument));
+  EXPECT_NE(r.errors[0].message.find("representation"), std::string::npos) << r.errors[0].message;
+  EXPECT_EQ(r.env_steps, 0);
+}
+
+// A policy alternating delta and absolute chunks: the ensemble restarts at
+// each switch, so every executed action is the newest chunk's own.
+TEST(RunEpisode, ARepresentationSwitchRestartsTheEnsemble) {
+  SyntheticScene scene(3);
+  const auto g = scene.gripper();
+  class Switching : public Policy {
+   public:
+    bool Query(const msg::Observation& obs, StepRecord* out, std::vector<msg::ServiceError>*) override {
+      const bool absolute = obs.step % 2 == 1;
+      // Delta: 1 cm in +x. Absolute: the current fingertip (no motion).
+      const Action a = absolute ? Action{obs.state[0], obs.state[1], obs.state[2], 0, 0, 0, 1}
+                                : Action{0.01f, 0, 0, 0, 0, 0, 1};
+      std::vector<float> rows;
+      for (int i = 0; i < 16; ++i) rows.insert(rows.end(), a.begin(), a.end());
+      out->step = obs.step;
+      out->chunk.actions = Tensor::F32({16, 7}, rows.data());
+      out->chunk.representation = static_cast<uint8_t>(absolute ? msg::ActionRepresentation::kAbsolute
+                                                                : msg::ActionRepresentation::kDelta);
+      return true;
+    }
+    void SendControl(int64_t, msg::EpisodeCommand, int64_t, const std::string&) override {}
+  } p;
+  std::vector<Action> applied;
+  EpisodeHooks hooks;
+  hooks.after_step = [&](int32_t, const cv::Mat&, const std::vector<Action>& executed) {
+    applied.insert(applied.end(), executed.begin(), executed.end());
+  };
+  RunEpisode(p, RobotClientConfig{}, 1, scene, 1, 4, hooks);
+  ASSERT_EQ(applied.size(), 4u);
+  EXPECT_FLOAT_EQ(applied[0][0], 0.01f);
+  EXPECT_NEAR(applied[1][0], 0.f, 1e-6);  // not averaged with the delta chunk
+  EXPECT_FLOAT_EQ(applied[2][0], 0.01f);
+  EXPECT_NEAR(scene.gripper()[0], g[0] + 0.02f, 1e-6);
 }
 
 TEST(RobotClient, StepSeedIsAPureFunction) {

@@ -38,6 +38,11 @@ void TabletopEnv::EnterStep() {
 
 cv::Mat TabletopEnv::Render(int size) const { return tabletop::Render(world_, size); }
 
+std::vector<float> TabletopEnv::State() const {
+  const Gripper& g = world_.gripper;
+  return {g.x, g.y, g.z, FingerSpacing(world_)};
+}
+
 Status TabletopEnv::Apply(const float action[7]) {
   LAMEM_RETURN_IF_ERROR(ValidateAction(action));
   if (Done()) return {ErrorCode::kOutOfRange, "episode is over (" + std::to_string(steps_) + " steps)"};

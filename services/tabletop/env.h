@@ -32,6 +32,9 @@ class TabletopEnv : public robot::Environment {
   std::string Task() const override { return task_->name(); }
   std::string Instruction() const override { return task_->instruction(); }
   cv::Mat Render(int size) const override;
+  // [fingertip x, y, z, gripper_width] (m): gripper_width = FingerSpacing
+  // (world.h), the spacing the renderer draws.
+  std::vector<float> State() const override;
   Status Apply(const float action[7]) override;
   bool Success() const override { return outcome_ == Outcome::kSuccess; }
   bool Done() const override { return outcome_ != Outcome::kRunning || steps_ >= task_->budget(); }

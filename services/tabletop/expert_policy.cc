@@ -56,6 +56,7 @@ bool ExpertPolicy::Query(const msg::Observation& obs, robot::StepRecord* out, st
   }
   const auto plan = expert_.Plan(*env_, horizon_);
   out->chunk.actions = Tensor::F32({static_cast<uint32_t>(plan.size()), 7u}, plan.front().data());
+  out->chunk.representation = static_cast<uint8_t>(msg::ActionRepresentation::kDelta);  // the expert plans deltas
   return true;
 }
 

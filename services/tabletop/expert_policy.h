@@ -26,6 +26,10 @@
 //    its vaults hold the whole episode, built from its own outputs on the
 //    expert's path (as in training). With CogACT's ensemble the first few
 //    actions after the handoff still average in the expert's last chunks.
+// The expert's chunks are deltas (ActionChunk.representation 0); a kept
+// pipeline chunk keeps its own representation (RunEpisode converts absolute
+// targets and restarts the ensemble when the representation switches, so a
+// checkpoint with absolute actions never averages with the expert's deltas).
 // Not thread-safe; one episode at a time (Reset before each).
 #pragma once
 

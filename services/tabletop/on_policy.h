@@ -10,9 +10,11 @@
 // exactly those states, with the corrective actions as targets.
 //
 // Each step holds what RecordExpert's hold (DescribeStep: image, state,
-// objects, pixels), `action` = the action actually executed (the model's,
-// or the expert's where the expert share picked it) and `chunk` = the
-// expert's 16-step plan from that state. Episode.success is the rollout's
+// objects, pixels, observation_state), `action` = the action actually
+// executed, as the delta the environment applied (the model's, converted
+// from absolute targets when its checkpoint writes those, or the expert's
+// where the expert share picked it) and `chunk` = the expert's 16-step plan
+// of deltas from that state. Episode.success is the rollout's
 // outcome. Execution is CogACT's ensemble, one action per query, as in
 // lamem-eval. Not thread-safe; one episode at a time per policy.
 #pragma once

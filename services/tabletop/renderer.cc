@@ -197,16 +197,10 @@ void AddObject(const Object& o, Painter* p) {
   }
 }
 
-// held_radius: half the width of the held object, 0 when nothing is held.
-void AddGripper(const Gripper& g, float held_radius, Painter* p) {
+// spacing: the finger spacing (world.h FingerSpacing, what the arm reports too).
+void AddGripper(const Gripper& g, float spacing, Painter* p) {
   const V3 metal{0.3f, 0.3f, 0.33f}, pad{0.15f, 0.15f, 0.15f};
-  constexpr float kOpen = 0.028f, kClosed = 0.012f, kPadHalf = 0.004f;
-  // Half the finger spacing. Closed fingers stop at what they hold, as a real
-  // parallel gripper's do: without that a closed gripper looks the same
-  // whether it holds the block beneath it or missed it, and the expert's
-  // labels for the two (lift; re-open and retry) collide on one image.
-  float gap = g.open ? kOpen : kClosed;
-  if (!g.open && held_radius > 0) gap = std::clamp(held_radius + kPadHalf, kClosed, kOpen);
+  const float gap = 0.5f * spacing;  // each finger's offset from the fingertip centre
   constexpr float kFinger = 0.045f, kPalm = 0.012f;
   p->Box(g.x - gap, g.y, g.z, 0.008f, 0.018f, kFinger, pad);
   p->Box(g.x + gap, g.y, g.z, 0.008f, 0.018f, kFinger, pad);
@@ -237,8 +231,7 @@ cv::Mat RenderBgr(const World& w, int size) {
   for (const auto& o : w.objects) {
     if (o.visible) AddObject(o, &painter);
   }
-  const int held = w.gripper.held;
-  AddGripper(w.gripper, held >= 0 ? w.objects[static_cast<size_t>(held)].radius() : 0.f, &painter);
+  AddGripper(w.gripper, FingerSpacing(w), &painter);
   painter.Draw(&img);
   return img;
 }

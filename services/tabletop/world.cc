@@ -33,6 +33,21 @@ Object MakeObject(Kind kind, const std::string& colour, cv::Vec3f bgr) {
   return o;
 }
 
+float FingerSpacing(bool open, float held_radius) {
+  constexpr float kOpen = 0.028f, kClosed = 0.012f, kPadHalf = 0.004f;  // half spacings
+  // Without the held-object stop a closed gripper looks the same whether it
+  // holds the block beneath it or missed it, and the expert's labels for the
+  // two (lift; re-open and retry) collide on one image.
+  float half = open ? kOpen : kClosed;
+  if (!open && held_radius > 0) half = std::clamp(held_radius + kPadHalf, kClosed, kOpen);
+  return 2 * half;
+}
+
+float FingerSpacing(const World& w) {
+  const int held = w.gripper.held;
+  return FingerSpacing(w.gripper.open, held >= 0 ? w.objects[static_cast<size_t>(held)].radius() : 0.f);
+}
+
 const std::vector<Colour>& Palette() {
   static const std::vector<Colour> p = {
       {"red", {0.15f, 0.15f, 0.85f}},   {"green", {0.25f, 0.7f, 0.25f}},  {"blue", {0.8f, 0.35f, 0.15f}},

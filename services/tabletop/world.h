@@ -55,6 +55,16 @@ struct World {
   bool arm_frozen = false;  // during a task's intro the arm ignores actions
 };
 
+// Finger spacing of the parallel gripper (metres, between the finger
+// centres): open 2 * 0.028, closed 2 * 0.012, closed on a held object
+// 2 * clamp(held_radius + 0.004, 0.012, 0.028). Closed fingers stop at what
+// they hold, as a real gripper's do. The one rule behind what the renderer
+// draws and what the arm reports (TabletopEnv::State), so the two agree.
+// held_radius: half the width of the held object, 0 when nothing is held.
+float FingerSpacing(bool open, float held_radius);
+// The same for the world's gripper and what it holds.
+float FingerSpacing(const World& w);
+
 // Sizes of each kind (metres): {size, height}.
 Object MakeObject(Kind kind, const std::string& colour, cv::Vec3f bgr);
 

@@ -1,8 +1,10 @@
 // Rendering is deterministic per seed; bad input to the environment (NaN,
 // huge actions, wrong chunk shapes, unknown tasks, acting after the end) is
-// clamped or rejected with a clear error.
+// clamped or rejected with a clear error; State() reports the fingertip and
+// the finger spacing the renderer draws.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 
 #include "services/robot/robot_client.h"
@@ -99,6 +101,51 @@ TEST(TabletopEnv, ActingAfterTheEndIsAnError) {
   while (!env->Done()) ASSERT_TRUE(env->Apply(zero).ok());
   EXPECT_FALSE(env->Success());
   EXPECT_EQ(env->Apply(zero).code(), ErrorCode::kOutOfRange);
+}
+
+// The one finger-spacing rule (world.h) that the renderer draws and the arm reports.
+TEST(FingerSpacing, OpenClosedAndStoppedByTheHeldObject) {
+  EXPECT_FLOAT_EQ(FingerSpacing(true, 0.f), 2 * 0.028f);
+  EXPECT_FLOAT_EQ(FingerSpacing(true, 0.02f), 2 * 0.028f);  // open ignores what it holds
+  EXPECT_FLOAT_EQ(FingerSpacing(false, 0.f), 2 * 0.012f);
+  EXPECT_FLOAT_EQ(FingerSpacing(false, 0.02f), 2 * 0.024f);     // a block: radius + 4 mm
+  EXPECT_FLOAT_EQ(FingerSpacing(false, 0.0325f), 2 * 0.028f);   // a cup: clamped to open
+  EXPECT_FLOAT_EQ(FingerSpacing(false, 0.005f), 2 * 0.012f);    // thin: clamped to closed
+}
+
+// State(): [fingertip x, y, z, gripper_width] of the true world, the width
+// open, closed on nothing and closed on what the gripper holds.
+TEST(TabletopEnv, StateIsTheFingertipAndTheFingerSpacing) {
+  bool saw_open = false, saw_holding = false;
+  for (const char* task : {"pick_place", "hidden"}) {
+    auto env = Make(task, 4);
+    Expert expert({.seed = 4});
+    while (!env->Done()) {
+      const World& w = env->world();
+      const Gripper& g = w.gripper;
+      const std::vector<float> st = env->State();
+      ASSERT_EQ(st.size(), 4u);
+      EXPECT_EQ(st[0], g.x);
+      EXPECT_EQ(st[1], g.y);
+      EXPECT_EQ(st[2], g.z);
+      float want = g.open ? 0.056f : 0.024f;
+      if (!g.open && g.held >= 0)
+        want = 2 * std::clamp(w.objects[static_cast<size_t>(g.held)].radius() + 0.004f, 0.012f, 0.028f);
+      EXPECT_FLOAT_EQ(st[3], want) << task << " step " << env->steps();
+      saw_open |= g.open;
+      saw_holding |= !g.open && g.held >= 0;
+      ASSERT_TRUE(env->Apply(expert.Act(*env).data()).ok());
+    }
+  }
+  // Closed on nothing: close high above the table once the intro is over.
+  auto env = Make("pick_place", 4);
+  Expert expert({.seed = 4});
+  while (env->in_intro()) ASSERT_TRUE(env->Apply(expert.Act(*env).data()).ok());
+  const float close[7] = {0, 0, 0.05f, 0, 0, 0, 0};
+  ASSERT_TRUE(env->Apply(close).ok());
+  ASSERT_EQ(env->world().gripper.held, -1);
+  EXPECT_FLOAT_EQ(env->State()[3], 0.024f);
+  EXPECT_TRUE(saw_open && saw_holding) << "the expert episodes covered open and holding";
 }
 
 TEST(TabletopEnv, UnknownTaskIsAnErrorNamingTheTasks) {

@@ -116,7 +116,9 @@ robot::Action Expert::Act(const TabletopEnv& env) const {
   Rng noise(o_.seed ^ 0x6e6f697365ull, static_cast<uint64_t>(env.steps()));
   const float target[3] = {m.x - w.gripper.x, m.y - w.gripper.y, m.z - w.gripper.z};
   for (int i = 0; i < 3; ++i) a[i] = std::clamp(target[i], -o_.speed, o_.speed) + o_.noise * noise.Normal();
-  for (int i = 3; i < 6; ++i) a[i] = o_.rot_noise * noise.Normal();
+  // 0 * Normal() could be -0.f; with no rotation noise the dims are a plain 0.
+  if (o_.rot_noise != 0)
+    for (int i = 3; i < 6; ++i) a[i] = o_.rot_noise * noise.Normal();
   a[6] = m.open ? 1.f : 0.f;
   return a;
 }

@@ -6,7 +6,9 @@
 // once the fingers are within half the grasp reach of an object's middle,
 // opening over a support once the held object is within half its radius of
 // the centre (at most 1.5 cm), plus Gaussian noise on translation (sigma
-// kNoise) and rotation (sigma kRotNoise; the kinematics ignore rotation).
+// `noise`). droll, dpitch, dyaw are exactly 0 by default (`rot_noise` 0): the
+// kinematics ignore rotation, and noise there only taught a policy to
+// predict noise in dimensions that do nothing.
 // The noise is a pure function of (seed, env step), so a plan made on a
 // copy of the environment sees the same noise as the real episode.
 // Stateless apart from the seed; thread-compatible.
@@ -22,7 +24,7 @@ namespace lamem::tabletop {
 struct ExpertOptions {
   float speed = 0.03f;      // metres per step per axis
   float noise = 0.002f;     // sigma of translation noise, metres
-  float rot_noise = 0.01f;  // sigma of rotation noise, radians
+  float rot_noise = 0.f;    // sigma of rotation noise, radians (0: droll/dpitch/dyaw exactly 0)
   uint64_t seed = 0;
 };
 

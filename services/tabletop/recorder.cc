@@ -38,6 +38,7 @@ void DescribeScene(const World& w, const Waypoint& wp, int size, DemoStep* s) {
 DemoStep DescribeStep(const TabletopEnv& env, int image_size) {
   DemoStep s;
   s.rgb = env.Render(image_size);
+  s.observation_state = env.State();
   s.in_intro = env.in_intro();
   const Gripper& g = env.world().gripper;
   const Waypoint w = Expert::Target(env);
@@ -127,6 +128,7 @@ Status DemoWriter::Write(const DemoEpisode& e) {
     for (float v : s.state) ps->add_state(v);
     for (float v : s.objects) ps->add_objects(v);
     for (float v : s.pixels) ps->add_pixels(v);
+    for (float v : s.observation_state) ps->add_observation_state(v);
   }
   std::string bytes;
   if (!p.SerializeToString(&bytes)) return {ErrorCode::kInternal, "serialize failed"};
@@ -196,6 +198,7 @@ Status ReadDemos(const std::string& path, std::vector<DemoEpisode>* out) {
       }
       s.objects.assign(ps.objects().begin(), ps.objects().end());
       s.pixels.assign(ps.pixels().begin(), ps.pixels().end());
+      s.observation_state.assign(ps.observation_state().begin(), ps.observation_state().end());
       e.steps.push_back(std::move(s));
     }
     out->push_back(std::move(e));

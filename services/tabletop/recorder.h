@@ -1,8 +1,9 @@
 // Recorder: writes scripted-expert demonstrations in lamem's on-disk format
 // (demo.proto, docs/DATA.md): "LMDEMO1\n", then per episode a little-endian
 // uint32 length and a serialized pb::Episode with every step's image, the
-// executed 7-DoF action, the 16-step chunk of actions that followed, episode
-// boundaries, task and seed. DemoReader reads the same files back.
+// executed 7-DoF action, the 16-step chunk of actions that followed, the
+// robot's reported state (observation_state), episode boundaries, task and
+// seed. DemoReader reads the same files back.
 // Not thread-safe; one writer per file.
 #pragma once
 
@@ -31,6 +32,9 @@ struct DemoStep {
   std::vector<float> state;  // kStateDim values, or empty (files recorded before the field)
   std::vector<float> objects;  // kSceneObjectDim per object, or empty (older files)
   std::vector<float> pixels;   // kPixelsDim values, or empty (older files)
+  // Environment::State() before the action (what the robot reports, the
+  // policy's Observation.state), or empty (older files).
+  std::vector<float> observation_state;
   robot::Action action{};
   std::vector<robot::Action> chunk;  // horizon rows
   bool in_intro = false;
@@ -45,7 +49,8 @@ struct DemoEpisode {
 };
 
 // What a step records of the world before its action: the observation
-// rendered at image_size, in_intro, and the training-only state, objects and
+// rendered at image_size and the state the robot reports with it
+// (observation_state), in_intro, and the training-only state, objects and
 // pixels (the expert's waypoint for this state included). Action and chunk
 // are left empty for the caller.
 DemoStep DescribeStep(const TabletopEnv& env, int image_size);

@@ -1,13 +1,16 @@
 // Demonstrations round-trip through the on-disk format (C++ writer and
-// reader, and training/lamem_data.py where /usr/bin/python3 exists), chunks
-// are the actions that followed, and the statistics have the checkpoint
-// format with q01 <= q99 and the gripper unmasked.
+// reader, and training/lamem_data.py where /usr/bin/python3 exists, the
+// observation_state field included), chunks are the actions that followed,
+// the rotation dims are 0, observation_state is what the robot reports, and
+// the statistics have the checkpoint format with q01 <= q99 and the gripper
+// unmasked.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 
 #include "common/subprocess.h"
 #include "services/tabletop/dataset_stats.h"
@@ -54,6 +57,7 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
         EXPECT_EQ(back[i].steps[t].state, eps[i].steps[t].state);
         EXPECT_EQ(back[i].steps[t].objects, eps[i].steps[t].objects);
         EXPECT_EQ(back[i].steps[t].pixels, eps[i].steps[t].pixels);
+        EXPECT_EQ(back[i].steps[t].observation_state, eps[i].steps[t].observation_state);
         for (size_t k = 0; k < 16; ++k) {
           if (t + k < n) EXPECT_EQ(back[i].steps[t].chunk[k], eps[i].steps[t + k].action);
         }
@@ -87,6 +91,33 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
       }
     }
     EXPECT_GT(checked, 50);
+  }
+  // Step.observation_state is what the robot reports (TabletopEnv::State):
+  // the recorded fingertip and the finger spacing of the recorded gripper
+  // (open; closed on nothing; closed on what it holds). The expert's rotation
+  // dims are exactly 0, in every action and every chunk row.
+  {
+    int holding = 0;
+    for (const auto& e : eps) {
+      for (const auto& st : e.steps) {
+        ASSERT_EQ(st.observation_state.size(), 4u);
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(st.observation_state[k], st.state[k]);
+        const float width = st.observation_state[3];
+        if (st.state[3] > 0.5f) {
+          EXPECT_FLOAT_EQ(width, 0.056f);
+        } else if (st.state[4] < 0.5f) {
+          EXPECT_FLOAT_EQ(width, 0.024f);
+        } else {
+          EXPECT_GE(width, 0.024f);
+          EXPECT_LE(width, 0.056f);
+          ++holding;
+        }
+        for (int k = 3; k < 6; ++k) EXPECT_EQ(st.action[k], 0.f) << e.task;
+        for (const auto& row : st.chunk)
+          for (int k = 3; k < 6; ++k) EXPECT_EQ(row[k], 0.f) << e.task;
+      }
+    }
+    EXPECT_GT(holding, 0) << "hidden demos hold a cup";
   }
   // Step.objects and Step.pixels are the camera's projections of the state:
   // fingertip and waypoint from Step.state, each object's top centre from its
@@ -145,6 +176,35 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
                                 std::to_string(objects)),
               std::string::npos)
         << py.ReadLog();
+    // Step.observation_state (field 11) as the reader decodes it: every
+    // step's values, exactly (repr of the decoded float32).
+    const std::string script =
+        "import sys\n"
+        "sys.path.insert(0, sys.argv[1])\n"
+        "from lamem_data import read_episodes\n"
+        "for ep in read_episodes(sys.argv[2]):\n"
+        "    for s in ep['steps']:\n"
+        "        print('obs_state', ' '.join(repr(v) for v in s['observation_state']))\n";
+    const std::string log2 = dir + "/py_state.log";
+    ChildProcess py2({"/usr/bin/python3", "-c", script, std::string(src) + "/training", dir + "/raw.lmdemo"}, log2);
+    ASSERT_EQ(py2.Wait(std::chrono::seconds(60)), 0) << py2.ReadLog();
+    std::istringstream lines(py2.ReadLog());
+    std::string line;
+    size_t checked = 0;
+    for (const auto& e : eps) {
+      for (const auto& st : e.steps) {
+        ASSERT_TRUE(std::getline(lines, line)) << "python printed " << checked << " steps";
+        std::istringstream words(line);
+        std::string tag;
+        words >> tag;
+        ASSERT_EQ(tag, "obs_state") << line;
+        std::vector<float> got;
+        for (double v; words >> v;) got.push_back(static_cast<float>(v));
+        EXPECT_EQ(got, st.observation_state) << line;
+        ++checked;
+      }
+    }
+    EXPECT_EQ(checked, steps);
   }
 }
 

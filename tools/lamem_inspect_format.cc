@@ -105,6 +105,14 @@ const char* CommandName(uint8_t c) {
   return "unknown";
 }
 
+const char* RepresentationName(uint8_t r) {
+  switch (static_cast<msg::ActionRepresentation>(r)) {
+    case msg::ActionRepresentation::kDelta: return "delta";
+    case msg::ActionRepresentation::kAbsolute: return "absolute";
+  }
+  return "unknown";
+}
+
 std::string Base64(const std::vector<uint8_t>& b) {
   static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
@@ -238,13 +246,14 @@ Json TensorJson(const Tensor& t, bool full) {
 std::string FormatLine(const msg::Observation& m) {
   return Head("Observation", m.episode_id, m.step) + " seed=" + std::to_string(m.seed) + " image=" +
          ImageFormatName(m.image_format) + " " + std::to_string(m.width) + "x" + std::to_string(m.height) + " " +
-         std::to_string(m.image.size()) + "B instruction=" + Quote(m.instruction);
+         std::to_string(m.image.size()) + "B state=" + List(m.state) + " instruction=" + Quote(m.instruction);
 }
 
 std::string FormatLine(const msg::EncodedObservation& m) {
   return Head("EncodedObservation", m.episode_id, m.step) + " seed=" + std::to_string(m.seed) +
          " visual_tokens=" + SummarizeTensor(m.visual_tokens) +
-         " instruction_tokens=" + SummarizeTensor(m.instruction_tokens);
+         " instruction_tokens=" + SummarizeTensor(m.instruction_tokens) +
+         " state_tokens=" + SummarizeTensor(m.state_tokens);
 }
 
 std::string FormatLine(const msg::MemoryTokens& m) {
@@ -263,7 +272,8 @@ std::string FormatLine(const msg::ActionTokens& m) {
 }
 
 std::string FormatLine(const msg::ActionChunk& m) {
-  return Head("ActionChunk", m.episode_id, m.step) + " actions=" + SummarizeTensor(m.actions);
+  return Head("ActionChunk", m.episode_id, m.step) + " representation=" + RepresentationName(m.representation) +
+         "(" + std::to_string(m.representation) + ") actions=" + SummarizeTensor(m.actions);
 }
 
 std::string FormatLine(const msg::EpisodeControl& m) {
@@ -304,6 +314,9 @@ Json ToJson(const msg::Observation& m, bool full) {
   Json j = {{"type", "Observation"}, {"episode_id", m.episode_id}, {"step", m.step}, {"stamp_ns", m.stamp_ns},
             {"seed", m.seed}, {"instruction", m.instruction}, {"image_format", ImageFormatName(m.image_format)},
             {"width", m.width}, {"height", m.height}, {"image_bytes", m.image.size()}};
+  Json state = Json::array();
+  for (float v : m.state) state.push_back(FloatJson(v));
+  j["state"] = std::move(state);
   if (full) j["image_base64"] = Base64(m.image);
   return j;
 }
@@ -311,7 +324,8 @@ Json ToJson(const msg::Observation& m, bool full) {
 Json ToJson(const msg::EncodedObservation& m, bool full) {
   return {{"type", "EncodedObservation"}, {"episode_id", m.episode_id}, {"step", m.step},
           {"stamp_ns", m.stamp_ns}, {"seed", m.seed}, {"visual_tokens", TensorJson(m.visual_tokens, full)},
-          {"instruction_tokens", TensorJson(m.instruction_tokens, full)}};
+          {"instruction_tokens", TensorJson(m.instruction_tokens, full)},
+          {"state_tokens", TensorJson(m.state_tokens, full)}};
 }
 
 Json ToJson(const msg::MemoryTokens& m, bool full) {
@@ -328,7 +342,7 @@ Json ToJson(const msg::ActionTokens& m, bool full) {
 
 Json ToJson(const msg::ActionChunk& m, bool full) {
   return {{"type", "ActionChunk"}, {"episode_id", m.episode_id}, {"step", m.step}, {"stamp_ns", m.stamp_ns},
-          {"actions", TensorJson(m.actions, full)}};
+          {"representation", RepresentationName(m.representation)}, {"actions", TensorJson(m.actions, full)}};
 }
 
 Json ToJson(const msg::EpisodeControl& m, bool) {

@@ -218,6 +218,25 @@ TEST(Format, OneLinePerMessageWithTrace) {
   EXPECT_NE(FormatLine(e).find("code=NON_FINITE(2) message=\"say \\\"hi\\\"\""), std::string::npos) << FormatLine(e);
 }
 
+// The robot's state, the state token and the chunk's representation show.
+TEST(Format, StateAndRepresentation) {
+  msg::Observation o;
+  o.episode_id = 2;
+  o.state = {0.5f, -0.25f, 0.056f};
+  EXPECT_NE(FormatLine(o).find("state=[0.5,-0.25,0.056]"), std::string::npos) << FormatLine(o);
+  EXPECT_EQ(ToJson(o, false)["state"][2].get<float>(), 0.056f);
+  msg::EncodedObservation e;
+  e.state_tokens = Tensor::F32({1, 2});
+  EXPECT_NE(FormatLine(e).find("state_tokens=f32[1,2]"), std::string::npos) << FormatLine(e);
+  EXPECT_EQ(ToJson(e, false)["state_tokens"]["shape"][0], 1);
+  msg::ActionChunk c;
+  c.representation = 1;
+  EXPECT_NE(FormatLine(c).find("representation=absolute(1)"), std::string::npos) << FormatLine(c);
+  EXPECT_EQ(ToJson(c, false)["representation"], "absolute");
+  c.representation = 5;
+  EXPECT_NE(FormatLine(c).find("representation=unknown(5)"), std::string::npos) << FormatLine(c);
+}
+
 TEST(Format, TopicTableAndTypeNames) {
   transport::MsgKind k;
   transport::Qos q;

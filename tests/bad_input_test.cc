@@ -74,6 +74,7 @@ class BadInput : public ::testing::Test {
     e.visual_tokens = testing::MakeTensor(ep * 100 + step, static_cast<uint32_t>(cfg_.NumPatches()),
                                           static_cast<uint32_t>(cfg_.llm.hidden));
     e.instruction_tokens = testing::MakeTensor(ep, 12, static_cast<uint32_t>(cfg_.llm.hidden));
+    e.state_tokens = Tensor::Zeros(DType::kF32, {0, static_cast<uint32_t>(cfg_.llm.hidden)});  // no state declared
     return e;
   }
   msg::ActionTokens Tokens(int64_t ep, int32_t step) {
@@ -134,6 +135,12 @@ TEST_F(BadInput, EveryServiceRejectsAndTheGoodEpisodeIsUnaffected) {
   o.image_format = 7;
   obs_->Write(o);
   EXPECT_TRUE(ExpectError(903, "encoder", ErrorCode::kInvalidArgument, "image_format"));
+  // A non-finite state is refused at the edge, whether or not the checkpoint reads one.
+  o.episode_id = 911;
+  o.image_format = 0;
+  o.state = {0.1f, std::numeric_limits<float>::quiet_NaN(), 0.2f, 0.056f};
+  obs_->Write(o);
+  EXPECT_TRUE(ExpectError(911, "encoder", ErrorCode::kNonFinite, "observation.state[1]"));
 
   // Memory and reasoner: mis-shaped and NaN-laden visual tokens.
   Start(904);
@@ -142,6 +149,12 @@ TEST_F(BadInput, EveryServiceRejectsAndTheGoodEpisodeIsUnaffected) {
   enc_->Write(e);
   EXPECT_TRUE(ExpectError(904, "memory", ErrorCode::kInvalidArgument, "visual_tokens.shape[1]"));
   EXPECT_TRUE(ExpectError(904, "reasoner", ErrorCode::kInvalidArgument, "visual_tokens.shape[1]"));
+  // Reasoner: a state token for a checkpoint that declares no state.
+  Start(912);
+  e = Encoded(912, 0);
+  e.state_tokens = testing::MakeTensor(8, 1, static_cast<uint32_t>(cfg_.llm.hidden));
+  enc_->Write(e);
+  EXPECT_TRUE(ExpectError(912, "reasoner", ErrorCode::kInvalidArgument, "state_tokens.shape[0]"));
   Start(905);
   e = Encoded(905, 0);
   e.visual_tokens.f32()[17] = std::numeric_limits<float>::quiet_NaN();

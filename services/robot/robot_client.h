@@ -80,6 +80,8 @@ class Policy {
  public:
   virtual ~Policy() = default;
   // One step: false when no chunk came (errors, if given, receives why).
+  // out->chunk.representation must say what the rows are (0 delta, the
+  // default; 1 absolute: the checkpoint's action_space).
   virtual bool Query(const msg::Observation& obs, StepRecord* out, std::vector<msg::ServiceError>* errors) = 0;
   virtual void SendControl(int64_t episode_id, msg::EpisodeCommand command, int64_t seed,
                            const std::string& instruction) = 0;

@@ -33,7 +33,7 @@ nlohmann::json ToJson(const robot::EpisodeResult& r) {
     const Tensor& a = s.chunk.actions;
     std::vector<float> v(a.f32(), a.f32() + a.NumElements());
     steps.push_back({{"step", s.step}, {"latency_ms", s.latency_ms}, {"retries", s.retries},
-                     {"shape", a.shape}, {"actions", v}});
+                     {"shape", a.shape}, {"representation", s.chunk.representation}, {"actions", v}});
   }
   nlohmann::json errors = nlohmann::json::array();
   for (const auto& e : r.errors) {

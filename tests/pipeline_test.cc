@@ -155,6 +155,45 @@ TEST_F(Pipeline, WeaverRawDistributedEqualsInProcess) {
                           "cyclone", 108);
 }
 
+// A checkpoint that reads the robot's state and writes absolute targets:
+// Observation.state crosses the wire to the encoder, s_t in
+// EncodedObservation to the reasoner, the representation in ActionChunk back
+// to the robot, each through both vendors' codecs; the distributed pipeline
+// equals the in-process path, and the state token changes the actions.
+TEST_F(Pipeline, StateAndAbsoluteActionsDistributedEqualsInProcess) {
+  const std::string dir = MakeTempDir("lamem-pipeline-state");
+  const std::string ck = dir + "/checkpoint";
+  Status s = testing::MakeStateCheckpoint(true, ck);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  std::unique_ptr<pipeline::InProcessPolicy> p;
+  s = pipeline::InProcessPolicy::Create(ck, ":memory:", &p);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  constexpr int kStateSteps = 8;
+  EpisodeResult want = robot::RunEpisode(*p, ClientConfig(), 109, 13, 13, kStateSteps);
+  ASSERT_TRUE(want.completed);
+  EXPECT_TRUE(want.errors.empty());
+  EXPECT_FALSE(SameChunks(want, Reference(109, 13, kStateSteps))) << "the state token changed nothing";
+  for (const auto& st : want.steps)
+    EXPECT_EQ(st.chunk.representation, static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute));
+  {
+    testing::PipelineProcesses procs(domain_, ck, dir);
+    procs.Start({{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "cyclone", {}},
+                 {"action_expert", "fastdds", {}}});
+    transport::Options o;
+    o.vendor = transport::ParseVendor("cyclone");
+    o.domain_id = domain_;
+    auto participant = transport::Participant::Create(o);
+    robot::RobotClient client(*participant, ClientConfig());
+    ASSERT_TRUE(client.WaitForPipeline(90s)) << procs.Logs();
+    EpisodeResult got = client.RunEpisode(109, 13, 13, kStateSteps);
+    EXPECT_TRUE(SameChunks(got, want)) << procs.Logs();
+    for (const auto& st : got.steps)
+      EXPECT_EQ(st.chunk.representation, static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute));
+    EXPECT_EQ(got.env_steps, want.env_steps);
+  }
+  if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir);  // the 23 MB checkpoint; kept on failure
+}
+
 TEST_F(Pipeline, MixedVendorsGiveTheSameActions) {
   procs_->Start({{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "fastdds", {}},
                  {"action_expert", "cyclone", {}}});

@@ -7,6 +7,8 @@
 #include <random>
 #include <stdexcept>
 
+#include <nlohmann/json.hpp>
+
 #include "common/weights/safetensors.h"
 
 namespace lamem::testing {
@@ -57,6 +59,53 @@ Status MakeConsumerCheckpoint(MemoryConsumer mode, const std::string& dst_dir) {
     fs::create_symlink(fs::absolute(src + "/" + f), dst_dir + "/" + f, ec);
     if (ec) return {ErrorCode::kInternal, dst_dir + "/" + f + ": " + ec.message()};
   }
+  return Status::Ok();
+}
+
+Status MakeStateCheckpoint(bool absolute, const std::string& dst_dir) {
+  namespace fs = std::filesystem;
+  const std::string src = TinyCheckpoint();
+  ModelConfig c;
+  LAMEM_RETURN_IF_ERROR(LoadConfig(src + "/config.json", &c));
+  c.name += "-state";
+  c.state.names = {"ee_x", "ee_y", "ee_z", "gripper_width"};
+  c.state.units = {"m", "m", "m", "m"};
+  if (absolute) {
+    c.action_space.representation = ActionRepresentation::kAbsolute;
+    c.action_space.names = {"x", "y", "z", "roll", "pitch", "yaw", "gripper"};
+  }
+  LAMEM_RETURN_IF_ERROR(ValidateConfig(c));
+  std::unique_ptr<weights::SafeTensors> st;
+  LAMEM_RETURN_IF_ERROR(weights::SafeTensors::Open(src + "/model.safetensors", &st));
+  std::vector<weights::NamedTensor> ts;
+  for (const auto& n : st->Names()) {
+    const auto* e = st->Find(n);
+    weights::NamedTensor t{n, e->shape, std::vector<float>(e->NumElements())};
+    LAMEM_RETURN_IF_ERROR(st->ReadF32(n, e->shape, t.values.data()));
+    ts.push_back(std::move(t));
+  }
+  const int C = c.llm.hidden, S = c.StateDim();
+  std::mt19937_64 g(4242);
+  std::normal_distribution<float> n01(0.f, 1.f);
+  std::vector<float> w(static_cast<size_t>(C) * S), b(static_cast<size_t>(C));
+  for (auto& x : w) x = n01(g) / std::sqrt(static_cast<float>(S));
+  for (auto& x : b) x = 0.02f * n01(g);
+  ts.push_back({"state_projector.weight", {C, S}, std::move(w)});
+  ts.push_back({"state_projector.bias", {C}, std::move(b)});
+  std::error_code ec;
+  fs::create_directories(dst_dir, ec);
+  LAMEM_RETURN_IF_ERROR(weights::WriteSafeTensors(dst_dir + "/model.safetensors", ts, weights::StDType::kF16));
+  std::ofstream(dst_dir + "/config.json") << ConfigToJson(c) << "\n";
+  std::ifstream in(src + "/dataset_statistics.json");
+  auto stats = nlohmann::json::parse(in, nullptr, false);
+  if (stats.is_discarded() || !stats.is_object() || stats.size() != 1)
+    return {ErrorCode::kCorruptData, src + "/dataset_statistics.json: not one dataset"};
+  // The synthetic scene's workspace: |x|, |y| <= 0.3, z in [0, 0.4], widths 0.024-0.056.
+  stats.begin().value()["state"] = {{"mean", {0.0, 0.0, 0.15, 0.05}}, {"std", {0.15, 0.15, 0.1, 0.015}}};
+  std::ofstream(dst_dir + "/dataset_statistics.json") << stats.dump(2) << "\n";
+  fs::remove(dst_dir + "/tokenizer.model", ec);
+  fs::create_symlink(fs::absolute(src + "/tokenizer.model"), dst_dir + "/tokenizer.model", ec);
+  if (ec) return {ErrorCode::kInternal, dst_dir + "/tokenizer.model: " + ec.message()};
   return Status::Ok();
 }
 

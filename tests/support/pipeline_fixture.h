@@ -55,4 +55,12 @@ std::string TinyCheckpoint();  // $LAMEM_SOURCE_DIR/checkpoints/tiny-untrained
 // statistics symlinked. Untrained: for pipeline identity checks only.
 Status MakeConsumerCheckpoint(MemoryConsumer mode, const std::string& dst_dir);
 
+// Writes into `dst_dir` TinyCheckpoint() reading a robot state: config with
+// "state" [ee_x, ee_y, ee_z, gripper_width] (m) and, when `absolute`, an
+// absolute "action_space" (name "tiny-untrained-state"); every tensor in F16
+// plus seeded state_projector.{weight [C x 4] N(0, 1/4), bias N(0, 0.02^2)};
+// dataset_statistics.json with a "state" {mean, std} next to "action";
+// tokenizer symlinked. Untrained: for pipeline identity checks only.
+Status MakeStateCheckpoint(bool absolute, const std::string& dst_dir);
+
 }  // namespace lamem::testing

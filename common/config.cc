@@ -336,7 +336,8 @@ Status ValidateConfig(const ModelConfig& c) {
   LAMEM_RETURN_IF_ERROR(CheckNames("action_space", as.names, as.units));
   if (static_cast<int>(as.names.size()) != a.action_dim)
     return InvalidArgumentError("config: action_space.names has " + std::to_string(as.names.size()) +
-                                " entries, action_expert.action_dim is " + std::to_string(a.action_dim));
+                                " entries" + (as.IsDefault() ? " (the delta default: action_space is absent)" : "") +
+                                ", action_expert.action_dim is " + std::to_string(a.action_dim));
   // The robot converts an absolute row [x, y, z, roll, pitch, yaw, gripper]
   // itself (services/robot/robot_client.h); no other layout is defined.
   if (as.representation == ActionRepresentation::kAbsolute && a.action_dim != 7)

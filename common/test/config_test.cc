@@ -291,7 +291,13 @@ TEST(Config, ActionSpace) {
     EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument) << section;
     EXPECT_NE(st.message().find(field), std::string::npos) << section << ": " << st.message();
   }
-  // ValidateConfig holds the same rules for configs built in code.
+  // ValidateConfig holds the same rules for configs built in code; the
+  // defaults name 7 dimensions, so another action_dim must declare its own.
+  ModelConfig d = c;
+  d.action_expert.action_dim = 6;
+  st = ValidateConfig(d);
+  EXPECT_EQ(st.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("action_space is absent"), std::string::npos) << st.message();
   a.action_expert.action_dim = 6;
   a.action_space.names.pop_back();
   a.action_space.units.pop_back();

@@ -234,8 +234,9 @@ int main(int argc, char** argv) {
     sim_argv = {bin_dir + "/lamem-sim", "--episodes", std::to_string(episodes), "--steps", std::to_string(steps),
                 "--seed", std::to_string(seed), "--out", run_dir + "/results.json"};
   } else {
+    // One contact sheet per task (its first episode), so a user sees what the robot did.
     sim_argv = {bin_dir + "/lamem-eval", "--policies", "model", "--episodes", std::to_string(episodes),
-                "--out", run_dir + "/results.json"};
+                "--out", run_dir + "/results.json", "--sheets", run_dir + "/sheets", "--sheet-episodes", "1"};
     if (!tasks.empty()) sim_argv.insert(sim_argv.end(), {"--tasks", tasks});
   }
   auto c = common("sim");
@@ -306,13 +307,15 @@ int main(int argc, char** argv) {
   }
   nlohmann::json report = {{"run_dir", run_dir}, {"domain", domain}, {"checkpoint", checkpoint},
                            {"untrained", !untrained.empty()}, {"sim_exit_status", sim_status},
-                           {"sim_log", sim_log}, {"results", run_dir + "/results.json"}, {"wall_s", wall_s},
+                           {"sim_log", sim_log}, {"results", run_dir + "/results.json"},
+                           {"sheets", client == "tabletop" ? run_dir + "/sheets" : ""}, {"wall_s", wall_s},
                            {"failure", failure}, {"services", nlohmann::json::array()}};
   std::printf("\n== lamem-launch summary (%.1f s) ==\n", wall_s);
   if (!untrained.empty()) std::printf("checkpoint: %s (UNTRAINED: actions are meaningless)\n", checkpoint.c_str());
   std::printf("%-11s %s\n", (client + ":").c_str(),
               summary.empty() ? ("(no summary; see " + sim_log + ")").c_str() : summary.c_str());
   std::printf("results:    %s/results.json\n", run_dir.c_str());
+  if (client == "tabletop") std::printf("pictures:   %s/sheets/ (one contact sheet per task)\n", run_dir.c_str());
   std::printf("logs:       %s/{", run_dir.c_str());
   for (const auto& s : specs) std::printf("%s,", s.name.c_str());
   std::printf("%s}.log\n", client == "sim" ? "sim" : "eval");

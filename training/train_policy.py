@@ -79,6 +79,9 @@ def parse_args(argv=None):
     ap.add_argument("--ema", type=float, default=0.999, help="EMA decay (0 = no EMA)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--bf16", action="store_true",
+                    help="bfloat16 autocast for the forward pass (weights, optimizer and EMA stay float32): "
+                         "about 3x faster on CPUs with AVX512-BF16")
     ap.add_argument("--val-every", type=int, default=500)
     ap.add_argument("--export", default="", help="write the EMA model as a checkpoint directory and exit")
     ap.add_argument("--note", default="", help="config note of the exported checkpoint")
@@ -310,7 +313,7 @@ def main(argv=None):
         a_n = ab.sqrt() * a0 + (1 - ab).sqrt() * eps
         null = (torch.rand(a0.shape[0], generator=gen) < args.p_uncond)[:, None, None]
         c = torch.where(null, model.action_expert.z_embedder.uncondition.expand_as(zz), zz)
-        return torch.mean((policy.eps(a_n, t, c) - eps) ** 2)
+        return torch.mean((policy.eps(a_n, t, c).float() - eps) ** 2)
 
     print(f"train_policy.py: {len(train)} frames from {args.data} ({args.representation} actions, "
           f"state {'on' if with_state else 'off'}), batch {args.batch} x {args.repeats}, from iteration {it}",
@@ -322,7 +325,8 @@ def main(argv=None):
         lr = lr_at(args, it, elapsed)
         for g in opt.param_groups:
             g["lr"] = lr
-        loss = batch_loss(gen)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.bf16):
+            loss = batch_loss(gen)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, 1.0)

@@ -6,6 +6,7 @@ pipeline runs it (MODEL.md "One step"), but differentiable end to end:
   Q_t = B([X_t; I; Q_init]),  q_t = mean(Q_t)             (seeker, eq. 6)
   Z_v = top-K(q_t, short vault), Z_c = top-K(q_t, long)   (eq. 7; selection not differentiated)
   M_short = F_v([Q_t; Z_v; T_v]), M_long = F_c(...)       (condenser, eq. 8)
+  s_t = state_projector(q_t normalised)                   (encoder; only when the config declares a state)
   Z_action = LLaMA(S_t)[-N_a:]                            (weaver, eq. 9)
   write C_s(X_t) -> short vault, Z_action -> long vault   (curator, eq. 3-5)
 
@@ -26,10 +27,11 @@ from lamem_ref.vision import encode_image
 from lamem_train.variants import raw_memory
 
 
-def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
+def step(model, cfg, mode, short, long_, t, image, ids, trace=None, state=None):
     """Returns (Z_action [N_a, C], extra DiT tokens [n, hidden] or None).
     With a dict as trace, trace["x_t"] is set to X_t, trace["attn"] to the
     last LLM layer's attention rows of the action queries [heads, N_a, T]
+    (state: the normalised proprioceptive vector [S], or None)
     and trace["x_start"] to X_t's first index in the sequence (training-only
     heads), trace["retrieved"][vault name] to the retrieved units
     (memory_probe.py) and trace["memory"] to [M_short; M_long] (the
@@ -59,12 +61,13 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None):
         mem_tokens = [outs[k] for k in ("short", "long") if outs[k] is not None]
         trace["memory"] = torch.cat(mem_tokens, 0) if mem_tokens else None
     probs = [] if trace is not None else None
+    s_t = model.state_projector(state)[None] if state is not None else None
     if mode is None:
-        z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs)
+        z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs, s_t=s_t)
         extra = None
         n_mem = sum(len(outs[k]) for k in ("short", "long") if outs[k] is not None)
     else:
-        z_action = model.weaver(model.llm, ids, x, None, None, probs=probs)
+        z_action = model.weaver(model.llm, ids, x, None, None, probs=probs, s_t=s_t)
         extra = model.policy_memory.tokens(outs["short"], outs["long"])
         n_mem = 0
     if trace is not None:

@@ -5,7 +5,10 @@
 // with a task: an instruction and a success test. A policy whose checkpoint
 // writes absolute targets [x, y, z, roll, pitch, yaw, gripper] is still
 // executed through Apply: RunEpisode converts each executed action to a
-// delta against State() first (services/robot/action_space.h). Implementations:
+// delta against State() first, delta[0:3] = a[0:3] - State()[0:3],
+// delta[3:6] = 0 (the orientation target is fixed), gripper = a[6]
+// (services/robot/action_space.h), and Apply clamps it as any delta.
+// Implementations:
 // SyntheticScene (services/robot/scene.h, a placeholder with no terminal
 // state) and TabletopEnv (services/tabletop/, the benchmark tasks).
 // Not thread-safe; one episode per instance.

@@ -39,9 +39,9 @@ import time  # noqa: E402
 import torch  # noqa: E402
 
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
-from lamem_ref.config import load_config  # noqa: E402
+from lamem_ref.config import action_representation, load_config, state_dim  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import curves, data, decision, export, perception, relational, run_dir  # noqa: E402
+from lamem_train import action_space, curves, data, decision, export, perception, relational, run_dir  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -274,7 +274,21 @@ def main(argv=None):
         prompts = [tok.encode(e.instruction) for e in episodes]
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train.py: {type(e).__name__}: {e}")
-    targets = [norm(e.chunks) for e in episodes]
+    # A config that declares the robot's state or an action space (train_policy.py's checkpoints): the chunks in
+    # that representation (rotation dims 0) and q_t normalised with the statistics' "state"; else as recorded.
+    states = None
+    if state_dim(cfg) or cfg.raw.get("action_space"):
+        try:
+            qs = [action_space.observation_states(e) for e in episodes]
+            targets = [norm(action_space.convert_chunks(e.chunks, q[:, :3], action_representation(cfg)))
+                       for e, q in zip(episodes, qs)]
+            if state_dim(cfg):
+                snorm = action_space.StateNormalizer(stats)
+                states = [snorm(q) for q in qs]
+        except (ValueError, KeyError) as e:
+            sys.exit(f"train.py: {type(e).__name__}: {e}")
+    else:
+        targets = [norm(e.chunks) for e in episodes]
     model = build(cfg, mode, args.seed)
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
     readout = ActionReadout(cfg) if args.aux_weight > 0 else None
@@ -335,7 +349,7 @@ def main(argv=None):
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
                       args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only,
-                      args.rehearse, args.prefix_weight, args.rehearse_all)
+                      args.rehearse, args.prefix_weight, args.rehearse_all, states)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:

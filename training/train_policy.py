@@ -380,6 +380,9 @@ def export(args, cfg, tok):
     path = write(Only(), cfg, "", "policy", args.export, args.tokenizer, st["stats"], torch.float16, note,
                  dict(iterations=str(st["iteration"])))
     check_roundtrip(Only(), os.path.join(args.export, "model.safetensors"))
+    # The EMA weights as a stage the memory stage starts from (train.py --init <out>/stage.pt).
+    torch.save(dict(model=keep, stats=st["stats"], config=cfg.raw, iteration=st["iteration"], args=st["args"]),
+               os.path.join(args.out, "stage.pt"))
     print(f"train_policy.py: wrote {args.export} ({path})", file=sys.stderr)
     return 0
 

@@ -92,8 +92,9 @@ class Trainer:
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
                  dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
                  decisions=None, decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0,
-                 rehearse_all=False):
+                 rehearse_all=False, states=None):
         self.model, self.cfg, self.mode = model, cfg, mode
+        self.states = states  # per episode the normalised q_t [T, S] when the config declares a state, else None
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
         # perception.py (training-only): {"x_t": StateReadout, "z_action": StateReadout}, per-episode targets [T, 9]
         self.perception_heads, self.state_targets, self.state_weight = perception_heads, state_targets, state_weight
@@ -148,7 +149,8 @@ class Trainer:
         while (only or steps < window) and s.t < end:
             trace = {}
             z, extra = policy_step.step(self.model, self.cfg, self.mode, s.short, s.long, s.t, ep.images[s.t],
-                                        self.prompts[s.episode], trace)
+                                        self.prompts[s.episode], trace,
+                                        self.states[s.episode][s.t] if self.states is not None else None)
             steps += 1
             if only and s.t not in dec and (not self.prefix_weight or bool(ep.in_intro[s.t])):
                 s.t += 1

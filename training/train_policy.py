@@ -377,7 +377,7 @@ def export(args, cfg, tok):
             return keep
     note = args.note or (f"train_policy.py: {st['iteration']} iterations ({st['elapsed_s'] / 60:.0f} min) on "
                          f"{st['args']['data']}, {st['args']['representation']} actions, EMA {st['args']['ema']}")
-    path = write(Only(), cfg, "", "policy", args.export, args.tokenizer, st["stats"], torch.float16, note,
+    path = write(Only(), cfg, "", "policy", args.export, args.tokenizer, st["stats"], "F16", note,
                  dict(iterations=str(st["iteration"])))
     check_roundtrip(Only(), os.path.join(args.export, "model.safetensors"))
     # The EMA weights as a stage the memory stage starts from (train.py --init <out>/stage.pt).

@@ -59,8 +59,9 @@ def main():
     a = next(iter(stats.values()))["action"]
     snorm = action_space.StateNormalizer(stats) if state_dim(cfg) else None
     tok = PromptTokenizer(os.path.join(args.checkpoint, "tokenizer.model"), cfg.llm.max_instruction_tokens)
-    ep = next((e for e in data.load_episodes(args.data, cfg.image_size) if e.task == args.task), None)
-    if ep is None or len(ep) < args.frames:
+    ep = next((e for e in data.load_episodes(args.data, cfg.image_size)
+               if e.task == args.task and len(e) >= args.frames), None)
+    if ep is None:
         sys.exit(f"make_checkpoint_parity.py: no {args.task} episode of >= {args.frames} steps in {args.data}")
     qs = action_space.observation_states(ep)
     ids = tok.encode(ep.instruction)

@@ -16,3 +16,10 @@ if(LAMEM_PYTHON3)
   add_test(NAME results_table_test COMMAND ${LAMEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/results_table_test.py)
   set_tests_properties(results_table_test PROPERTIES TIMEOUT 60)
 endif()
+# The per-frame policy stage: conversions, resume, export, and the engine running the export.
+if(EXISTS /usr/bin/python3 AND TARGET lamem-record AND TARGET lamem-eval)
+  add_test(NAME train_policy_test
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test/train_policy_test.py
+                   --record $<TARGET_FILE:lamem-record> --eval $<TARGET_FILE:lamem-eval>)
+  set_tests_properties(train_policy_test PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
+endif()

@@ -318,10 +318,11 @@ def main(argv=None):
     print(f"train_policy.py: {len(train)} frames from {args.data} ({args.representation} actions, "
           f"state {'on' if with_state else 'off'}), batch {args.batch} x {args.repeats}, from iteration {it}",
           file=sys.stderr, flush=True)
-    gen = torch.Generator().manual_seed(args.seed * 1000003 + it)
+    gen = torch.Generator()
     bar = Progress(args.steps, args.minutes * 60, it, elapsed0)
     t0, elapsed, last_save = time.time(), elapsed0, time.time()
     while not ((args.steps and it >= args.steps) or (args.minutes and elapsed >= args.minutes * 60)):
+        gen.manual_seed(args.seed * 1000003 + it)  # iteration i's draws depend on (seed, i) only: resumes exactly
         lr = lr_at(args, it, elapsed)
         for g in opt.param_groups:
             g["lr"] = lr

@@ -29,6 +29,7 @@ add_library(lamem_nn STATIC
   nn/threads.cc
   weights/safetensors.cc
   weights/checkpoint.cc
+  weights/dataset_statistics.cc
   config.cc
   memory_conditioning.cc
 )

@@ -15,4 +15,4 @@ scripts/deps.sh
 scripts/build.sh
 CHECKPOINT=${LAMEM_CHECKPOINT:-checkpoints/tiny-tabletop}
 exec "${BUILD_DIR:-build}/bin/lamem-launch" --checkpoint "$CHECKPOINT" --client tabletop \
-  --episodes "${LAMEM_DEMO_EPISODES:-3}" "$@"
+  --episodes "${LAMEM_DEMO_EPISODES:-5}" "$@"

@@ -1,28 +1,16 @@
 #include "services/action_expert/action_stats.h"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
-#include <nlohmann/json.hpp>
+#include "common/weights/dataset_statistics.h"
 
 namespace lamem::action_expert {
 
 nn::Status LoadActionStats(const std::string& path, const std::string& key, int action_dim, ActionStats* out) {
-  std::ifstream f(path);
-  if (!f) return nn::NotFoundError("cannot read dataset statistics " + path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  auto j = nlohmann::json::parse(ss.str(), nullptr, false);
-  if (j.is_discarded() || !j.is_object() || j.empty())
-    return nn::CorruptDataError(path + ": not a JSON object of datasets");
-  std::string k = key;
-  if (k.empty()) {
-    if (j.size() != 1) return nn::InvalidArgumentError(path + ": several datasets, name one (unnorm key)");
-    k = j.begin().key();
-  }
-  if (!j.contains(k)) return nn::NotFoundError(path + ": no dataset '" + k + "'");
-  const auto& a = j[k].contains("action") ? j[k]["action"] : nlohmann::json();
+  nlohmann::json ds;
+  std::string k;
+  LAMEM_RETURN_IF_ERROR(weights::FindDataset(path, key, &ds, &k));
+  const auto& a = ds.is_object() && ds.contains("action") ? ds["action"] : nlohmann::json();
   ActionStats s;
   try {
     s.q01 = a.at("q01").get<std::vector<float>>();

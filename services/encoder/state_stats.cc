@@ -1,32 +1,20 @@
 #include "services/encoder/state_stats.h"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
-#include <nlohmann/json.hpp>
+#include "common/weights/dataset_statistics.h"
 
 namespace lamem::encoder {
 
 nn::Status LoadStateStats(const std::string& path, const std::string& key, int dim, StateStats* out) {
-  std::ifstream f(path);
-  if (!f) return nn::NotFoundError("cannot read dataset statistics " + path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  auto j = nlohmann::json::parse(ss.str(), nullptr, false);
-  if (j.is_discarded() || !j.is_object() || j.empty())
-    return nn::CorruptDataError(path + ": not a JSON object of datasets");
-  std::string k = key;
-  if (k.empty()) {
-    if (j.size() != 1) return nn::InvalidArgumentError(path + ": several datasets, name one (unnorm key)");
-    k = j.begin().key();
-  }
-  if (!j.contains(k)) return nn::NotFoundError(path + ": no dataset '" + k + "'");
+  nlohmann::json ds;
+  std::string k;
+  LAMEM_RETURN_IF_ERROR(weights::FindDataset(path, key, &ds, &k));
   const std::string where = path + ": dataset '" + k + "' state";
-  if (!j[k].is_object() || !j[k].contains("state"))
+  if (!ds.is_object() || !ds.contains("state"))
     return nn::NotFoundError(where + ": missing (the config declares a state of " + std::to_string(dim) +
                              " values, so its mean and std are required)");
-  const auto& s = j[k]["state"];
+  const auto& s = ds["state"];
   StateStats st;
   try {
     st.mean = s.at("mean").get<std::vector<float>>();

@@ -7,8 +7,8 @@
 //
 // computed in double and rounded to float, as training/lamem_ref/memory.py's
 // time_code() does. Why: a reader of several retrieved units otherwise cannot
-// tell a task's intro from the steps after it (docs/RESULTS.md, "Tenth
-// recipe", rows I and L). Keys, retrieval and merges are unaffected.
+// tell a task's intro from the steps after it (measured on the cue and
+// hidden intros). Keys, retrieval and merges are unaffected.
 // Pure functions: thread-safe.
 #pragma once
 

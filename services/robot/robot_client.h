@@ -46,8 +46,9 @@ struct RobotClientConfig {
   // Chunks the ensemble averages (the newest K). CogACT's own deployments
   // average few (action_ensemble_horizon 2-3), not the whole horizon: each
   // kept chunk was predicted from an older observation, so averaging 16
-  // makes the newest observation count 1/16 and the arm lag; docs/RESULTS.md
-  // "Sixth recipe" measures K = 1, 2, 4, 16.
+  // makes the newest observation count 1/16 and the arm lag (measured: one
+  // memory-free checkpoint completed pick_place 11/50 with K = 2, 1/50 with
+  // K = 16).
   int ensemble_chunks = 2;
   float ensemble_alpha = 0.1f;
 };

@@ -40,8 +40,7 @@ Move Towards(const Gripper& g, float x, float y, float z, bool open, float speed
 // (at most a fifth of its height) of its middle, inside the band in which
 // rule 4 grasps. Why not kAlign: the same as ReleaseRadius's below. A 6 mm
 // ball labelled "close" at one step; models that came within 5-7 mm of the
-// block spent 50 of their 90 steps closing and re-opening beside it
-// (docs/RESULTS.md, fourteenth recipe).
+// block spent 50 of their 90 steps closing and re-opening beside it.
 bool InGraspGate(const Gripper& g, const Object& o, float gz) {
   return std::hypot(g.x - o.x, g.y - o.y) <= 0.5f * kGraspXY &&
          std::fabs(g.z - gz) <= std::min(0.2f * o.height, 0.008f);
@@ -55,8 +54,8 @@ bool InGraspGate(const Gripper& g, const Object& o, float gz) {
 // kAlign there too: a 6 mm ball is a state a learned policy reading a
 // 14-px patch grid rarely reaches; on it the demonstrations label "open"
 // at a single step, and models that carried the block to 1-1.3 cm of the
-// centre hovered there until the episode ran out (docs/RESULTS.md,
-// thirteenth recipe). On the bare table (restore) there is no support to
+// centre hovered there until the episode ran out. On the bare table
+// (restore) there is no support to
 // be inside of, so the gate stays kAlign.
 float ReleaseRadius(const World& w, const Goal& goal, int held) {
   const int s = SupportUnder(w, goal.x, goal.y, held);

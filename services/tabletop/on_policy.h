@@ -2,9 +2,9 @@
 // episode, the scripted expert labels every state it visits.
 //
 // Why: the expert's own demonstrations only show states on the expert's
-// path. A model that is a few centimetres off (the fourth recipe's hovered
-// 2-5 cm from its block, closed the gripper on nothing and never saw what to
-// do next) leaves that path at once and meets states no demonstration
+// path. A model that is a few centimetres off (models trained on expert data
+// alone hovered 2-5 cm from their block, closed the gripper on nothing and
+// never saw what to do next) leaves that path at once and meets states no demonstration
 // covers. Recording the model's rollouts with, at each step, the chunk the
 // expert would execute from there (Expert::Plan on a copy of the world) adds
 // exactly those states, with the corrective actions as targets.

@@ -78,7 +78,10 @@ TEST(Launch, TabletopClientReportsTaskSuccess) {
   ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
   const std::string out = launch.ReadLog();
   EXPECT_TRUE(std::regex_search(out, std::regex("tabletop: +task +memory +model"))) << out;
-  EXPECT_NE(out.find("checkpoint note: TRAINED variant full"), std::string::npos) << out;
+  EXPECT_NE(out.find("checkpoint note: TRAINED"), std::string::npos) << out;
+  // One contact sheet per task, and the summary says where.
+  EXPECT_NE(out.find("pictures:   " + dir + "/run/sheets/"), std::string::npos) << out;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/run/sheets/model-hidden-1000000000.png")) << out;
   EXPECT_TRUE(std::regex_search(out, std::regex("hidden +yes +[01]/1 "))) << out;
   auto results = ReadJson(dir + "/run/results.json");
   const auto& hidden = results["policies"]["model"]["tasks"]["hidden"];

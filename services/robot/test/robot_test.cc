@@ -85,7 +85,7 @@ TEST(ActionEnsembler, AveragesOnlyTheNewestKChunks) {
   e.Step(std::vector<Action>(16, Action{2, 0, 0, 0, 0, 0, 0}));
   const Action a = e.Step(std::vector<Action>(16, Action{4, 0, 0, 0, 0, 0, 0}));
   EXPECT_FLOAT_EQ(a[0], 3.f);
-  EXPECT_EQ(RobotClientConfig{}.ensemble_chunks, 2) << "docs/RESULTS.md 'Sixth recipe' measured the default";
+  EXPECT_EQ(RobotClientConfig{}.ensemble_chunks, 2) << "K = 2 is the measured default (robot_client.h)";
 }
 
 TEST(SyntheticScene, StateIsFingertipAndFingerSpacing) {

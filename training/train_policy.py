@@ -52,7 +52,8 @@ from lamem_train.progress import Progress  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "init", "representation", "repeats",
-         "p_uncond", "ema", "no_state")
+         "p_uncond", "ema", "no_state", "schedule_steps")
+OPTIONAL = {"schedule_steps": 0}  # absent from states of older runs
 TRAINED = ("vision.", "projector.", "state_projector.", "llm.", "weaver.", "action_expert.")
 
 
@@ -75,6 +76,9 @@ def parse_args(argv=None):
     ap.add_argument("--p-uncond", type=float, default=0.1, help="probability of the null condition (CFG)")
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--warmup", type=int, default=100)
+    ap.add_argument("--schedule-steps", type=int, default=0,
+                    help="the cosine runs over this many iterations whatever the budget (a stage stopped early "
+                         "and resumed follows one schedule); 0: over the budget")
     ap.add_argument("--weight-decay", type=float, default=0.01)
     ap.add_argument("--ema", type=float, default=0.999, help="EMA decay (0 = no EMA)")
     ap.add_argument("--seed", type=int, default=0)
@@ -231,11 +235,14 @@ def evaluate(policy, val, stats, n=256):
 
 
 def lr_at(args, it, elapsed):
-    """Linear warmup, then cosine to 10 % over the budget (the larger fraction
-    of --steps or --minutes spent)."""
+    """Linear warmup, then cosine to 10 % over --schedule-steps, else over the
+    budget (the larger fraction of --steps or --minutes spent)."""
     if it < args.warmup:
         return args.lr * (it + 1) / args.warmup
-    frac = max(it / args.steps if args.steps else 0.0, elapsed / (60 * args.minutes) if args.minutes else 0.0)
+    if args.schedule_steps:
+        frac = it / args.schedule_steps
+    else:
+        frac = max(it / args.steps if args.steps else 0.0, elapsed / (60 * args.minutes) if args.minutes else 0.0)
     return args.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(1.0, frac))))
 
 
@@ -247,7 +254,7 @@ def main(argv=None):
     tok = PromptTokenizer(args.tokenizer, cfg.llm.max_instruction_tokens)
     if args.export:
         return export(args, cfg, tok)
-    state_path, state = run_dir.open_run(args, "train_policy.py", FIXED)
+    state_path, state = run_dir.open_run(args, "train_policy.py", FIXED, OPTIONAL)
     try:
         train = Frames(data.load_episodes(args.data, cfg.image_size), tok, args.representation,
                        name="lamem_tabletop")

@@ -1,47 +1,71 @@
 #!/usr/bin/env bash
-# The recipe of checkpoints/tiny-tabletop, end to end and resumable: run it
-# again after an interruption and every finished step is skipped; a training
-# stage continues from its state.pt (docs/TRAINING.md).
+# The recipe of checkpoints/tiny-tabletop: about 2 hours on 2 CPU cores, no GPU.
+# Resumable: run it again after an interruption; finished steps are skipped and
+# a stage continues exactly from its state.pt (docs/TRAINING.md).
 #
-#   training/recipes/tiny_tabletop.sh [MINUTES_A] [MINUTES_B]    (defaults 45 and 40; 2 CPU cores)
+#   training/recipes/tiny_tabletop.sh
 #
-# 1. expert demonstrations of the seven tasks (400 per task, seeds 0..; held-out val seeds 900000..);
-# 2. stage A, the per-frame policy (train_policy.py) from the memory-free base: absolute end-effector
-#    targets, the robot's state as a token, a timestep per sample, cosine schedule, EMA, bf16 autocast;
-# 3. on-policy demonstrations (DAgger): stage A's checkpoint drives 60 episodes per task, the expert
-#    drives half of the queries and labels every state;
-# 4. stage B: the per-frame policy again on expert + on-policy data, from stage A's EMA weights;
-# 5. export of stage B's EMA weights (F16) to checkpoints/tiny-tabletop and the parity fixture.
+# 1. expert demonstrations: 400 per task (seeds 0..), 10 per task held out for validation (seeds 900000..);
+# 2. stage A, the per-frame policy (train_policy.py) from the memory-free base checkpoints/bases/dag_h:
+#    absolute end-effector targets, the robot's state as a token of S_t, a timestep per sample, cosine
+#    schedule, EMA, bf16 autocast; stopped at 1226 iterations for a DAgger round, then continued to 2357;
+# 3. DAgger round 1: stage A at 1226 iterations drives, the expert drives half the queries (beta 0.5) and
+#    labels every state: 60 episodes of pick_place, stack, restore, 25 of each other task;
+# 4. stage B on expert + round-1 data from A's EMA weights, stopped at 924 for round 2, continued to 2871;
+# 5. DAgger round 2 from stage B at 924 iterations (beta 0.3): 60 episodes of each control task, 25 of
+#    each memory task;
+# 6. stage C on everything from B's EMA weights, 3000 iterations; its EMA weights (F16) are the checkpoint;
+#    then the parity fixture (make_checkpoint_parity.py).
+# The committed checkpoint was made by these steps, with stage A's first 600 iterations in float32 on one
+# thread; a rerun gives a checkpoint of the same recipe, not the same bytes.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-MINUTES_A=${1:-45}
-MINUTES_B=${2:-40}
-DATA=${LAMEM_RECIPE_DATA:-data/recipe_tiny}
-RUN=${LAMEM_RECIPE_RUN:-runs/recipe_tiny}
+D=${LAMEM_RECIPE_DATA:-data/recipe_tiny}
+R=${LAMEM_RECIPE_RUN:-runs/recipe_tiny}
 OUT=${LAMEM_RECIPE_OUT:-checkpoints/tiny-tabletop}
 PY=/usr/bin/python3
-TRAIN=(training/train_policy.py --representation absolute --bf16 --threads 2)
+TRAIN=(training/train_policy.py --representation absolute --bf16 --threads 2 --val "$D/val" --val-every 500)
 scripts/deps.sh
 scripts/build.sh >/dev/null
-resume() { [ -f "$1/state.pt" ] && echo --resume || true; }
 
-[ -f "$DATA/train/demos.lmdemo" ] || build/bin/lamem-record --out "$DATA/train" --episodes 400 --seed 0 --raw
-[ -f "$DATA/val/demos.lmdemo" ] || build/bin/lamem-record --out "$DATA/val" --episodes 10 --seed 900000 --raw
+record() {  # out, seed, beta, policy, tasks:episodes...
+  local out=$1 seed=$2 beta=$3 policy=$4; shift 4
+  [ -f "$out/done" ] && return
+  mkdir -p "$out"
+  for spec in "$@"; do
+    build/bin/lamem-record --out "$out/${spec%%:*}" --tasks "${spec%%:*}" --episodes "${spec##*:}" --seed "$seed" \
+      --policy "$policy" --expert-share "$beta" --raw
+  done
+  touch "$out/done"
+}
+stage() {  # run, steps, data, init, extra args...
+  local run=$1 steps=$2 data=$3 init=$4; shift 4
+  local resume=(); [ -f "$run/state.pt" ] && resume=(--resume)
+  $PY "${TRAIN[@]}" --data "$data" --init "$init" --steps "$steps" --out "$run" "$@" "${resume[@]}"
+}
+export_to() { $PY "${TRAIN[@]}" --data "$2" --out "$1" --export "$3"; }  # run, data, checkpoint dir
+mix() { mkdir -p "$1"; shift; for f in "$@"; do ln -sf "$(realpath "$f")" "$1/$(echo "$f" | tr / _)"; done; }
 
-# shellcheck disable=SC2046
-$PY "${TRAIN[@]}" --data "$DATA/train" --val "$DATA/val" --init checkpoints/bases/dag_h/state.pt \
-  --minutes "$MINUTES_A" --out "$RUN/a" $(resume "$RUN/a")
-[ -f "$RUN/a/checkpoint/model.safetensors" ] || $PY "${TRAIN[@]}" --data "$DATA/train" --out "$RUN/a" --export "$RUN/a/checkpoint"
+[ -f "$D/train/demos.lmdemo" ] || build/bin/lamem-record --out "$D/train" --episodes 400 --seed 0 --raw
+[ -f "$D/val/demos.lmdemo" ] || build/bin/lamem-record --out "$D/val" --episodes 10 --seed 900000 --raw
 
-[ -f "$DATA/dag1/demos.lmdemo" ] || build/bin/lamem-record --out "$DATA/dag1" --episodes 60 --seed 500000 \
-  --policy "$RUN/a/checkpoint" --expert-share 0.5 --raw
-mkdir -p "$DATA/mix"
-ln -sf "$(realpath "$DATA/train/demos.lmdemo")" "$DATA/mix/expert.lmdemo"
-ln -sf "$(realpath "$DATA/dag1/demos.lmdemo")" "$DATA/mix/dag1.lmdemo"
+A=(--schedule-steps 4700)
+stage "$R/a" 1226 "$D/train" checkpoints/bases/dag_h/state.pt "${A[@]}"
+[ -f "$R/a1226/model.safetensors" ] || export_to "$R/a" "$D/train" "$R/a1226"
+record "$D/dag1" 500000 0.5 "$R/a1226" pick_place:60 stack:60 restore:60 sequence:25 hidden:25 count:25 cue:25
+stage "$R/a" 2357 "$D/train" checkpoints/bases/dag_h/state.pt "${A[@]}"
+export_to "$R/a" "$D/train" "$R/a2357"   # also writes $R/a/stage.pt, B's init
 
-# shellcheck disable=SC2046
-$PY "${TRAIN[@]}" --data "$DATA/mix" --val "$DATA/val" --init "$RUN/a/stage.pt" --lr 2e-4 --warmup 50 \
-  --minutes "$MINUTES_B" --out "$RUN/b" $(resume "$RUN/b")
-$PY "${TRAIN[@]}" --data "$DATA/mix" --out "$RUN/b" --export "$OUT"
-$PY training/make_checkpoint_parity.py --checkpoint "$OUT" --data "$DATA/val" --task pick_place --frames 24 \
+mix "$D/mix1" "$D/train/demos.lmdemo" "$D"/dag1/*/demos.lmdemo
+B=(--lr 2e-4 --warmup 50 --schedule-steps 4800)
+stage "$R/b" 924 "$D/mix1" "$R/a/stage.pt" "${B[@]}"
+[ -f "$R/b924/model.safetensors" ] || export_to "$R/b" "$D/mix1" "$R/b924"
+record "$D/dag2" 600000 0.3 "$R/b924" pick_place:60 stack:60 restore:25 sequence:25 hidden:25 count:25 cue:25
+stage "$R/b" 2871 "$D/mix1" "$R/a/stage.pt" "${B[@]}"
+export_to "$R/b" "$D/mix1" "$R/b2871"    # $R/b/stage.pt, C's init
+
+mix "$D/mix2" "$D/train/demos.lmdemo" "$D"/dag1/*/demos.lmdemo "$D"/dag2/*/demos.lmdemo
+stage "$R/c" 3000 "$D/mix2" "$R/b/stage.pt" --lr 1.5e-4 --warmup 50 --schedule-steps 3000
+export_to "$R/c" "$D/mix2" "$OUT"
+$PY training/make_checkpoint_parity.py --checkpoint "$OUT" --data "$D/val" --task pick_place --frames 24 \
   --out tests/fixtures/checkpoint_parity

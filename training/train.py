@@ -296,10 +296,10 @@ def main(argv=None):
     init_parts = "vision towers and projector"
     try:
         if args.init and state:  # a resumed run: only the export note needs to know what --init held
-            init_parts = export_init_parts(torch.load(args.init)["model"])
+            init_parts = export_init_parts(run_dir.load_init(args.init)["model"])
         if args.init and not state:
             try:
-                init = torch.load(args.init)
+                init = run_dir.load_init(args.init)
             except Exception as e:  # a truncated or foreign file
                 raise ValueError(f"--init {args.init}: cannot read: {e}") from e
             if not isinstance(init, dict) or "model" not in init:

@@ -260,7 +260,7 @@ def main(argv=None):
                        name="lamem_tabletop")
         val = Frames(data.load_episodes(args.val, cfg.image_size), tok, args.representation,
                      stats=train.stats) if args.val else None
-        init = torch.load(args.init) if args.init and not state else None
+        init = run_dir.load_init(args.init) if args.init and not state else None
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train_policy.py: {type(e).__name__}: {e}")
     model = build(cfg, None, args.seed)

@@ -30,3 +30,15 @@ def open_run(args, tool, fixed, optional=None):
         if was != getattr(args, k):
             sys.exit(f"{tool}: --resume: {k} was {was!r}, now {getattr(args, k)!r}")
     return state_path, state
+
+
+def load_init(path):
+    """An --init source: a training state (a dict with "model") or a checkpoint
+    directory (its model.safetensors, e.g. the shipped default), as {"model": ...}."""
+    if os.path.isdir(path):
+        from lamem_ref.safetensors_io import load_file
+        weights = os.path.join(path, "model.safetensors")
+        if not os.path.exists(weights):
+            raise ValueError(f"--init {path}: a directory without model.safetensors")
+        return {"model": load_file(weights), "args": {"target": "vlm"}}
+    return torch.load(path)

@@ -85,8 +85,9 @@ class Cli(unittest.TestCase):
     def tearDownClass(cls):
         cls.tmp.cleanup()
 
-    def run_stage(self, out, steps, resume=False):
+    def run_stage(self, out, steps, resume=False, init=None):
         cmd = [sys.executable, os.path.join(TRAINING, "train_policy.py"), "--data", self.data, "--out", out,
+               *(["--init", init] if init else []),
                "--steps", str(steps), "--batch", "4", "--repeats", "2", "--warmup", "2", "--threads", "1",
                "--val", self.data, "--val-every", "100"]
         r = subprocess.run(cmd + (["--resume"] if resume else []), capture_output=True, text=True)
@@ -126,6 +127,15 @@ class Cli(unittest.TestCase):
         self.assertEqual(len(st["state"]["mean"]), 4)
         self.assertTrue(all(s > 0 for s in st["state"]["std"]))
         self.assertTrue(os.path.exists(os.path.join(a, "stage.pt")))
+        # The next stage starts from the exported checkpoint directory itself: its first EMA equals the export.
+        c = os.path.join(self.tmp.name, "c")
+        self.run_stage(c, 1, init=ckpt)
+        from lamem_ref.safetensors_io import load_file
+        shipped = load_file(os.path.join(ckpt, "model.safetensors"))
+        start = torch.load(os.path.join(c, "state.pt"))
+        self.assertIn("state_projector.weight", start["ema"])
+        drift = max(float((start["ema"][k] - shipped[k]).abs().max()) for k in start["ema"])
+        self.assertLess(drift, 0.05, "one step of EMA away from the checkpoint it started from")
         out = os.path.join(self.tmp.name, "eval.json")
         r = subprocess.run([BIN["eval"], "--inprocess", "--checkpoint", ckpt, "--policies", "model", "--episodes", "1",
                             "--tasks", "pick_place", "--out", out], capture_output=True, text=True)

@@ -89,6 +89,7 @@ def parse_args(argv=None):
     ap.add_argument("--val-every", type=int, default=500)
     ap.add_argument("--export", default="", help="write the EMA model as a checkpoint directory and exit")
     ap.add_argument("--note", default="", help="config note of the exported checkpoint")
+    ap.add_argument("--name", default="", help="config name of the exported checkpoint (default <config>-policy)")
     args = ap.parse_args(argv)
     if not args.export and args.steps <= 0 and args.minutes <= 0:
         ap.error("give a budget: --steps and/or --minutes")
@@ -388,6 +389,12 @@ def export(args, cfg, tok):
     path = write(Only(), cfg, "", "policy", args.export, args.tokenizer, st["stats"], "F16", note,
                  dict(iterations=str(st["iteration"])))
     check_roundtrip(Only(), os.path.join(args.export, "model.safetensors"))
+    if args.name:
+        with open(path) as f:
+            written = json.load(f)
+        written["name"] = args.name
+        with open(path, "w") as f:
+            json.dump(written, f, indent=2)
     # The EMA weights as a stage the memory stage starts from (train.py --init <out>/stage.pt).
     torch.save(dict(model=keep, stats=st["stats"], config=cfg.raw, iteration=st["iteration"], args=st["args"]),
                os.path.join(args.out, "stage.pt"))

@@ -121,7 +121,7 @@ grep -qE ' 0 of [0-9]+ episodes incomplete' "$OUTDIR/sim.log" || { say "incomple
 [ -s "$OUTDIR/results.json" ] || { say "no results.json"; ok=0; }
 [ $clean = 1 ] || { say "a service did not exit cleanly on SIGTERM"; ok=0; }
 say "logs and results.json: $OUTDIR"
-say "NOTE: the image's checkpoint is tiny-tabletop: trained, but not yet a working memory policy (0-14 % task success, docs/RESULTS.md)"
+say "NOTE: the image's checkpoint is tiny-tabletop: a per-frame policy with its memory off (control tasks about 90 %, memory tasks at the frame-only bound: docs/RESULTS.md)"
 if [ $ok = 1 ]; then
   say "PASSED in $((SECONDS - START)) s"
   exit 0

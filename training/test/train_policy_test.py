@@ -11,7 +11,9 @@ state / action-space conversions it trains on (lamem_train/action_space.py):
     an uninterrupted 3-iteration run; --export writes a checkpoint that
     declares the state and the absolute action space, whose statistics carry
     the state's mean / std, and that the C++ engine runs closed loop
-    (lamem-eval --inprocess) without errors.
+    (lamem-eval --inprocess) without errors; a next stage starts from that
+    checkpoint directory; train.py (the memory stage, memory on) trains from it
+    on q_t and absolute targets, and the engine runs its export too.
 
 Usage: train_policy_test.py --record build/bin/lamem-record --eval build/bin/lamem-eval
 (exit 77 = skipped: no torch)
@@ -136,6 +138,7 @@ class Cli(unittest.TestCase):
         self.assertIn("state_projector.weight", start["ema"])
         drift = max(float((start["ema"][k] - shipped[k]).abs().max()) for k in start["ema"])
         self.assertLess(drift, 0.05, "one step of EMA away from the checkpoint it started from")
+        self.memory_stage_runs_on(ckpt)
         out = os.path.join(self.tmp.name, "eval.json")
         r = subprocess.run([BIN["eval"], "--inprocess", "--checkpoint", ckpt, "--policies", "model", "--episodes", "1",
                             "--tasks", "pick_place", "--out", out], capture_output=True, text=True)
@@ -145,6 +148,34 @@ class Cli(unittest.TestCase):
         self.assertTrue(ep["completed"], ep)
         self.assertEqual(ep["errors"], 0, "the engine ran the exported checkpoint without service errors")
         self.assertGreater(ep["env_steps"], 0)
+    def memory_stage_runs_on(self, ckpt):
+        """train.py (the memory stage) from the exported per-frame checkpoint, memory on (the paper's L = 16,
+        K = 8, weaver): it trains on q_t and absolute targets, and the engine runs its export with the vaults."""
+        with open(os.path.join(ckpt, "config.json")) as f:
+            cfg = json.load(f)
+        cfg["memory"].update(use_short=True, use_long=True, consumer="weaver", capacity=16, top_k=8)
+        cfg_path = os.path.join(self.tmp.name, "memory_config.json")
+        with open(cfg_path, "w") as f:
+            json.dump(cfg, f)
+        run = os.path.join(self.tmp.name, "memory_stage")
+        r = subprocess.run([sys.executable, os.path.join(TRAINING, "train.py"), "--data", self.data, "--config",
+                            cfg_path, "--variant", "full", "--steps", "1", "--window", "3", "--init", ckpt, "--stats",
+                            os.path.join(ckpt, "dataset_statistics.json"), "--out", run],
+                           capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        with open(os.path.join(run, "checkpoint", "config.json")) as f:
+            exported = json.load(f)
+        self.assertEqual(exported["action_space"]["representation"], "absolute")
+        self.assertTrue(exported["memory"]["use_short"] and exported["memory"]["use_long"])
+        out = os.path.join(self.tmp.name, "memory_eval.json")
+        r = subprocess.run([BIN["eval"], "--inprocess", "--checkpoint", os.path.join(run, "checkpoint"), "--policies",
+                            "model", "--episodes", "1", "--tasks", "stack", "--out", out], capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
+        with open(out) as f:
+            ep = json.load(f)["policies"]["model"]["tasks"]["stack"]["episodes_detail"][0]
+        self.assertEqual(ep["errors"], 0)
+        self.assertGreater(ep["env_steps"], 0)
+
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()

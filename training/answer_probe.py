@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Where along the memory path is a memory task's answer lost? (docs/RESULTS.md, "Eighth recipe")
+"""Where along the memory path is a memory task's answer lost? (training/notebook/results-recipes-1-19.md, "Eighth recipe")
 
 memory_probe.py shows that the seeker retrieves the intro and that Z_action
 still does not know the answer. This tool follows the answer stage by stage

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Open-loop action error of a trained checkpoint on demonstrations, for every
-variant including the two Table-4 ablations (docs/TRAINING.md,
+variant including the two Table-4 ablations (training/notebook/training-recipes-1-19.md,
 "Evaluation"). This is NOT a closed-loop success rate (lamem-eval gives that,
 through the C++ engine, for all six variants): the model is driven along the
 expert's own trajectory, its vaults built from its own outputs step by step
@@ -14,7 +14,7 @@ chunk MSE is also split by whether the expert changed its plan at the step:
 "plan change" steps are the tenth of each episode's steps t >= 1 whose
 chunk differs most from the chunk of t-1 shifted by one step (what
 repeating the last decision would give). A policy that copies its history
-(the "copycat" failure, docs/RESULTS.md "Seventh recipe") gets better on the
+(the "copycat" failure, training/notebook/results-recipes-1-19.md "Seventh recipe") gets better on the
 other steps and worse on these.
 
 Usage: /usr/bin/python3 training/eval_open_loop.py --checkpoint runs/full/checkpoint --data data/val \\

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Can the short-term memory path learn to carry a memory task's answer at all?
-(docs/RESULTS.md, "Ninth recipe")
+(training/notebook/results-recipes-1-19.md, "Ninth recipe")
 
 The training runs of the eighth and ninth recipes never taught the memory to
 carry the answer of cue or hidden to the decision steps. This drill takes
@@ -18,7 +18,7 @@ It prints the held-out candidate accuracy per epoch (chance about 0.33).
 square: a fresh one; 0: no curator, the vault stores X_t itself, 64 tokens,
 the upper bound of what the unit can hold).
 
-The tenth recipe's switches take the path apart (docs/TRAINING.md, "Tenth
+The tenth recipe's switches take the path apart (training/notebook/training-recipes-1-19.md, "Tenth
 recipe"): --oracle (the lit intro frame's unit alone), --top-k, --position
 and --time-code (sine-cosine codes of where a token is and when a unit was
 written), --readout lookup (each patch attends to the memory tokens),

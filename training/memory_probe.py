@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Does the memory carry what a memory task needs? (docs/RESULTS.md, "Memory probe")
+"""Does the memory carry what a memory task needs? (training/notebook/results-recipes-1-19.md, "Memory probe")
 
 Closed-loop success mixes memory with control. This probe asks the memory
 question alone, on the two tasks whose answer is shown only during the

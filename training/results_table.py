@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Closed-loop results as the paper's Tables 3 and 4 (docs/RESULTS.md).
+"""Closed-loop results as the paper's Tables 3 and 4 (training/notebook/results-recipes-1-19.md).
 
 Reads lamem-eval's JSON (--out) for each variant and prints markdown:
 success per task with its 95% Wilson interval, the mean over the memory tasks

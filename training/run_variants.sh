@@ -1,5 +1,5 @@
 #!/bin/sh
-# Trains every variant on the same data and budget (docs/TRAINING.md,
+# Trains every variant on the same data and budget (training/notebook/training-recipes-1-19.md,
 # "Budget plan"), one after the other, then overlays their loss curves.
 # Resumable: run it again after an interruption and each variant continues
 # from its runs/<variant>/state.pt (a finished one returns at once).

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Trains LaMem-VLA end to end on expert demonstrations, on CPU, and exports
-a checkpoint directory the C++ engine loads (docs/TRAINING.md).
+a checkpoint directory the C++ engine loads (training/notebook/training-recipes-1-19.md).
 
   /usr/bin/python3 training/train.py --data <demos file|dir|synthetic:N> \\
       --variant full --steps 600 --minutes 45 --out runs/full [--resume]
@@ -101,7 +101,7 @@ def parse_args(argv=None):
     ap.add_argument("--memory-pointer-weight", type=float, default=0.0,
                     help="with --dense-weight: weight of a training-only goal pointer read from the condensed "
                          "memory tokens [M_short; M_long] (perception.GoalPointer, always trained): a direct signal "
-                         "for the memory path to carry where the goal is (docs/TRAINING.md; 0 = off)")
+                         "for the memory path to carry where the goal is (training/notebook/training-recipes-1-19.md; 0 = off)")
     ap.add_argument("--train-only", default="",
                     help="comma-separated parameter-name prefixes: train only these (e.g. 'memory' = "
                          "MEMORY_PREFIXES: curator, seeker, condenser and the weaver's source embeddings) and "
@@ -131,7 +131,7 @@ def parse_args(argv=None):
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
-                    help="torch threads (1 is fastest when the 2 cores are shared; docs/TRAINING.md)")
+                    help="torch threads (1 is fastest when the 2 cores are shared; training/notebook/training-recipes-1-19.md)")
     ap.add_argument("--save-every-s", type=float, default=120.0)
     ap.add_argument("--export-dtype", default="F16", choices=["F32", "F16", "BF16"])
     ap.add_argument("--no-export", action="store_true")
@@ -166,7 +166,7 @@ def parse_args(argv=None):
 
 # The memory path of eq. 3-9: what --train-only memory trains on top of a
 # frozen stage-1 VLM and action expert, so that any change in behaviour is
-# the memory's (docs/TRAINING.md, "Seventh recipe").
+# the memory's (training/notebook/training-recipes-1-19.md, "Seventh recipe").
 MEMORY_PREFIXES = ("curator.", "seeker.", "condenser.", "weaver.b_s", "weaver.b_l", "policy_memory.")
 
 

@@ -82,7 +82,7 @@ def row_mean(x):
 def time_code(first, last, dim, scale):
     """[dim] code of when a unit was written (module docstring): without it a
     reader of several retrieved units cannot tell the intro's from the rest
-    (docs/RESULTS.md, "Tenth recipe", rows I and L). A merged unit covers
+    (training/notebook/results-recipes-1-19.md, "Tenth recipe", rows I and L). A merged unit covers
     first..last; its midpoint stands for it. Steps run to a few hundred, so
     the slowest frequency is 1/1000 (about 6000 steps per period)."""
     half = dim // 2
@@ -118,7 +118,7 @@ class Curator(nn.Module):
     With cfg.curator_residual, v_s = P + (h * e) W_x (an SE-ResNet block;
     build_model starts W_x at 0, so the unit is first the pooled X_t itself:
     a learned compression in front of the weaver was not read within an
-    epoch, raw X_t at once; docs/RESULTS.md, "Eleventh recipe", W11-W13).
+    epoch, raw X_t at once; training/notebook/results-recipes-1-19.md, "Eleventh recipe", W11-W13).
     The long-term unit needs no parameters (H_action is stored as is)."""
 
     def __init__(self, cfg: MemoryConfig):

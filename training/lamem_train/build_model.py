@@ -25,7 +25,7 @@ def build(cfg, mode, seed):
     towers' tokens did not say where they were (a linear read-out of a token's
     column from X_t: R^2 0.04 on tiny-tabletop). Three identical bowls then
     look the same to every reader, and no memory can say which one was lit
-    (docs/RESULTS.md, "Tenth recipe"). The table stays a learned parameter,
+    (training/notebook/results-recipes-1-19.md, "Tenth recipe"). The table stays a learned parameter,
     so checkpoints and the C++ encoder are unchanged.
 
     With memory.curator_residual, the curator's expand layer starts at 0, so

@@ -1,4 +1,4 @@
-"""The decision steps of a memory task (docs/TRAINING.md, "Ninth recipe").
+"""The decision steps of a memory task (training/notebook/training-recipes-1-19.md, "Ninth recipe").
 
 In cue and hidden the answer (which of the look-alike candidates is the
 goal) is shown only during the intro. Right after it the answer is gone

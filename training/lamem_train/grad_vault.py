@@ -1,5 +1,5 @@
 """A vault (paper eq. 4-5) whose values keep their autograd history, for
-truncated backpropagation through the episode (docs/TRAINING.md, "Unroll").
+truncated backpropagation through the episode (training/notebook/training-recipes-1-19.md, "Unroll").
 
 Same bookkeeping as lamem_ref.memory.Vault -- append, then while the vault
 holds more than L units merge the adjacent pair with the highest key cosine

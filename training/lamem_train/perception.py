@@ -2,7 +2,7 @@
 Step.state, recorded by lamem-record) as a training-only regression target,
 and the head that reads it out of the model's tokens.
 
-Why (docs/RESULTS.md, "Second recipe"): trained from scratch end to end,
+Why (training/notebook/results-recipes-1-19.md, "Second recipe"): trained from scratch end to end,
 the towers barely learn the expert's chunk from a frame within the CPU
 budget (pretrain.py --target chunk: 5 % below the constant predictor on the
 translations after 8 minutes), so Z_action collapsed and the DiT learned
@@ -70,7 +70,7 @@ def report(pred, target):
 # 6 cm error) but nothing about where the blocks and bowls are, so neither
 # the towers nor the LLM can learn where the expert heads (the waypoint
 # offset read from X_t or Z_action stayed at the constant predictor's error,
-# docs/RESULTS.md). Per patch of the g x g grid (X_t's tokens, row-major):
+# training/notebook/results-recipes-1-19.md). Per patch of the g x g grid (X_t's tokens, row-major):
 #   class   0 = nothing, else 1 + kind * 9 + (colour + 1): the visible object
 #           whose top-face centre projects into the patch (the last one in
 #           world order where two do);

@@ -1,7 +1,7 @@
 """Relational targets: where the goal is relative to the fingertip, read out
 of Z_action (training-only; inference, eq. 9-10, is unchanged).
 
-Why (docs/RESULTS.md, "Third recipe"): after stage 1b the GoalPointer finds
+Why (training/notebook/results-recipes-1-19.md, "Third recipe"): after stage 1b the GoalPointer finds
 the goal object's patch from Z_action, yet a readout of the waypoint offset
 from Z_action stays near the constant predictor. The pointer computes its
 own attention over X_t (keys from X_t), so Z_action only has to say *what*
@@ -35,7 +35,7 @@ GOAL_HEAD, TIP_HEAD = 0, 1
 # The position term's weight inside the relational loss. Its per-token error
 # is small in absolute terms (0.9 patches is 0.05 of squared [-1, 1] units)
 # next to the attention term's O(1) nats, and at weight 1 it left X_t's own
-# position at 0.9 patches after 500 iterations (docs/RESULTS.md, "Fourth
+# position at 0.9 patches after 500 iterations (training/notebook/results-recipes-1-19.md, "Fourth
 # recipe"): positions the LLM can copy must be far sharper than that.
 POSITION_WEIGHT = 10.0
 

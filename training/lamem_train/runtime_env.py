@@ -1,5 +1,5 @@
 """Process environment that makes Debian's python3-torch usable on this
-machine (measured, docs/TRAINING.md "Speed"):
+machine (measured, training/notebook/training-recipes-1-19.md "Speed"):
 
   * glibc malloc thresholds raised (MALLOC_TRIM_THRESHOLD_, MALLOC_MMAP_-
     THRESHOLD_, MALLOC_TOP_PAD_): torch otherwise returns freed tensors to

@@ -1,4 +1,4 @@
-"""Truncated backpropagation through an episode (docs/TRAINING.md, "Unroll").
+"""Truncated backpropagation through an episode (training/notebook/training-recipes-1-19.md, "Unroll").
 
 A Stream walks one episode at a time from step 0, so its vaults are built
 from the model's own outputs exactly as at inference. An iteration takes
@@ -20,7 +20,7 @@ there alone (train.py --decision-weight, --decision-only). With
 --decision-only, --rehearse N adds one rehearsal stream that walks the
 episodes without a decision step in ordinary windows of N steps, the loss at
 every step: the LLM learns the decision without forgetting the control it
-was initialised with (docs/TRAINING.md, "Fifteenth recipe"); --prefix-weight
+was initialised with (training/notebook/training-recipes-1-19.md, "Fifteenth recipe"); --prefix-weight
 W takes the loss at the prefix's other steps after the intro too, weighted
 W, so the steps before the decision are trained with the episode's own
 memory in the vaults ("Sixteenth recipe"); --rehearse-all walks the episodes

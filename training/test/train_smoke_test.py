@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Smoke test of the training pipeline (docs/TRAINING.md):
+"""Smoke test of the training pipeline (training/notebook/training-recipes-1-19.md):
 
   * gradients reach curator.* (C_s) only through the unrolled vaults: with a
     window of 3 steps every curator parameter gets a non-zero gradient; with

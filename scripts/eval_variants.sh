@@ -9,7 +9,7 @@
 #
 # Usage: scripts/eval_variants.sh EPISODES [RUNS_DIR] [VARIANTS...]
 #   e.g. scripts/eval_variants.sh 50 runs expert full no_memory no_short no_long
-# Then: training/results_table.py expert=runs/eval/expert.json full=runs/eval/full.json ...
+# Then: training/lab/results_table.py expert=runs/eval/expert.json full=runs/eval/full.json ...
 set -eu
 [ $# -ge 1 ] || { echo "usage: $0 EPISODES [RUNS_DIR] [VARIANTS...]" >&2; exit 2; }
 EPISODES=$1

@@ -17,7 +17,7 @@ Writes <out>/state.pt (resumable), loss.csv, loss.png, run.json and
 <out>/checkpoint/ (config.json with memory.consumer = weaver, policy_side or
 raw_retrieval; model.safetensors; tokenizer.model; dataset_statistics.json).
 --resume of a run that already reached its budget trains nothing and
-re-exports the checkpoint with the current code (training/export_run.py does
+re-exports the checkpoint with the current code (training/lab/export_run.py does
 the same from state.pt alone, without the data).
 """
 
@@ -86,7 +86,7 @@ def parse_args(argv=None):
                     help="weight of the training-only action readout from Z_action (lamem_train/action_readout.py; "
                          "0 = off, the paper's loss only)")
     ap.add_argument("--init", default="",
-                    help="start from a stage-1 run (training/pretrain.py <run>/state.pt): the vision towers and "
+                    help="start from a stage-1 run (training/lab/pretrain.py <run>/state.pt): the vision towers and "
                          "projector, after --target vlm also the LLM and weaver, after --diffusion-weight the "
                          "action expert; its readouts seed the X_t (and Z_action) perception heads")
     ap.add_argument("--state-weight", type=float, default=0.0,
@@ -303,10 +303,10 @@ def main(argv=None):
             except Exception as e:  # a truncated or foreign file
                 raise ValueError(f"--init {args.init}: cannot read: {e}") from e
             if not isinstance(init, dict) or "model" not in init:
-                raise ValueError(f"--init {args.init}: not a training/pretrain.py state")
+                raise ValueError(f"--init {args.init}: not a training/lab/pretrain.py state")
             missing = [k for k in model.state_dict() if k.startswith(("vision.", "projector.")) and k not in init["model"]]
             if missing:
-                raise ValueError(f"--init {args.init}: no {missing[0]} (not a training/pretrain.py state?)")
+                raise ValueError(f"--init {args.init}: no {missing[0]} (not a training/lab/pretrain.py state?)")
             model.load_state_dict(init["model"], strict=False)
             init_parts = export_init_parts(init["model"])
         if args.state_weight > 0:

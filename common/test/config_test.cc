@@ -329,7 +329,7 @@ TEST(Config, PaperParameterCount) {
 
 TEST(Config, ParameterCountMatchesReferenceCheckpoint) {
   // The untrained tiny checkpoint is the PyTorch reference's full state_dict
-  // (training/make_untrained_checkpoint.py): its numel must equal the count.
+  // (training/fixtures/make_untrained_checkpoint.py): its numel must equal the count.
   const char* src = std::getenv("LAMEM_SOURCE_DIR");
   const std::string dir = std::string(src ? src : ".") + "/checkpoints/tiny-untrained";
   ModelConfig c;

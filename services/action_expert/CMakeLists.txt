@@ -15,7 +15,7 @@ lamem_add_test(action_expert_ablation_test SOURCES test/ablation_test.cc LIBS la
 if(EXISTS /usr/bin/python3)
   # Regenerates tests/fixtures/ablation with the PyTorch reference and compares (77 = no torch: skipped).
   add_test(NAME action_expert_ablation_fixtures_check
-           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/training/make_ablation_fixtures.py
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/training/fixtures/make_ablation_fixtures.py
                    --check ${PROJECT_SOURCE_DIR}/tests/fixtures/ablation)
   set_tests_properties(action_expert_ablation_fixtures_check PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()

@@ -24,7 +24,7 @@ lamem_add_test(memory_parity_test SOURCES test/parity_test.cc LIBS lamem_memory 
 # the committed ones (skipped, code 77, where /usr/bin/python3 lacks torch).
 if(EXISTS /usr/bin/python3)
   add_test(NAME memory_fixtures_check
-           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/training/make_memory_fixtures.py
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/training/fixtures/make_memory_fixtures.py
                    --check ${PROJECT_SOURCE_DIR}/tests/fixtures/memory)
   set_tests_properties(memory_fixtures_check PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()

@@ -2,7 +2,7 @@
 
 Curator (C_s, eq. 3), Vault (eq. 4-5), Seeker (eq. 6-7), Condenser (eq. 8) and
 a per-episode MemoryModule. The C++ library services/memory/ (lamem_memory)
-implements the same math; training/make_memory_fixtures.py writes golden
+implements the same math; training/fixtures/make_memory_fixtures.py writes golden
 outputs of this file that the C++ parity tests compare against (fp32, max abs
 error <= 1e-4).
 

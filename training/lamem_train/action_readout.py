@@ -6,7 +6,7 @@ near-constant vector within a few hundred iterations (Z_action's std over
 steps fell to 0.05, and 0.005 at lr 1e-3, against |Z| ~ 0.7), and the DiT
 then learns only the unconditional action distribution: its eps-MSE is the
 same with the true, a shuffled or the null condition
-(training/conditioning_probe.py). The diffusion loss gives the VLM only a
+(training/lab/conditioning_probe.py). The diffusion loss gives the VLM only a
 weak, high-variance gradient through z; this head gives it a direct one, so
 Z_action must carry the action. The head is not part of the policy: it is
 never exported, and inference (eq. 9-10) is unchanged.

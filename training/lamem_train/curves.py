@@ -2,7 +2,7 @@
 
 plot(runs, path): runs is a list of (label, rows) with rows of
 (iteration, elapsed_s, loss); draws the raw loss faintly and its EMA.
-Several runs in one figure compare variants (training/plot_curves.py).
+Several runs in one figure compare variants (training/lab/plot_curves.py).
 """
 
 import csv

@@ -3,7 +3,7 @@ statistics (dataset_statistics.json) and the normalisation of chunks.
 
 Sources (load_episodes(spec, image_size)):
   * a recorded demonstration file or a directory of them (docs/DATA.md,
-    services/tabletop/ recorder; read with training/lamem_data.py);
+    services/tabletop/ recorder; read with lamem_train/demos.py);
   * "synthetic:N" -- N episodes of the smoke-test generator
     (synthetic_episodes.py; tests only).
 
@@ -16,29 +16,11 @@ since inference binarises it at 0.5.
 import glob
 import json
 import os
-from dataclasses import dataclass
-
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-
-@dataclass
-class Episode:
-    task: str
-    instruction: str
-    images: torch.Tensor      # uint8 [T, S, S, 3]
-    chunks: torch.Tensor      # float32 [T, H, 7], raw actions t..t+H-1
-    actions: torch.Tensor     # float32 [T, 7], the executed actions
-    in_intro: torch.Tensor    # bool [T]
-    seed: int = 0
-    states: torch.Tensor = None  # float32 [T, 9]: Step.state (perception.py), None if not recorded
-    objects: torch.Tensor = None  # float32 [T, n, 9]: Step.objects (perception.py), None if not recorded
-    pixels: torch.Tensor = None   # float32 [T, 4]: Step.pixels, None if not recorded
-    obs_states: torch.Tensor = None  # float32 [T, S]: Step.observation_state (what the robot reports), None if not recorded
-
-    def __len__(self):
-        return self.images.shape[0]
+from .episode import Episode  # noqa: F401  (data.Episode, as before)
 
 
 def resize_images(images, size):
@@ -63,10 +45,7 @@ def _recorded_files(path):
 
 
 def _load_recorded(path):
-    try:
-        import lamem_data  # training/lamem_data.py (docs/DATA.md)
-    except ImportError as e:
-        raise RuntimeError(f"reading recorded demonstrations needs training/lamem_data.py ({e})") from e
+    from . import demos as lamem_data  # docs/DATA.md
     out = []
     for f in _recorded_files(path):
         for ep in lamem_data.read_episodes(f):
@@ -75,8 +54,8 @@ def _load_recorded(path):
 
 
 def from_record(ep):
-    """A lamem_data.read_episodes dict (fields as in demo.proto) -> Episode."""
-    import lamem_data
+    """A demos.read_episodes dict (fields as in demo.proto) -> Episode."""
+    from . import demos as lamem_data
     steps = ep["steps"]
     if not steps:
         raise ValueError(f"episode {ep['task']}/{ep['seed']} has no steps")

@@ -15,7 +15,7 @@ import random
 
 import torch
 
-from .data import Episode
+from .episode import Episode
 
 CORNERS = ((0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9))
 SPEED = 0.03

@@ -68,5 +68,5 @@ mix "$D/mix2" "$D/train/demos.lmdemo" "$D"/dag1/*/demos.lmdemo "$D"/dag2/*/demos
 stage "$R/c" 3000 "$D/mix2" "$R/b/stage.pt" --lr 1.5e-4 --warmup 50 --schedule-steps 3000
 $PY "${TRAIN[@]}" --data "$D/mix2" --out "$R/c" --export "$OUT" --name tiny-tabletop \
   --note "TRAINED per-frame policy (training/recipes/tiny_tabletop.sh): the robot's state as a token, absolute end-effector targets, two DAgger rounds; memory off (no memory stage yet)"
-$PY training/make_checkpoint_parity.py --checkpoint "$OUT" --data "$D/val" --task pick_place --frames 24 \
+$PY training/fixtures/make_checkpoint_parity.py --checkpoint "$OUT" --data "$D/val" --task pick_place --frames 24 \
   --out tests/fixtures/checkpoint_parity

@@ -39,8 +39,10 @@ import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TRAINING = os.path.dirname(HERE)
+LAB = os.path.join(TRAINING, "lab")  # earlier stages and probes
 ROOT = os.path.dirname(TRAINING)
 sys.path.insert(0, TRAINING)
+sys.path.insert(0, LAB)
 SIM = None
 
 from lamem_train import runtime_env  # noqa: E402
@@ -369,7 +371,7 @@ class CliTest(unittest.TestCase):
         # --init, here with lr 0 so nothing moves) starts from exactly those
         # weights and that readout.
         pre = os.path.join(self.tmp.name, "perception")
-        cmd = [sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2", "--val", "synthetic:1",
+        cmd = [sys.executable, os.path.join(LAB, "pretrain.py"), "--data", "synthetic:2", "--val", "synthetic:1",
                "--steps", "3", "--batch", "4", "--threads", "1", "--dense-weight", "1", "--out", pre]
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         self.assertEqual(r.returncode, 0, r.stderr[-3000:])
@@ -396,7 +398,7 @@ class CliTest(unittest.TestCase):
         # Stage 1b (--target vlm) starts from stage 1, also trains LLM and weaver on Z_action's readout, and
         # stage 2 takes all of it over, both readouts seeding the two perception heads.
         vlm = os.path.join(self.tmp.name, "vlm")
-        r = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
+        r = subprocess.run([sys.executable, os.path.join(LAB, "pretrain.py"), "--data", "synthetic:2",
                             "--val", "synthetic:1", "--target", "vlm", "--init", os.path.join(pre, "state.pt"),
                             "--steps", "2", "--batch", "3", "--threads", "1", "--dense-weight", "1", "--out", vlm],
                            capture_output=True, text=True, timeout=300)
@@ -419,7 +421,7 @@ class CliTest(unittest.TestCase):
         # Stage 1c (--relational-weight, --diffusion-weight) starts from stage 1b, reports the relational and
         # diffusion probes, and stage 2 takes its action expert over as well.
         rel = os.path.join(self.tmp.name, "rel")
-        r = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
+        r = subprocess.run([sys.executable, os.path.join(LAB, "pretrain.py"), "--data", "synthetic:2",
                             "--val", "synthetic:1", "--target", "vlm", "--init", os.path.join(vlm, "state.pt"),
                             "--steps", "2", "--batch", "3", "--threads", "1", "--dense-weight", "1",
                             "--relational-weight", "1", "--diffusion-weight", "1", "--out", rel],
@@ -461,20 +463,20 @@ class CliTest(unittest.TestCase):
                   "--train-only", "memory")
         # A stage-1c state is a whole memory-free model: export_run.py exports it as no_memory, and the C++
         # engine runs it; a state without the action expert is refused.
-        r = subprocess.run([sys.executable, os.path.join(TRAINING, "export_run.py"), rel],
+        r = subprocess.run([sys.executable, os.path.join(LAB, "export_run.py"), rel],
                            capture_output=True, text=True, timeout=300)
         self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
         ck = os.path.join(rel, "checkpoint")
         self.assertEqual(self.config(ck)["training_variant"], "no_memory")
         self.assertIn("stage 1c", self.config(ck)["note"])
         self.assertEqual(self.config(ck)["memory"]["consumer"], "weaver")
-        r = subprocess.run([sys.executable, os.path.join(TRAINING, "export_run.py"), vlm],
+        r = subprocess.run([sys.executable, os.path.join(LAB, "export_run.py"), vlm],
                            capture_output=True, text=True, timeout=300)
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("without the action expert", r.stderr)
         if SIM and os.path.exists(SIM):
             self.run_sim(ck, "tiny-no_memory")
-        bad = subprocess.run([sys.executable, os.path.join(TRAINING, "pretrain.py"), "--data", "synthetic:2",
+        bad = subprocess.run([sys.executable, os.path.join(LAB, "pretrain.py"), "--data", "synthetic:2",
                               "--relational-weight", "1", "--steps", "1", "--out", os.path.join(self.tmp.name, "r2")],
                              capture_output=True, text=True, timeout=300)
         self.assertNotEqual(bad.returncode, 0)
@@ -505,7 +507,7 @@ class CliTest(unittest.TestCase):
         with open(os.path.join(ck, "model.safetensors"), "rb") as f:
             weights = f.read()
         os.replace(os.path.join(ck, "config.json"), os.path.join(ck, "config.pytorch.json"))
-        r = subprocess.run([sys.executable, os.path.join(TRAINING, "export_run.py"), out],
+        r = subprocess.run([sys.executable, os.path.join(LAB, "export_run.py"), out],
                            capture_output=True, text=True, timeout=120)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         self.assertEqual(self.config(ck)["memory"]["consumer"], "policy_side")

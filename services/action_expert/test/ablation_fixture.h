@@ -1,5 +1,5 @@
 // Test helper: the Table-4 ablations' fixtures (tests/fixtures/ablation/,
-// written by training/make_ablation_fixtures.py) on top of the engine
+// written by training/fixtures/make_ablation_fixtures.py) on top of the engine
 // fixture. Load(mode) builds a checkpoint directory in a temp folder: the
 // engine fixture's config with memory.consumer = mode, its model plus the
 // mode's policy_memory.* weights, tokenizer and statistics; so the stage

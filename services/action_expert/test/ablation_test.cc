@@ -1,7 +1,7 @@
 // Parity of the action expert under the Table-4 ablations (memory.consumer
 // policy_side / raw_retrieval) with the PyTorch reference
 // (training/lamem_ref/ablations.py dit_forward, lamem_train/sampling.py
-// sample_chunk; fixtures by training/make_ablation_fixtures.py): the memory
+// sample_chunk; fixtures by training/fixtures/make_ablation_fixtures.py): the memory
 // rows become extra DiT tokens before Z_action, the CFG null branch has none.
 // Also: no rows = the plain DiT bit for bit, row-count checks, the stage's
 // wire validation, and the parameter count of the ablation models; the

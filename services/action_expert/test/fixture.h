@@ -1,5 +1,5 @@
 // Test helper: the engine golden fixtures written by
-// training/make_engine_fixtures.py (tests/fixtures/engine/).
+// training/fixtures/make_engine_fixtures.py (tests/fixtures/engine/).
 #pragma once
 
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 // The whole C++ engine -- encoder, memory (lamem_memory), weaver, DiT with
 // DDIM + CFG, un-normalisation -- driving the toy-reach task of
-// training/train_tiny.py with the checkpoint that script trained
+// training/lab/train_tiny.py with the checkpoint that script trained
 // (checkpoints/tiny-toy). The instructed direction must be followed and the
 // gripper schedule (closed for the first half of the episode, which the image
 // does not show: it needs the memory) reproduced far above chance.

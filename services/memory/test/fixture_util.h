@@ -1,5 +1,5 @@
 // Test helpers: open the memory fixtures (tests/fixtures/memory/, written by
-// training/make_memory_fixtures.py) and build MemoryDims from their metadata.
+// training/fixtures/make_memory_fixtures.py) and build MemoryDims from their metadata.
 #pragma once
 
 #include <cstdlib>

@@ -1,6 +1,6 @@
 // The committed default checkpoint against the PyTorch reference: the
 // first frames of one recorded episode (tests/fixtures/checkpoint_parity/,
-// written by training/make_checkpoint_parity.py from the same checkpoint),
+// written by training/fixtures/make_checkpoint_parity.py from the same checkpoint),
 // each step through the in-process pipeline in order (encoder with the
 // robot's state, memory read, weaver, memory write, DDIM with the step's
 // seed, un-normalisation). Every action within 1e-3 of the reference's (F16
@@ -46,7 +46,7 @@ TEST(CheckpointParity, DefaultCheckpointMatchesTheReference) {
   Status s = pipeline::InProcessPolicy::Create(ckpt, ":memory:", &policy);
   ASSERT_TRUE(s.ok()) << s.ToString();
   ASSERT_EQ(policy->model_id(), want.at("model_id").get<std::string>())
-      << "the checkpoint changed: regenerate the fixture (training/make_checkpoint_parity.py)";
+      << "the checkpoint changed: regenerate the fixture (training/fixtures/make_checkpoint_parity.py)";
 
   const int64_t episode = 7;
   const std::string instruction = want.at("instruction");

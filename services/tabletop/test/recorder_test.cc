@@ -1,5 +1,5 @@
 // Demonstrations round-trip through the on-disk format (C++ writer and
-// reader, and training/lamem_data.py where /usr/bin/python3 exists, the
+// reader, and training/lamem_train/demos.py where /usr/bin/python3 exists, the
 // observation_state field included), chunks are the actions that followed,
 // the rotation dims are 0, observation_state is what the robot reports, and
 // the statistics have the checkpoint format with q01 <= q99 and the gripper
@@ -165,7 +165,7 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
   const char* src = std::getenv("LAMEM_SOURCE_DIR");
   if (src && std::ifstream("/usr/bin/python3")) {
     const std::string log = dir + "/py.log";
-    ChildProcess py({"/usr/bin/python3", std::string(src) + "/training/lamem_data.py", dir + "/png.lmdemo"}, log);
+    ChildProcess py({"/usr/bin/python3", std::string(src) + "/training/lamem_train/demos.py", dir + "/png.lmdemo"}, log);
     ASSERT_EQ(py.Wait(std::chrono::seconds(60)), 0) << py.ReadLog();
     size_t steps = 0, objects = 0;
     for (const auto& e : eps) {
@@ -181,7 +181,7 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
     const std::string script =
         "import sys\n"
         "sys.path.insert(0, sys.argv[1])\n"
-        "from lamem_data import read_episodes\n"
+        "from lamem_train.demos import read_episodes\n"
         "for ep in read_episodes(sys.argv[2]):\n"
         "    for s in ep['steps']:\n"
         "        print('obs_state', ' '.join(repr(v) for v in s['observation_state']))\n";

@@ -15,7 +15,7 @@ learned null condition 10% of the time (classifier-free guidance). The
 memory modules are trained through the seeker and condensers at every step;
 vault contents are detached (as stored at inference).
 
-Usage: /usr/bin/python3 training/train_tiny.py [--minutes 50] [--out checkpoints/tiny-toy]
+Usage: /usr/bin/python3 training/lab/train_tiny.py [--minutes 50] [--out checkpoints/tiny-toy]
 
 Speed: Debian's torch calls the system libblas, which is the reference BLAS
 unless an optimised one is selected; with libopenblas0-openmp installed
@@ -37,7 +37,7 @@ import time
 import torch
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_ref import memory as mem  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import load_config  # noqa: E402
@@ -170,7 +170,7 @@ def main():
     if not raw["name"].endswith("-toy"):
         raw["name"] = raw["name"] + "-toy"
     raw["note"] = (f"trained {minutes:.1f} min ({episodes} episodes, final loss {ema:.4f}) on the synthetic "
-                   "toy-reach task of training/train_tiny.py; not a real robot policy")
+                   "toy-reach task of training/lab/train_tiny.py; not a real robot policy")
     with open(os.path.join(args.out, "config.json"), "w") as f:
         json.dump(raw, f, indent=2)
     save_file(model.state_dict(), os.path.join(args.out, "model.safetensors"), dtype="F16",

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Overlays the loss curves of several runs (one per variant) in one PNG.
 
-Usage: /usr/bin/python3 training/plot_curves.py runs/full runs/no_memory ... --out docs/training_loss.png
+Usage: /usr/bin/python3 training/lab/plot_curves.py runs/full runs/no_memory ... --out docs/training_loss.png
 Each run directory must hold loss.csv (written by train.py); the label is
 the directory name.
 """
@@ -10,7 +10,7 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import curves  # noqa: E402
 
 

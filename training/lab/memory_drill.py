@@ -24,14 +24,14 @@ and --time-code (sine-cosine codes of where a token is and when a unit was
 written), --readout lookup (each patch attends to the memory tokens),
 --former checkpoint|fresh|none, --cache.
 
-Usage: /usr/bin/python3 training/memory_drill.py --checkpoint runs/d1_s4/checkpoint \\
+Usage: /usr/bin/python3 training/lab/memory_drill.py --checkpoint runs/d1_s4/checkpoint \\
            --train data/probe_lin --test data/probe_mem --task cue --tokens 0 --epochs 6 --lr 3e-4
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":

@@ -28,14 +28,14 @@ and fits a multinomial logistic regression per feature on the first
 LBFGS). Accuracy near the majority class means the stage does not carry the
 answer in a linearly readable form.
 
-Usage: /usr/bin/python3 training/answer_probe.py --checkpoint runs/m1_full/checkpoint --data data/probe_lin \\
+Usage: /usr/bin/python3 training/lab/answer_probe.py --checkpoint runs/m1_full/checkpoint --data data/probe_lin \\
            [--train 100]
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 export code (lamem_train/export.py), as train.py does at the end of a run,
 without the training data:
 
-  /usr/bin/python3 training/export_run.py runs/policy_side [--out DIR] [--dtype F16]
+  /usr/bin/python3 training/lab/export_run.py runs/policy_side [--out DIR] [--dtype F16]
 
 Writes <run>/checkpoint/ (or --out): config.json (memory.consumer set, so
 the C++ engine runs every variant), model.safetensors (the run's
@@ -26,7 +26,7 @@ reached its budget does the same with the data at hand.
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":
@@ -44,7 +44,7 @@ from lamem_train.data import load_statistics  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.variants import apply_variant  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def resolve(path):

@@ -7,7 +7,7 @@ and over the control tasks, and the difference to the full model on the same
 seeds. Every variant must have been evaluated on the same tasks, seeds and
 episode count (checked), so the comparison is paired.
 
-  training/results_table.py expert=runs/eval/expert.json full=runs/eval/full.json \
+  training/lab/results_table.py expert=runs/eval/expert.json full=runs/eval/full.json \
       no_memory=runs/eval/no_memory.json ... [--policy model] > table.md
 
 The left side of '=' is the row label (a variant name from

@@ -17,7 +17,7 @@ repeating the last decision would give). A policy that copies its history
 (the "copycat" failure, training/notebook/results-recipes-1-19.md "Seventh recipe") gets better on the
 other steps and worse on these.
 
-Usage: /usr/bin/python3 training/eval_open_loop.py --checkpoint runs/full/checkpoint --data data/val \\
+Usage: /usr/bin/python3 training/lab/eval_open_loop.py --checkpoint runs/full/checkpoint --data data/val \\
            [--episodes 20] [--out eval.json]
 Record held-out demonstrations with a seed range the training data did not
 use, e.g. lamem-record --out data/val --episodes 5 --seed 100000.
@@ -26,7 +26,7 @@ use, e.g. lamem-record --out data/val --episodes 5 --seed 100000.
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":

@@ -16,14 +16,14 @@ success is then at the floor whatever the memory does. It also reports how
 much Z_action varies across steps (std over steps, averaged over
 dimensions) relative to its magnitude.
 
-  /usr/bin/python3 training/conditioning_probe.py --checkpoint runs/full/checkpoint --data data/val \
+  /usr/bin/python3 training/lab/conditioning_probe.py --checkpoint runs/full/checkpoint --data data/val \
       [--draws 8] [--episodes 7]
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":

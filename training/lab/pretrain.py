@@ -3,7 +3,7 @@
 the renderer's true state (lamem_train/perception.py), batched, before the
 end-to-end training of train.py (stage 2, --init <this run>/state.pt).
 
-  /usr/bin/python3 training/pretrain.py --data data/tabletop --val data/val \\
+  /usr/bin/python3 training/lab/pretrain.py --data data/tabletop --val data/val \\
       --minutes 20 --out runs/perception [--resume]
 
 Why a separate stage: the end-to-end unroll (train.py) processes one step at
@@ -42,7 +42,7 @@ every --val-every iterations and at the end, in run.json.
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":
@@ -63,7 +63,7 @@ from lamem_train import curves, data, perception, relational, run_dir  # noqa: E
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "target", "init", "dense_weight",
          "relational_weight", "diffusion_weight", "repeats", "p_uncond")
 OPTIONAL = {"target": "state", "init": "", "dense_weight": 0.0, "relational_weight": 0.0, "diffusion_weight": 0.0,

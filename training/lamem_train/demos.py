@@ -9,11 +9,11 @@ decodes the protobuf wire format itself with the standard library (varints,
 length-delimited fields, packed floats); numpy and PIL are used when present
 for images.
 
-    from lamem_data import read_episodes
+    from lamem_train.demos import read_episodes
     for ep in read_episodes("demos.lmdemo"):
         ep["task"], ep["instruction"], ep["steps"][0]["action"], ep["steps"][0]["chunk"]
 
-python3 training/lamem_data.py demos.lmdemo  prints a summary.
+python3 training/lamem_train/demos.py demos.lmdemo  prints a summary.
 """
 import struct
 import sys
@@ -134,7 +134,7 @@ def read_episodes(path):
 
 def main(argv):
     if len(argv) != 2:
-        print("usage: lamem_data.py FILE.lmdemo", file=sys.stderr)
+        print("usage: demos.py FILE.lmdemo", file=sys.stderr)
         return 2
     episodes = steps = objects = 0
     tasks = {}

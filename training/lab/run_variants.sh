@@ -4,8 +4,8 @@
 # Resumable: run it again after an interruption and each variant continues
 # from its runs/<variant>/state.pt (a finished one returns at once).
 #
-# Usage: training/run_variants.sh DATA STEPS MINUTES [RUNS_DIR] [VARIANTS...]
-#   e.g. training/run_variants.sh data/tabletop 600 45 runs
+# Usage: training/lab/run_variants.sh DATA STEPS MINUTES [RUNS_DIR] [VARIANTS...]
+#   e.g. training/lab/run_variants.sh data/tabletop 600 45 runs
 set -eu
 [ $# -ge 3 ] || { echo "usage: $0 DATA STEPS MINUTES [RUNS_DIR] [VARIANTS...]" >&2; exit 2; }
 DATA=$1 STEPS=$2 MINUTES=$3
@@ -18,7 +18,7 @@ for v in $VARIANTS; do
   resume=""
   [ -f "$out/state.pt" ] && resume="--resume"
   echo "== $v ($out) $resume" >&2
-  /usr/bin/python3 "$HERE/train.py" --data "$DATA" --variant "$v" --steps "$STEPS" --minutes "$MINUTES" \
+  /usr/bin/python3 "$HERE/../train.py" --data "$DATA" --variant "$v" --steps "$STEPS" --minutes "$MINUTES" \
     --out "$out" $resume
 done
 dirs=""

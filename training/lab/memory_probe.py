@@ -43,15 +43,15 @@ Reading it: retrieval that never reaches the intro blames the seeker or the
 merging; retrieval that does with the pointer at chance means the memory
 tokens do not bring the answer into Z_action.
 
-Usage: /usr/bin/python3 training/memory_probe.py --checkpoint runs/m1_full/checkpoint \\
+Usage: /usr/bin/python3 training/lab/memory_probe.py --checkpoint runs/m1_full/checkpoint \\
            --heads runs/dag2/state.pt --data data/probe_mem [--episodes 30] [--out probe.json]
-(--heads: a training/pretrain.py or train.py state.pt holding the pointer head.)
+(--heads: a training/lab/pretrain.py or train.py state.pt holding the pointer head.)
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ sample with CFG, un-normalisation; then the memory write.
 Reports: direction accuracy (sign of the first predicted action's dims 0/1
 equals the instruction's direction) and gripper accuracy over the chunk.
 
-Usage: /usr/bin/python3 training/eval_toy.py CHECKPOINT_DIR [--episodes 20]
+Usage: /usr/bin/python3 training/lab/eval_toy.py CHECKPOINT_DIR [--episodes 20]
 """
 
 import argparse
@@ -18,7 +18,7 @@ import sys
 
 import torch
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
 import train_tiny as toy  # noqa: E402
 from lamem_ref import memory as mem  # noqa: E402
 from lamem_ref.action_expert import ddim_sample, unnormalize  # noqa: E402

@@ -5,7 +5,7 @@ sequence without memory tokens, S_t = [BOS; X_t; s_t; I; Q_action] (eq. 9),
 and the action expert's diffusion loss on the frame's chunk (eq. 10).
 
   /usr/bin/python3 training/train_policy.py --data data/tt --val data/val \\
-      --init checkpoints/bases/dag_h/state.pt --minutes 60 --out runs/policy [--resume]
+      --init training/bases/dag_h/state.pt --minutes 60 --out runs/policy [--resume]
   ... --export checkpoints/<name>   (writes the EMA weights as a checkpoint)
 
 What it does that the earlier stages did not (Diffusion Policy, DiT):

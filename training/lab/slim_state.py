@@ -10,7 +10,7 @@ the rest (args, iteration, reports) as it is. `--init` copies the values into
 float32 parameters, so a slim state starts the next stage from the run's
 weights rounded to 8 bits of mantissa. It cannot be --resume'd.
 
-Usage: /usr/bin/python3 training/lab/slim_state.py runs/perception/state.pt checkpoints/bases/perception/state.pt
+Usage: /usr/bin/python3 training/lab/slim_state.py runs/perception/state.pt training/bases/perception/state.pt
 """
 
 import argparse

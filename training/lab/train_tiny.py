@@ -15,7 +15,7 @@ learned null condition 10% of the time (classifier-free guidance). The
 memory modules are trained through the seeker and condensers at every step;
 vault contents are detached (as stored at inference).
 
-Usage: /usr/bin/python3 training/lab/train_tiny.py [--minutes 50] [--out checkpoints/tiny-toy]
+Usage: /usr/bin/python3 training/lab/train_tiny.py [--minutes 50] [--out tests/fixtures/tiny-toy]
 
 Speed: Debian's torch calls the system libblas, which is the reference BLAS
 unless an optimised one is selected; with libopenblas0-openmp installed
@@ -106,7 +106,7 @@ def memory_step(model, cfg, short, long_, x, instr):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--config", default="configs/tiny.json")
-    ap.add_argument("--out", default="checkpoints/tiny-toy")
+    ap.add_argument("--out", default="tests/fixtures/tiny-toy")
     ap.add_argument("--tokenizer", default="checkpoints/tiny-untrained/tokenizer.model")
     ap.add_argument("--minutes", type=float, default=50.0)
     ap.add_argument("--episodes", type=int, default=0, help="stop after this many episodes (0: time only)")

@@ -6,7 +6,7 @@
 #   training/recipes/tiny_tabletop.sh
 #
 # 1. expert demonstrations: 400 per task (seeds 0..), 10 per task held out for validation (seeds 900000..);
-# 2. stage A, the per-frame policy (train_policy.py) from the memory-free base checkpoints/bases/dag_h:
+# 2. stage A, the per-frame policy (train_policy.py) from the memory-free base training/bases/dag_h:
 #    absolute end-effector targets, the robot's state as a token of S_t, a timestep per sample, cosine
 #    schedule, EMA, bf16 autocast; stopped at 1226 iterations for a DAgger round, then continued to 2357;
 # 3. DAgger round 1: stage A at 1226 iterations drives, the expert drives half the queries (beta 0.5) and
@@ -50,10 +50,10 @@ mix() { mkdir -p "$1"; shift; for f in "$@"; do ln -sf "$(realpath "$f")" "$1/$(
 [ -f "$D/val/demos.lmdemo" ] || build/bin/lamem-record --out "$D/val" --episodes 10 --seed 900000 --raw
 
 A=(--schedule-steps 4700)
-stage "$R/a" 1226 "$D/train" checkpoints/bases/dag_h/state.pt "${A[@]}"
+stage "$R/a" 1226 "$D/train" training/bases/dag_h/state.pt "${A[@]}"
 [ -f "$R/a1226/model.safetensors" ] || export_to "$R/a" "$D/train" "$R/a1226"
 record "$D/dag1" 500000 0.5 "$R/a1226" pick_place:60 stack:60 restore:60 sequence:25 hidden:25 count:25 cue:25
-stage "$R/a" 2357 "$D/train" checkpoints/bases/dag_h/state.pt "${A[@]}"
+stage "$R/a" 2357 "$D/train" training/bases/dag_h/state.pt "${A[@]}"
 export_to "$R/a" "$D/train" "$R/a2357"   # also writes $R/a/stage.pt, B's init
 
 mix "$D/mix1" "$D/train/demos.lmdemo" "$D"/dag1/*/demos.lmdemo

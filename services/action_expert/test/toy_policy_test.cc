@@ -1,7 +1,7 @@
 // The whole C++ engine -- encoder, memory (lamem_memory), weaver, DiT with
 // DDIM + CFG, un-normalisation -- driving the toy-reach task of
 // training/lab/train_tiny.py with the checkpoint that script trained
-// (checkpoints/tiny-toy). The instructed direction must be followed and the
+// (tests/fixtures/tiny-toy). The instructed direction must be followed and the
 // gripper schedule (closed for the first half of the episode, which the image
 // does not show: it needs the memory) reproduced far above chance.
 #include <gtest/gtest.h>
@@ -36,7 +36,7 @@ TEST(ToyPolicy, TrainedTinyFollowsInstructionsWithMemory) {
   const char* src = std::getenv("LAMEM_SOURCE_DIR");
   const char* over = std::getenv("LAMEM_TOY_CHECKPOINT");  // another trained checkpoint
   weights::Checkpoint ck;
-  Status s = weights::OpenCheckpoint(over ? over : std::string(src ? src : ".") + "/checkpoints/tiny-toy", &ck);
+  Status s = weights::OpenCheckpoint(over ? over : std::string(src ? src : ".") + "/tests/fixtures/tiny-toy", &ck);
   ASSERT_TRUE(s.ok()) << s.ToString();
   const ModelConfig& c = ck.config;
   encoder::Encoder enc;

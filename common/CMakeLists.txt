@@ -15,6 +15,7 @@ add_subdirectory(transport)
 
 lamem_add_test(common_validate_test SOURCES test/validate_test.cc LIBS lamem_common)
 lamem_add_test(subprocess_test SOURCES test/subprocess_test.cc LIBS lamem_common)
+lamem_add_test(message_fields_test SOURCES test/message_fields_test.cc LIBS lamem_common)
 
 # lamem_nn: the model engine's numeric core (Mat, GEMM, Linear, norms,
 # attention, transformer block), the safetensors loader and the model config.

@@ -7,6 +7,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "common/message_fields.h"
+
 namespace lamem::transport::cyclone {
 namespace {
 
@@ -62,241 +64,53 @@ void TensorFromWire(const lamem_wire_Tensor& w, Tensor* t) {
   Copy(w.data, &t->data);
 }
 
-void TraceToWire(const msg::RetrievalTrace& m, lamem_wire_RetrievalTrace* w) {
-  Borrow(m.short_unit_ids, &w->short_unit_ids);
-  Borrow(m.short_scores, &w->short_scores);
-  Borrow(m.long_unit_ids, &w->long_unit_ids);
-  Borrow(m.long_scores, &w->long_scores);
-  w->short_vault_size = m.short_vault_size;
-  w->long_vault_size = m.long_vault_size;
-}
-
-void TraceFromWire(const lamem_wire_RetrievalTrace& w, msg::RetrievalTrace* m) {
-  Copy(w.short_unit_ids, &m->short_unit_ids);
-  Copy(w.short_scores, &m->short_scores);
-  Copy(w.long_unit_ids, &m->long_unit_ids);
-  Copy(w.long_scores, &m->long_scores);
-  m->short_vault_size = w.short_vault_size;
-  m->long_vault_size = w.long_vault_size;
-}
-
-// Fixed-size fields of any lamem message, with alignment padding, fit in this.
-constexpr size_t kFixedBound = 256;
+// One overload per kind of field, for the three expansions below:
+// Put borrows (ToWire), Get copies (FromWire), Bound sizes (SerializedSizeBound).
 template <class T>
-size_t Seq(const std::vector<T>& v) { return 8 + v.size() * sizeof(T); }  // length + padding + elements
-size_t Str(const std::string& s) { return 8 + s.size() + 1; }
-size_t TensorBound(const Tensor& t) { return 8 + Seq(t.shape) + Seq(t.data); }
+void Put(const T& m, T* w) { *w = m; }  // scalars and codes, kept raw: receivers validate them
+void Put(const std::string& m, char** w) { *w = Borrow(m); }
+template <class T, class Seq>
+void Put(const std::vector<T>& m, Seq* w) { Borrow(m, w); }  // VaultUnitInfo too: same layout (asserted above)
+void Put(const Tensor& m, lamem_wire_Tensor* w) { TensorToWire(m, w); }
+void Put(const msg::RetrievalTrace& m, lamem_wire_RetrievalTrace* w);
+
+template <class T>
+void Get(const T& w, T* m) { *m = w; }
+void Get(const char* w, std::string* m) { *m = Copy(w); }
+template <class Seq, class T>
+void Get(const Seq& w, std::vector<T>* m) { Copy(w, m); }
+void Get(const lamem_wire_Tensor& w, Tensor* m) { TensorFromWire(w, m); }
+void Get(const lamem_wire_RetrievalTrace& w, msg::RetrievalTrace* m);
+
+// Fixed-size fields take at most 8 bytes each with alignment padding; the
+// encapsulation header and the struct's padding fit in kHeader.
+constexpr size_t kHeader = 64;
+template <class T>
+size_t Bound(const T&) { return 8; }
+template <class T>
+size_t Bound(const std::vector<T>& v) { return 8 + v.size() * sizeof(T); }  // length + padding + elements
+size_t Bound(const std::string& s) { return 8 + s.size() + 1; }
+size_t Bound(const Tensor& t) { return 8 + Bound(t.shape) + Bound(t.data); }
+size_t Bound(const msg::RetrievalTrace& m);
+
+#define LAMEM_PUT(f) Put(m.f, &w->f);
+#define LAMEM_GET(f) Get(w.f, &m->f);
+#define LAMEM_BOUND(f) +Bound(m.f)
+
+void Put(const msg::RetrievalTrace& m, lamem_wire_RetrievalTrace* w) { LAMEM_FIELDS_RetrievalTrace(LAMEM_PUT) }
+void Get(const lamem_wire_RetrievalTrace& w, msg::RetrievalTrace* m) { LAMEM_FIELDS_RetrievalTrace(LAMEM_GET) }
+size_t Bound(const msg::RetrievalTrace& m) { return 0 LAMEM_FIELDS_RetrievalTrace(LAMEM_BOUND); }
 
 }  // namespace
 
-size_t SerializedSizeBound(const msg::Observation& m) {
-  return kFixedBound + Str(m.instruction) + Seq(m.image) + Seq(m.state);
-}
-size_t SerializedSizeBound(const msg::EncodedObservation& m) {
-  return kFixedBound + TensorBound(m.visual_tokens) + TensorBound(m.instruction_tokens) + TensorBound(m.state_tokens);
-}
-size_t SerializedSizeBound(const msg::MemoryTokens& m) {
-  return kFixedBound + TensorBound(m.memory_short) + TensorBound(m.memory_long) + Seq(m.trace.short_unit_ids) +
-         Seq(m.trace.short_scores) + Seq(m.trace.long_unit_ids) + Seq(m.trace.long_scores);
-}
-size_t SerializedSizeBound(const msg::ActionTokens& m) {
-  return kFixedBound + TensorBound(m.action_tokens) + TensorBound(m.memory_short) + TensorBound(m.memory_long);
-}
-size_t SerializedSizeBound(const msg::ActionChunk& m) { return kFixedBound + TensorBound(m.actions); }
-size_t SerializedSizeBound(const msg::EpisodeControl& m) { return kFixedBound + Str(m.instruction) + Str(m.task); }
-size_t SerializedSizeBound(const msg::ServiceError& m) { return kFixedBound + Str(m.stage) + Str(m.message); }
-size_t SerializedSizeBound(const msg::VaultState& m) {
-  return kFixedBound + Seq(m.short_units) + Seq(m.long_units);
-}
-size_t SerializedSizeBound(const msg::Heartbeat& m) {
-  return kFixedBound + Str(m.service) + Str(m.version) + Str(m.model_id) + Str(m.vendor);
-}
-
-void ToWire(const msg::Observation& m, lamem_wire_Observation* w) {
-  w->episode_id = m.episode_id;
-  w->step = m.step;
-  w->stamp_ns = m.stamp_ns;
-  w->seed = m.seed;
-  w->instruction = Borrow(m.instruction);
-  w->image_format = m.image_format;
-  w->width = m.width;
-  w->height = m.height;
-  Borrow(m.image, &w->image);
-  Borrow(m.state, &w->state);
-}
-
-void FromWire(const lamem_wire_Observation& w, msg::Observation* m) {
-  m->episode_id = w.episode_id;
-  m->step = w.step;
-  m->stamp_ns = w.stamp_ns;
-  m->seed = w.seed;
-  m->instruction = Copy(w.instruction);
-  m->image_format = w.image_format;
-  m->width = w.width;
-  m->height = w.height;
-  Copy(w.image, &m->image);
-  Copy(w.state, &m->state);
-}
-
-void ToWire(const msg::EncodedObservation& m, lamem_wire_EncodedObservation* w) {
-  w->episode_id = m.episode_id;
-  w->step = m.step;
-  w->stamp_ns = m.stamp_ns;
-  w->seed = m.seed;
-  TensorToWire(m.visual_tokens, &w->visual_tokens);
-  TensorToWire(m.instruction_tokens, &w->instruction_tokens);
-  TensorToWire(m.state_tokens, &w->state_tokens);
-}
-
-void FromWire(const lamem_wire_EncodedObservation& w, msg::EncodedObservation* m) {
-  m->episode_id = w.episode_id;
-  m->step = w.step;
-  m->stamp_ns = w.stamp_ns;
-  m->seed = w.seed;
-  TensorFromWire(w.visual_tokens, &m->visual_tokens);
-  TensorFromWire(w.instruction_tokens, &m->instruction_tokens);
-  TensorFromWire(w.state_tokens, &m->state_tokens);
-}
-
-void ToWire(const msg::MemoryTokens& m, lamem_wire_MemoryTokens* w) {
-  w->episode_id = m.episode_id;
-  w->step = m.step;
-  w->stamp_ns = m.stamp_ns;
-  TensorToWire(m.memory_short, &w->memory_short);
-  TensorToWire(m.memory_long, &w->memory_long);
-  TraceToWire(m.trace, &w->trace);
-}
-
-void FromWire(const lamem_wire_MemoryTokens& w, msg::MemoryTokens* m) {
-  m->episode_id = w.episode_id;
-  m->step = w.step;
-  m->stamp_ns = w.stamp_ns;
-  TensorFromWire(w.memory_short, &m->memory_short);
-  TensorFromWire(w.memory_long, &m->memory_long);
-  TraceFromWire(w.trace, &m->trace);
-}
-
-void ToWire(const msg::ActionTokens& m, lamem_wire_ActionTokens* w) {
-  w->episode_id = m.episode_id;
-  w->step = m.step;
-  w->stamp_ns = m.stamp_ns;
-  w->seed = m.seed;
-  TensorToWire(m.action_tokens, &w->action_tokens);
-  TensorToWire(m.memory_short, &w->memory_short);
-  TensorToWire(m.memory_long, &w->memory_long);
-}
-
-void FromWire(const lamem_wire_ActionTokens& w, msg::ActionTokens* m) {
-  m->episode_id = w.episode_id;
-  m->step = w.step;
-  m->stamp_ns = w.stamp_ns;
-  m->seed = w.seed;
-  TensorFromWire(w.action_tokens, &m->action_tokens);
-  TensorFromWire(w.memory_short, &m->memory_short);
-  TensorFromWire(w.memory_long, &m->memory_long);
-}
-
-void ToWire(const msg::ActionChunk& m, lamem_wire_ActionChunk* w) {
-  w->episode_id = m.episode_id;
-  w->step = m.step;
-  w->stamp_ns = m.stamp_ns;
-  TensorToWire(m.actions, &w->actions);
-  w->representation = m.representation;
-}
-
-void FromWire(const lamem_wire_ActionChunk& w, msg::ActionChunk* m) {
-  m->episode_id = w.episode_id;
-  m->step = w.step;
-  m->stamp_ns = w.stamp_ns;
-  TensorFromWire(w.actions, &m->actions);
-  // Kept raw, like dtype: an unknown code is the receiver's to reject.
-  m->representation = w.representation;
-}
-
-void ToWire(const msg::EpisodeControl& m, lamem_wire_EpisodeControl* w) {
-  w->episode_id = m.episode_id;
-  w->command = m.command;
-  w->stamp_ns = m.stamp_ns;
-  w->seed = m.seed;
-  w->instruction = Borrow(m.instruction);
-  w->task = Borrow(m.task);
-}
-
-void FromWire(const lamem_wire_EpisodeControl& w, msg::EpisodeControl* m) {
-  m->episode_id = w.episode_id;
-  m->command = w.command;
-  m->stamp_ns = w.stamp_ns;
-  m->seed = w.seed;
-  m->instruction = Copy(w.instruction);
-  m->task = Copy(w.task);
-}
-
-void ToWire(const msg::ServiceError& m, lamem_wire_ServiceError* w) {
-  w->episode_id = m.episode_id;
-  w->step = m.step;
-  w->stamp_ns = m.stamp_ns;
-  w->stage = Borrow(m.stage);
-  w->code = m.code;
-  w->message = Borrow(m.message);
-}
-
-void FromWire(const lamem_wire_ServiceError& w, msg::ServiceError* m) {
-  m->episode_id = w.episode_id;
-  m->step = w.step;
-  m->stamp_ns = w.stamp_ns;
-  m->stage = Copy(w.stage);
-  m->code = w.code;
-  m->message = Copy(w.message);
-}
-
-void ToWire(const msg::VaultState& m, lamem_wire_VaultState* w) {
-  w->episode_id = m.episode_id;
-  w->last_step = m.last_step;
-  w->stamp_ns = m.stamp_ns;
-  w->capacity = m.capacity;
-  w->short_merges = m.short_merges;
-  w->long_merges = m.long_merges;
-  Borrow(m.short_units, &w->short_units);
-  Borrow(m.long_units, &w->long_units);
-  w->open = m.open;
-}
-
-void FromWire(const lamem_wire_VaultState& w, msg::VaultState* m) {
-  m->episode_id = w.episode_id;
-  m->last_step = w.last_step;
-  m->stamp_ns = w.stamp_ns;
-  m->capacity = w.capacity;
-  m->short_merges = w.short_merges;
-  m->long_merges = w.long_merges;
-  Copy(w.short_units, &m->short_units);
-  Copy(w.long_units, &m->long_units);
-  m->open = w.open;
-}
-
-void ToWire(const msg::Heartbeat& m, lamem_wire_Heartbeat* w) {
-  w->instance_id = m.instance_id;
-  w->stamp_ns = m.stamp_ns;
-  w->service = Borrow(m.service);
-  w->version = Borrow(m.version);
-  w->model_id = Borrow(m.model_id);
-  w->vendor = Borrow(m.vendor);
-  w->ready = m.ready;
-  w->load = m.load;
-  w->handled = m.handled;
-  w->errors = m.errors;
-}
-
-void FromWire(const lamem_wire_Heartbeat& w, msg::Heartbeat* m) {
-  m->instance_id = w.instance_id;
-  m->stamp_ns = w.stamp_ns;
-  m->service = Copy(w.service);
-  m->version = Copy(w.version);
-  m->model_id = Copy(w.model_id);
-  m->vendor = Copy(w.vendor);
-  m->ready = w.ready;
-  m->load = w.load;
-  m->handled = w.handled;
-  m->errors = w.errors;
-}
+#define LAMEM_CONVERT(T)                                                                            \
+  void ToWire(const msg::T& m, lamem_wire_##T* w) { LAMEM_FIELDS_##T(LAMEM_PUT) }                   \
+  void FromWire(const lamem_wire_##T& w, msg::T* m) { LAMEM_FIELDS_##T(LAMEM_GET) }                 \
+  size_t SerializedSizeBound(const msg::T& m) { return kHeader LAMEM_FIELDS_##T(LAMEM_BOUND); }
+LAMEM_TOPIC_MESSAGES(LAMEM_CONVERT)
+#undef LAMEM_CONVERT
+#undef LAMEM_BOUND
+#undef LAMEM_GET
+#undef LAMEM_PUT
 
 }  // namespace lamem::transport::cyclone

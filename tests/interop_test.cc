@@ -1,9 +1,7 @@
-// Cross-vendor and cross-process conformance of the transport.
-//
-// Fast DDS and Cyclone DDS must exchange every message type byte-identically,
-// from empty payloads to 8 MB tensors, keep keyed instances apart, serve
-// transient-local late joiners the same way, and respect partitions. The
-// cross-process cases run a real `lamem-echo` child process.
+// Cross-process conformance of the transport: every message type out to a
+// real `lamem-echo` child process on the other vendor and back. In one
+// process, every vendor and vendor pair runs the conformance suite
+// (common/transport/test/conformance_test.cc).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -59,73 +57,6 @@ struct Pairing {
 std::string Name(const ::testing::TestParamInfo<Pairing>& p) {
   return std::string(transport::VendorName(p.param.writer)) + "_to_" + transport::VendorName(p.param.reader);
 }
-
-class CrossVendor : public ::testing::TestWithParam<Pairing> {};
-
-TEST_P(CrossVendor, EveryTypeEveryPayloadSize) {
-  auto wp = Make(GetParam().writer);
-  auto rp = Make(GetParam().reader);
-  int n = 0;
-  transport::ForEachMessageType([&](auto tag) {
-    using T = typename decltype(tag)::type;
-    const std::string topic = std::string("lamem/test/xv/") + transport::ShortTypeName(transport::KindOf<T>::value);
-    Collector<T> got;
-    auto r = rp->CreateReader<T>(topic, Qos::kStream, got.Callback());
-    auto w = wp->CreateWriter<T>(topic, Qos::kStream);
-    ASSERT_TRUE(w->WaitForReaders(1, 10s)) << topic;
-    ASSERT_TRUE(r->WaitForWriters(1, 10s)) << topic;
-    for (size_t bytes : {size_t{0}, size_t{4} << 10, size_t{1} << 20, size_t{8} << 20}) {
-      T sample = MakeSample<T>(1000 + n++, bytes);
-      EXPECT_TRUE(Deliver(*w, got, sample)) << topic << " payload " << bytes;
-    }
-  });
-}
-
-TEST_P(CrossVendor, KeyedLateJoinerGetsLatestOfEachKey) {
-  auto wp = Make(GetParam().writer);
-  auto rp = Make(GetParam().reader);
-  const std::string topic = "lamem/test/xv/late";
-  auto w = wp->CreateWriter<msg::VaultState>(topic, Qos::kState);
-  msg::VaultState a1 = MakeSample<msg::VaultState>(2, 100), a2 = a1, b1 = MakeSample<msg::VaultState>(3, 60);
-  a1.episode_id = 11; a2.episode_id = 11; b1.episode_id = 22;
-  a1.last_step = 1; a2.last_step = 2; b1.last_step = 7;
-  // A first reader proves the samples reached the network before the late one joins.
-  Collector<msg::VaultState> early;
-  auto r0 = rp->CreateReader<msg::VaultState>(topic, Qos::kState, early.Callback());
-  ASSERT_TRUE(w->WaitForReaders(1, 10s));
-  for (auto* m : {&a1, &a2, &b1}) ASSERT_TRUE(w->Write(*m));
-  ASSERT_TRUE(early.WaitFor([&](const msg::VaultState& m) { return m == b1; }, 10s));
-
-  Collector<msg::VaultState> late;
-  auto r1 = rp->CreateReader<msg::VaultState>(topic, Qos::kState, late.Callback());
-  ASSERT_TRUE(late.WaitFor([&](const msg::VaultState& m) { return m == a2; }, 10s)) << "latest of key 11";
-  ASSERT_TRUE(late.WaitFor([&](const msg::VaultState& m) { return m == b1; }, 10s)) << "latest of key 22";
-  std::this_thread::sleep_for(300ms);
-  for (const auto& m : late.Items()) EXPECT_FALSE(m == a1) << "keep-last 1 per key: stale sample replayed";
-  EXPECT_EQ(late.Size(), 2u);
-}
-
-TEST_P(CrossVendor, PartitionsIsolate) {
-  auto wa = Make(GetParam().writer, {"shard-0"});
-  auto rb = Make(GetParam().reader, {"shard-1"});
-  auto ra = Make(GetParam().reader, {"shard-0"});
-  const std::string topic = "lamem/test/xv/partition";
-  Collector<msg::ActionChunk> in_a, in_b;
-  auto r_a = ra->CreateReader<msg::ActionChunk>(topic, Qos::kStream, in_a.Callback());
-  auto r_b = rb->CreateReader<msg::ActionChunk>(topic, Qos::kStream, in_b.Callback());
-  auto w = wa->CreateWriter<msg::ActionChunk>(topic, Qos::kStream);
-  ASSERT_TRUE(w->WaitForReaders(1, 10s));
-  msg::ActionChunk c = MakeSample<msg::ActionChunk>(5, 448);
-  ASSERT_TRUE(Deliver(*w, in_a, c));
-  std::this_thread::sleep_for(500ms);
-  EXPECT_EQ(in_b.Size(), 0u) << "a reader in another partition received data";
-  EXPECT_EQ(w->MatchedReaders(), 1);
-}
-
-INSTANTIATE_TEST_SUITE_P(Pairs, CrossVendor,
-                         ::testing::Values(Pairing{Vendor::kFastDds, Vendor::kCyclone},
-                                           Pairing{Vendor::kCyclone, Vendor::kFastDds}),
-                         Name);
 
 // Two processes: this test on vendor `writer`, a lamem-echo child on vendor
 // `reader`, every type out and back (so each direction crosses a process).

@@ -7,9 +7,10 @@ target_link_libraries(lamem_transport
   PUBLIC lamem_common
   PRIVATE lamem_idl_fastdds lamem_idl_cyclone)
 
-# Unit tests, one file per backend plus the shared conformance suite.
+# The conformance suite, for each vendor and vendor pair (value-parameterised),
+# and what only one backend does, one file per backend.
+lamem_add_test(transport_conformance_test SOURCES test/conformance_test.cc test/fastdds_intraprocess.cc
+               LIBS lamem_transport TIMEOUT 600)
 foreach(t fastdds cyclone)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test/${t}_test.cc)
-    lamem_add_test(transport_${t}_test SOURCES test/${t}_test.cc LIBS lamem_transport)
-  endif()
+  lamem_add_test(transport_${t}_test SOURCES test/${t}_test.cc test/fastdds_intraprocess.cc LIBS lamem_transport)
 endforeach()

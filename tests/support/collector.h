@@ -37,6 +37,13 @@ class Collector {
     std::lock_guard<std::mutex> lock(mu_);
     return items_;
   }
+  // The stored samples, removed: the next wait starts from none.
+  std::vector<T> Take() {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::vector<T> out;
+    out.swap(items_);
+    return out;
+  }
   size_t Size() {
     std::lock_guard<std::mutex> lock(mu_);
     return items_.size();

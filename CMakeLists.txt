@@ -47,7 +47,14 @@ add_subdirectory(tests)   # first: defines lamem_add_test() used by every module
 add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(services)
+add_subdirectory(lamem)     # the model library (lamem/model.h)
+add_subdirectory(examples)  # the README's embedding example
 add_subdirectory(tools)
 add_subdirectory(bench)
 add_subdirectory(training)  # Python smoke test; needs the lamem-sim target
 lamem_add_integration_tests()
+
+# The model library is the engine without DDS (lamem/model.h).
+include(cmake/LamemLinkCheck.cmake)
+lamem_assert_links_none(lamem_model lamem_transport lamem_service lamem_idl_fastdds lamem_idl_cyclone
+  fastrtps fastcdr CycloneDDS::ddsc)

@@ -15,9 +15,9 @@
 #include <CLI/CLI.hpp>
 #include <omp.h>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/nn/gemm.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 #include "services/action_expert/action_expert.h"
 #include "services/action_expert/prng.h"
 #include "services/encoder/encoder.h"

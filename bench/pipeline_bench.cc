@@ -18,7 +18,7 @@
 #include "common/service/openmp_env.h"
 #include "common/log.h"
 #include "common/subprocess.h"
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 
 namespace {
@@ -72,8 +72,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "pipeline did not come up; logs in %s\n", dir.c_str());
     return 1;
   }
-  std::unique_ptr<pipeline::InProcessPolicy> local;
-  if (Status s = pipeline::InProcessPolicy::Create(checkpoint, ":memory:", &local); !s.ok()) {
+  std::unique_ptr<robot::InProcessPolicy> local;
+  if (Status s = robot::InProcessPolicy::Create(checkpoint, &local); !s.ok()) {
     std::fprintf(stderr, "%s\n", s.ToString().c_str());
     return 1;
   }

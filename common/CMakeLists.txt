@@ -16,8 +16,10 @@ add_subdirectory(transport)
 lamem_add_test(common_validate_test SOURCES test/validate_test.cc LIBS lamem_common)
 lamem_add_test(subprocess_test SOURCES test/subprocess_test.cc LIBS lamem_common)
 
-# lamem_nn: the model engine's numeric core (Mat, GEMM, Linear, norms,
-# attention, transformer block), the safetensors loader and the model config.
+# lamem_nn: the model engine: its numeric core and weight files (nn/: Mat,
+# GEMM, Linear, norms, attention, transformer block, safetensors) and what a
+# checkpoint says (model/: config, checkpoint directory, dataset statistics,
+# memory conditioning rows). model/ uses nn/; nn/ knows no model.
 add_library(lamem_nn STATIC
   nn/mat.cc
   nn/gemm.cc
@@ -27,11 +29,11 @@ add_library(lamem_nn STATIC
   nn/attention.cc
   nn/transformer_block.cc
   nn/threads.cc
-  weights/safetensors.cc
-  weights/checkpoint.cc
-  weights/dataset_statistics.cc
-  config.cc
-  memory_conditioning.cc
+  nn/safetensors.cc
+  model/checkpoint.cc
+  model/dataset_statistics.cc
+  model/config.cc
+  model/memory_conditioning.cc
 )
 target_include_directories(lamem_nn PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_nn PUBLIC lamem_common Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
@@ -41,8 +43,8 @@ if(dnnl_FOUND)
 endif()
 
 lamem_add_test(nn_core_test SOURCES nn/test/nn_core_test.cc LIBS lamem_nn)
-lamem_add_test(safetensors_test SOURCES weights/test/safetensors_test.cc LIBS lamem_nn)
-lamem_add_test(config_test SOURCES test/config_test.cc LIBS lamem_nn)
+lamem_add_test(safetensors_test SOURCES nn/test/safetensors_test.cc LIBS lamem_nn)
+lamem_add_test(config_test SOURCES model/test/config_test.cc LIBS lamem_nn)
 
 # lamem_service: what every service process shares (runtime, queue, step cache).
 add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc service/tensor_mat.cc

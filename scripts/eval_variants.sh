@@ -1,6 +1,6 @@
 #!/bin/sh
-# Closed-loop evaluation of trained variants through the DDS pipeline
-# (training/notebook/results-recipes-1-19.md): for each variant, lamem-eval --launch starts the four
+# Closed-loop evaluation of trained variants through the DDS pipeline:
+# for each variant, lamem-eval --launch starts the four
 # services on runs/<variant>/checkpoint and runs EPISODES held-out episodes of
 # every tabletop task (the same seeds for every variant: a paired
 # comparison), writing runs/eval/<variant>.json. "expert" evaluates the

@@ -18,14 +18,21 @@ function(lamem_add_test name)
     ENVIRONMENT "LAMEM_BIN_DIR=${CMAKE_BINARY_DIR}/bin;LAMEM_SOURCE_DIR=${PROJECT_SOURCE_DIR};${T_ENV}")
 endfunction()
 
+# No folder includes a folder that includes it back, and no product folder
+# includes a test folder (scripts/folder_loops.py; --self-test proves it fails on a loop).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME folder_loops_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/folder_loops.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME folder_loops_self_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/folder_loops.py --self-test)
+endif()
+
 # Registered after the tools exist (see the root CMakeLists.txt).
 function(lamem_add_integration_tests)
   lamem_add_test(transport_interop_test SOURCES ${PROJECT_SOURCE_DIR}/tests/interop_test.cc LIBS lamem_transport TIMEOUT 600)
   add_dependencies(transport_interop_test lamem-echo)
   lamem_add_test(pipeline_test SOURCES ${PROJECT_SOURCE_DIR}/tests/pipeline_test.cc
-                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_pipeline TIMEOUT 900)
+                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess lamem_memory_service TIMEOUT 900)
   add_dependencies(pipeline_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
   lamem_add_test(bad_input_test SOURCES ${PROJECT_SOURCE_DIR}/tests/bad_input_test.cc
-                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_pipeline TIMEOUT 600)
+                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess TIMEOUT 600)
   add_dependencies(bad_input_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
 endfunction()

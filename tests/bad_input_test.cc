@@ -7,9 +7,9 @@
 #include <limits>
 #include <thread>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/transport/topics.h"
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 #include "tests/support/collector.h"
 #include "tests/support/pipeline_fixture.h"
@@ -218,8 +218,8 @@ TEST_F(BadInput, EveryServiceRejectsAndTheGoodEpisodeIsUnaffected) {
 
   robot.join();
   // The good episode: complete, identical to the in-process path, no errors.
-  std::unique_ptr<pipeline::InProcessPolicy> ref;
-  ASSERT_TRUE(pipeline::InProcessPolicy::Create(testing::TinyCheckpoint(), ":memory:", &ref).ok());
+  std::unique_ptr<robot::InProcessPolicy> ref;
+  ASSERT_TRUE(robot::InProcessPolicy::Create(testing::TinyCheckpoint(), &ref).ok());
   robot::EpisodeResult want = robot::RunEpisode(*ref, robot::RobotClientConfig{}, 500, 21, 21, 12);
   ASSERT_TRUE(good.completed) << procs_->Logs();
   ASSERT_EQ(good.steps.size(), want.steps.size());

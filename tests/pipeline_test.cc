@@ -1,14 +1,16 @@
 // End to end: the four services as real processes over a real DDS domain
 // (loopback only, a domain of this test's own), driven by the robot client.
 //
-// The reference for every check is the in-process path (InProcessPolicy):
-// the same stage classes in one process. With the same checkpoint, inputs and
-// seeds, the distributed pipeline must give byte-identical ActionChunks —
+// The reference for every check is the model library in this process
+// (lamem/model.h; InProcessPolicy is it behind the robot's Policy). With the
+// same checkpoint, inputs and seeds, the distributed pipeline must give
+// byte-identical ActionChunks — on the default checkpoint as embedded,
 // across vendors, across a kill -9 of the memory service, across restarts of
 // the other stages, with 8 robots at once, and with two memory shards.
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstring>
 #include <csignal>
 #include <filesystem>
 #include <sys/stat.h>
@@ -16,9 +18,10 @@
 
 #include "common/transport/topics.h"
 #include "common/transport/transport.h"
+#include "lamem/model.h"
 #include "services/memory/memory_service.h"
 #include "services/memory/vault_store.h"
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 #include "tests/support/collector.h"
 #include "tests/support/pipeline_fixture.h"
@@ -39,17 +42,24 @@ robot::RobotClientConfig ClientConfig() {
   return c;
 }
 
-// The in-process reference for one episode (cached per (episode, seed)).
+// One episode of the synthetic scene (scene seed = policy seed) through the
+// model in this process, on `checkpoint`.
+EpisodeResult InProcess(const std::string& checkpoint, int64_t episode, int64_t seed, int steps) {
+  std::unique_ptr<robot::InProcessPolicy> p;
+  Status s = robot::InProcessPolicy::Create(checkpoint, &p);
+  EXPECT_TRUE(s.ok()) << s.ToString();
+  if (!s.ok()) return {};
+  EpisodeResult r = robot::RunEpisode(*p, ClientConfig(), episode, static_cast<uint64_t>(seed), seed, steps);
+  EXPECT_TRUE(r.completed);
+  return r;
+}
+
+// The in-process reference on the tiny checkpoint (cached per (episode, seed, steps)).
 EpisodeResult Reference(int64_t episode, int64_t seed, int steps = kSteps) {
   static std::map<std::tuple<int64_t, int64_t, int>, EpisodeResult> cache;
   auto key = std::make_tuple(episode, seed, steps);
   if (auto it = cache.find(key); it != cache.end()) return it->second;
-  std::unique_ptr<pipeline::InProcessPolicy> p;
-  Status s = pipeline::InProcessPolicy::Create(testing::TinyCheckpoint(), ":memory:", &p);
-  EXPECT_TRUE(s.ok()) << s.ToString();
-  EpisodeResult r = robot::RunEpisode(*p, ClientConfig(), episode, static_cast<uint64_t>(seed), seed, steps);
-  EXPECT_TRUE(r.completed);
-  return cache[key] = r;
+  return cache[key] = InProcess(testing::TinyCheckpoint(), episode, seed, steps);
 }
 
 ::testing::AssertionResult SameChunks(const EpisodeResult& a, const EpisodeResult& b) {
@@ -95,6 +105,68 @@ TEST_F(Pipeline, DistributedEqualsInProcess) {
   EXPECT_TRUE(got.errors.empty());
 }
 
+// The README's embedding, on the default checkpoint (the trained
+// tiny-tabletop: state token, absolute targets): the observations the robot
+// sent to the four services over DDS, stepped through lamem::Model with the
+// same seeds, give the very bytes of every ActionChunk the pipeline sent back.
+class Recording : public robot::Policy {
+ public:
+  explicit Recording(robot::Policy& inner) : inner_(inner) {}
+  bool Query(const msg::Observation& obs, robot::StepRecord* out, std::vector<msg::ServiceError>* errors) override {
+    sent.push_back(obs);
+    return inner_.Query(obs, out, errors);
+  }
+  void SendControl(int64_t e, msg::EpisodeCommand c, int64_t seed, const std::string& i) override {
+    inner_.SendControl(e, c, seed, i);
+  }
+  std::vector<msg::Observation> sent;
+
+ private:
+  robot::Policy& inner_;
+};
+
+TEST_F(Pipeline, EmbeddedModelEqualsDistributedOnTheDefaultCheckpoint) {
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  const std::string ck = std::string(src && *src ? src : ".") + "/checkpoints/tiny-tabletop";
+  constexpr int kQueries = 6;
+  const std::string dir = MakeTempDir("lamem-pipeline-default");
+  robot::EpisodeResult got;
+  std::vector<msg::Observation> sent;
+  {
+    testing::RunningPipeline run(domain_, ck, dir,
+                                 {{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "cyclone", {}},
+                                  {"action_expert", "fastdds", {}}},
+                                 "cyclone", ClientConfig());
+    ASSERT_TRUE(run.ready()) << run.procs().Logs();
+    Recording rec(run.client());
+    got = robot::RunEpisode(rec, ClientConfig(), 110, 14, 14, kQueries);
+    ASSERT_TRUE(got.completed) << run.procs().Logs();
+    sent = rec.sent;
+  }
+  std::unique_ptr<Model> model;
+  Status s = Model::Load(ck, &model);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  std::unique_ptr<Episode> episode;
+  ASSERT_TRUE(model->OpenEpisode(110, &episode).ok());
+  ASSERT_EQ(got.steps.size(), static_cast<size_t>(kQueries));
+  ASSERT_GE(sent.size(), got.steps.size());  // a retry re-sends the same observation
+  size_t next = 0;
+  for (const robot::StepRecord& step : got.steps) {
+    while (sent[next].step != step.step) ++next;  // the step's first (and identical) observation
+    const msg::Observation& m = sent[next];
+    ASSERT_FALSE(m.state.empty()) << "the default checkpoint reads the robot's state";
+    ActionChunk mine;
+    s = episode->Step(robot::ToModelObservation(m), m.seed, &mine);
+    ASSERT_TRUE(s.ok()) << "step " << step.step << ": " << s.ToString();
+    const Tensor& wire = step.chunk.actions;
+    ASSERT_EQ(wire.shape, (std::vector<uint32_t>{static_cast<uint32_t>(mine.horizon), static_cast<uint32_t>(mine.dim)}));
+    ASSERT_EQ(wire.data.size(), mine.actions.size() * sizeof(float));
+    EXPECT_EQ(std::memcmp(wire.data.data(), mine.actions.data(), wire.data.size()), 0) << "step " << step.step;
+    EXPECT_EQ(step.chunk.representation, static_cast<uint8_t>(mine.representation));
+  }
+  if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir);  // the services' logs; kept on failure
+}
+
 // The other memory consumers (docs/MODEL.md "Memory consumers"): for the
 // Table-4 ablations (policy_side / raw_retrieval) the memory rows cross the
 // wire in ActionTokens (reasoner -> action expert); under weaver_raw the
@@ -107,29 +179,20 @@ void ConsumerEqualsInProcess(MemoryConsumer mode, uint32_t domain, const std::ve
   const std::string ck = dir + "/checkpoint";
   Status s = testing::MakeConsumerCheckpoint(mode, ck);
   ASSERT_TRUE(s.ok()) << s.ToString();
-  std::unique_ptr<pipeline::InProcessPolicy> p;
-  s = pipeline::InProcessPolicy::Create(ck, ":memory:", &p);
-  ASSERT_TRUE(s.ok()) << s.ToString();
-  EpisodeResult want = robot::RunEpisode(*p, ClientConfig(), episode, 12, 12, kSteps);
+  EpisodeResult want = InProcess(ck, episode, 12, kSteps);
   ASSERT_TRUE(want.completed);
   EXPECT_FALSE(SameChunks(want, Reference(episode, 12))) << "the weaver checkpoint gave the same actions";
   {
-    testing::PipelineProcesses procs(domain, ck, dir);
-    procs.Start(specs);
-    transport::Options o;
-    o.vendor = transport::ParseVendor(client_vendor);
-    o.domain_id = domain;
-    auto participant = transport::Participant::Create(o);
-    robot::RobotClient client(*participant, ClientConfig());
-    ASSERT_TRUE(client.WaitForPipeline(90s)) << procs.Logs();
-    EpisodeResult got = client.RunEpisode(episode, 12, 12, kSteps);
-    EXPECT_TRUE(SameChunks(got, want)) << procs.Logs();
+    testing::RunningPipeline run(domain, ck, dir, specs, client_vendor, ClientConfig());
+    ASSERT_TRUE(run.ready()) << run.procs().Logs();
+    EpisodeResult got = run.client().RunEpisode(episode, 12, 12, kSteps);
+    EXPECT_TRUE(SameChunks(got, want)) << run.procs().Logs();
     // Mixed vendors may lose the first samples after matching (docs/ARCHITECTURE.md): a step-0
     // DEADLINE_EXCEEDED that the robot's retry bridges is not a failure there.
     bool one_vendor = true;
     for (const auto& sp : specs) one_vendor &= sp.vendor == client_vendor;
     if (one_vendor) {
-      EXPECT_TRUE(got.errors.empty()) << procs.Logs();
+      EXPECT_TRUE(got.errors.empty()) << run.procs().Logs();
     }
   }
   if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir);  // the 23 MB checkpoint; kept on failure
@@ -165,28 +228,21 @@ TEST_F(Pipeline, StateAndAbsoluteActionsDistributedEqualsInProcess) {
   const std::string ck = dir + "/checkpoint";
   Status s = testing::MakeStateCheckpoint(true, ck);
   ASSERT_TRUE(s.ok()) << s.ToString();
-  std::unique_ptr<pipeline::InProcessPolicy> p;
-  s = pipeline::InProcessPolicy::Create(ck, ":memory:", &p);
-  ASSERT_TRUE(s.ok()) << s.ToString();
   constexpr int kStateSteps = 8;
-  EpisodeResult want = robot::RunEpisode(*p, ClientConfig(), 109, 13, 13, kStateSteps);
+  EpisodeResult want = InProcess(ck, 109, 13, kStateSteps);
   ASSERT_TRUE(want.completed);
   EXPECT_TRUE(want.errors.empty());
   EXPECT_FALSE(SameChunks(want, Reference(109, 13, kStateSteps))) << "the state token changed nothing";
   for (const auto& st : want.steps)
     EXPECT_EQ(st.chunk.representation, static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute));
   {
-    testing::PipelineProcesses procs(domain_, ck, dir);
-    procs.Start({{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "cyclone", {}},
-                 {"action_expert", "fastdds", {}}});
-    transport::Options o;
-    o.vendor = transport::ParseVendor("cyclone");
-    o.domain_id = domain_;
-    auto participant = transport::Participant::Create(o);
-    robot::RobotClient client(*participant, ClientConfig());
-    ASSERT_TRUE(client.WaitForPipeline(90s)) << procs.Logs();
-    EpisodeResult got = client.RunEpisode(109, 13, 13, kStateSteps);
-    EXPECT_TRUE(SameChunks(got, want)) << procs.Logs();
+    testing::RunningPipeline run(domain_, ck, dir,
+                                 {{"encoder", "fastdds", {}}, {"memory", "cyclone", {}}, {"reasoner", "cyclone", {}},
+                                  {"action_expert", "fastdds", {}}},
+                                 "cyclone", ClientConfig());
+    ASSERT_TRUE(run.ready()) << run.procs().Logs();
+    EpisodeResult got = run.client().RunEpisode(109, 13, 13, kStateSteps);
+    EXPECT_TRUE(SameChunks(got, want)) << run.procs().Logs();
     for (const auto& st : got.steps)
       EXPECT_EQ(st.chunk.representation, static_cast<uint8_t>(msg::ActionRepresentation::kAbsolute));
     EXPECT_EQ(got.env_steps, want.env_steps);

@@ -4,7 +4,7 @@ target_link_libraries(lamem-echo PRIVATE lamem_transport CLI11::CLI11)
 
 # lamem-launch: the whole pipeline as supervised processes on one host.
 add_executable(lamem-launch lamem_launch.cc launch/supervisor.cc)
-target_link_libraries(lamem-launch PRIVATE lamem_common CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(lamem-launch PRIVATE lamem_nn CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # lamem-inspect: DDS graph, topic echo, vault stores, retrieval timelines.
 # Everything but main() is a library so inspect_test can call it directly.

@@ -37,6 +37,7 @@
 
 #include "common/subprocess.h"
 #include "common/domain_lock.h"
+#include "common/model/config.h"
 #include "tools/launch/supervisor.h"
 
 namespace {
@@ -104,14 +105,13 @@ std::streamoff Pump(const std::string& path, std::streamoff from) {
   return from + static_cast<std::streamoff>(chunk.size());
 }
 
-// The checkpoint's config.json "note" (what it is, how it was trained), or "".
-std::string CheckpointNote(const std::string& checkpoint) {
-  try {
-    std::ifstream f(checkpoint + "/config.json");
-    return nlohmann::json::parse(f).value("note", "");
-  } catch (const std::exception&) {
-  }
-  return "";
+// The checkpoint's name and one-line summary (ModelConfig::Summary), or
+// what is wrong with its config.json.
+std::string CheckpointLine(const std::string& checkpoint, bool* untrained) {
+  ModelConfig c;
+  if (Status s = LoadConfig(checkpoint + "/config.json", &c); !s.ok()) return s.ToString();
+  *untrained = c.note.find("UNTRAINED") != std::string::npos;
+  return c.name + (c.Summary().empty() ? "" : ": " + c.Summary());
 }
 
 }  // namespace
@@ -249,11 +249,10 @@ int main(int argc, char** argv) {
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
 
-  Say("run dir " + run_dir + ", DDS domain " + std::to_string(domain) + ", checkpoint " + checkpoint);
-  const std::string note = CheckpointNote(checkpoint);
-  const std::string untrained = note.find("UNTRAINED") != std::string::npos ? note : "";
-  if (!note.empty()) Say("checkpoint note: " + note);
-  if (!untrained.empty()) {
+  Say("run dir " + run_dir + ", DDS domain " + std::to_string(domain));
+  bool untrained = false;
+  Say("checkpoint " + checkpoint + " (" + CheckpointLine(checkpoint, &untrained) + ")");
+  if (untrained) {
     Say("WARNING: the checkpoint's config.json marks it UNTRAINED: the pipeline runs, but its actions are meaningless");
   }
 
@@ -306,12 +305,12 @@ int main(int argc, char** argv) {
     }
   }
   nlohmann::json report = {{"run_dir", run_dir}, {"domain", domain}, {"checkpoint", checkpoint},
-                           {"untrained", !untrained.empty()}, {"sim_exit_status", sim_status},
+                           {"untrained", untrained}, {"sim_exit_status", sim_status},
                            {"sim_log", sim_log}, {"results", run_dir + "/results.json"},
                            {"sheets", client == "tabletop" ? run_dir + "/sheets" : ""}, {"wall_s", wall_s},
                            {"failure", failure}, {"services", nlohmann::json::array()}};
   std::printf("\n== lamem-launch summary (%.1f s) ==\n", wall_s);
-  if (!untrained.empty()) std::printf("checkpoint: %s (UNTRAINED: actions are meaningless)\n", checkpoint.c_str());
+  if (untrained) std::printf("checkpoint: %s (UNTRAINED: actions are meaningless)\n", checkpoint.c_str());
   std::printf("%-11s %s\n", (client + ":").c_str(),
               summary.empty() ? ("(no summary; see " + sim_log + ")").c_str() : summary.c_str());
   std::printf("results:    %s/results.json\n", run_dir.c_str());

@@ -1,6 +1,6 @@
 #include "common/nn/linear.h"
 
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::nn {
 

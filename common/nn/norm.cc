@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::nn {
 

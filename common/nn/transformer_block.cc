@@ -1,7 +1,7 @@
 #include "common/nn/transformer_block.h"
 
 #include "common/nn/activations.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::nn {
 

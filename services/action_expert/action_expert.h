@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <string>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "services/action_expert/action_stats.h"
 #include "services/action_expert/ddim.h"
 #include "services/action_expert/dit.h"
@@ -27,7 +27,7 @@ class ActionExpert {
   // cfg_scale < 0 uses the config's value; 1 disables guidance.
   nn::Status Sample(const nn::Mat& z_action, uint64_t seed, nn::Mat* actions, float cfg_scale = -1.f);
   // The same with the policy-side memory rows m_short / m_long ([n x C],
-  // either may have 0 rows; common/memory_conditioning.h says how many).
+  // either may have 0 rows; common/model/memory_conditioning.h says how many).
   // Under the weaver both must have 0 rows.
   nn::Status Sample(const nn::Mat& z_action, const nn::Mat& m_short, const nn::Mat& m_long, uint64_t seed,
                     nn::Mat* actions, float cfg_scale = -1.f);

@@ -2,7 +2,7 @@
 //   lamem-action-expert --checkpoint DIR [--vendor ...]
 // Stateless: several instances may run (identical results for one request).
 #include "common/service/openmp_env.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/action_expert/action_expert_stage.h"

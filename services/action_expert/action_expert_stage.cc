@@ -1,6 +1,6 @@
 #include "services/action_expert/action_expert_stage.h"
 
-#include "common/memory_conditioning.h"
+#include "common/model/memory_conditioning.h"
 #include "common/service/tensor_mat.h"
 #include "common/validate.h"
 

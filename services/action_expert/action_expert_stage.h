@@ -3,7 +3,7 @@
 //
 // ActionTokens (Z_action, seed, and for memory.consumer policy_side /
 // raw_retrieval the memory rows memory_short / memory_long) -> ActionChunk
-// [H x 7]: validates the tokens (common/memory_conditioning.h for the memory
+// [H x 7]: validates the tokens (common/model/memory_conditioning.h for the memory
 // rows), DDIM-samples from noise seeded by the request's seed, un-normalises with
 // the checkpoint's dataset statistics, and marks the chunk's representation
 // (delta or absolute) from the checkpoint's action_space. Stateless apart from a cache that
@@ -14,7 +14,7 @@
 #include <memory>
 
 #include "common/messages.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/action_expert/action_expert.h"

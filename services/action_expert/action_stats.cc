@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "common/weights/dataset_statistics.h"
+#include "common/model/dataset_statistics.h"
 
 namespace lamem::action_expert {
 

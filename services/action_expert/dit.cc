@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "common/nn/activations.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::action_expert {
 

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/nn/linear.h"
 #include "common/nn/norm.h"
 #include "common/nn/transformer_block.h"

@@ -13,7 +13,7 @@
 // Not thread-safe (owns scratch); one instance per serving thread.
 #pragma once
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/nn/linear.h"
 #include "common/nn/mat.h"
 

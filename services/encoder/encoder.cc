@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 #include "services/encoder/image.h"
 
 namespace lamem::encoder {

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "services/encoder/projector.h"
 #include "services/encoder/tokenizer.h"
 #include "services/encoder/vit.h"

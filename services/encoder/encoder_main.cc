@@ -3,7 +3,7 @@
 // Stateless apart from per-episode caches: several instances may run; each
 // answers every observation (identical results, so duplicates are harmless).
 #include "common/service/openmp_env.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/encoder/encoder_stage.h"

@@ -1,8 +1,5 @@
 #include "services/encoder/encoder_stage.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "common/service/tensor_mat.h"
 #include "common/validate.h"
 
@@ -10,25 +7,13 @@ namespace lamem::encoder {
 
 Status EncoderStage::Create(const weights::Checkpoint& ckpt, std::unique_ptr<EncoderStage>* out) {
   auto s = std::unique_ptr<EncoderStage>(new EncoderStage());
-  s->config_ = ckpt.config;
-  LAMEM_RETURN_IF_ERROR(s->encoder_.Load(*ckpt.weights, ckpt.config, ckpt.tokenizer_path));
-  LAMEM_RETURN_IF_ERROR(s->state_.Load(*ckpt.weights, ckpt.config, ckpt.statistics_path));
+  LAMEM_RETURN_IF_ERROR(s->encoder_.Load(ckpt));
   *out = std::move(s);
   return Status::Ok();
 }
 
-Status EncoderStage::Warmup() {
-  const int n = config_.image_size;
-  std::vector<uint8_t> gray(static_cast<size_t>(n) * n * 3, 128);
-  LAMEM_RETURN_IF_ERROR(encoder_.EncodeImage(gray.data(), gray.size(), n, n, &x_));
-  LAMEM_RETURN_IF_ERROR(state_.Forward(state_.stats().mean, &s_));
-  std::vector<int> ids;
-  nn::Mat prompt;
-  return encoder_.EncodeInstruction("warm up", &ids, &prompt);
-}
-
 void EncoderStage::EndEpisode(int64_t episode_id) {
-  prompts_.erase(episode_id);
+  encoder_.EndEpisode(episode_id);
   replies_.Erase(episode_id);
 }
 
@@ -38,43 +23,15 @@ Status EncoderStage::Process(const msg::Observation& obs, msg::EncodedObservatio
     *out = std::move(*cached);
     return Status::Ok();
   }
-  // The state first: a robot reporting the wrong vector is told so before
-  // any image work (s_t is [0 x C] when the checkpoint reads no state).
-  LAMEM_RETURN_IF_ERROR(state_.Forward(obs.state, &s_));
-  // Decode to packed RGB8.
-  const uint8_t* rgb = obs.image.data();
-  size_t nbytes = obs.image.size();
-  int h = static_cast<int>(obs.height), w = static_cast<int>(obs.width);
-  if (obs.image_format != static_cast<uint8_t>(msg::ImageFormat::kRawRgb8)) {
-    cv::Mat buf(1, static_cast<int>(obs.image.size()), CV_8U, const_cast<uint8_t*>(obs.image.data()));
-    cv::Mat bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
-    if (bgr.empty()) return {ErrorCode::kInvalidArgument, "image: PNG/JPEG payload does not decode"};
-    cv::Mat img;
-    cv::cvtColor(bgr, img, cv::COLOR_BGR2RGB);
-    decoded_.assign(img.data, img.data + img.total() * 3);
-    rgb = decoded_.data();
-    nbytes = decoded_.size();
-    h = img.rows;
-    w = img.cols;
-  }
-  LAMEM_RETURN_IF_ERROR(encoder_.EncodeImage(rgb, nbytes, h, w, &x_));
-  Prompt& p = prompts_[obs.episode_id];
-  if (p.embeddings.rows() == 0 || p.instruction != obs.instruction) {
-    std::vector<int> ids;
-    Status s = encoder_.EncodeInstruction(obs.instruction, &ids, &p.embeddings);
-    if (!s.ok()) {
-      prompts_.erase(obs.episode_id);
-      return nn::WithContext(s, "instruction");
-    }
-    p.instruction = obs.instruction;
-  }
+  EncodedViews v;
+  LAMEM_RETURN_IF_ERROR(encoder_.Encode(obs, &v));
   out->episode_id = obs.episode_id;
   out->step = obs.step;
   out->stamp_ns = obs.stamp_ns;
   out->seed = obs.seed;
-  out->visual_tokens = service::MatToTensor(x_);
-  out->instruction_tokens = service::MatToTensor(p.embeddings);
-  out->state_tokens = service::MatToTensor(s_);
+  out->visual_tokens = service::MatToTensor(*v.visual);
+  out->instruction_tokens = service::MatToTensor(*v.instruction);
+  out->state_tokens = service::MatToTensor(*v.state);
   replies_.Put(obs.episode_id, obs.step, *out);
   return Status::Ok();
 }

@@ -1,25 +1,19 @@
-// EncoderStage: the encoder service's logic, shared by the lamem-encoder
-// executable and the in-process policy.
+// EncoderStage: the lamem-encoder service's logic (the model work is
+// ObservationEncoder's, shared with the model library, lamem/model.h).
 //
-// Observation -> EncodedObservation (X_t, I, s_t): validates the message
-// (common/validate.h), checks the state against the checkpoint's (S values
-// when it declares a state, else ignored; state_projector.h), decodes
-// PNG/JPEG or takes raw RGB8, runs the Encoder and the StateProjector, and
-// caches the tokenised instruction per episode (re-tokenised only when the
-// instruction changes). A repeated (episode, step) is answered with the
-// first result. Thread-safety: none; one worker thread.
+// Observation -> EncodedObservation (X_t, I, s_t): the ObservationEncoder's
+// matrices (validation, state check, decoding, per-episode prompt cache:
+// observation_encoder.h) as wire tensors. A repeated (episode, step) is
+// answered with the first result. Thread-safety: none; one worker thread.
 #pragma once
 
-#include <map>
 #include <memory>
-#include <string>
 
 #include "common/messages.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
-#include "services/encoder/encoder.h"
-#include "services/encoder/state_projector.h"
+#include "services/encoder/observation_encoder.h"
 
 namespace lamem::encoder {
 
@@ -29,21 +23,12 @@ class EncoderStage {
   Status Process(const msg::Observation& obs, msg::EncodedObservation* out);
   // One untimed forward so the first real step does not pay for oneDNN
   // primitive creation and first-touch page faults.
-  Status Warmup();
+  Status Warmup() { return encoder_.Warmup(); }
   void EndEpisode(int64_t episode_id);
 
  private:
-  struct Prompt {
-    std::string instruction;
-    nn::Mat embeddings;  // I [n x C]
-  };
-  ModelConfig config_;
-  Encoder encoder_;
-  StateProjector state_;
-  std::map<int64_t, Prompt> prompts_;
+  ObservationEncoder encoder_;
   service::StepCache<msg::EncodedObservation> replies_{4};
-  std::vector<uint8_t> decoded_;
-  nn::Mat x_, s_;
 };
 
 }  // namespace lamem::encoder

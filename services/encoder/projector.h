@@ -4,7 +4,7 @@
 // Keys projector.fc{1,2,3}.{weight,bias}. Not thread-safe (owns scratch).
 #pragma once
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/nn/linear.h"
 
 namespace lamem::encoder {

@@ -1,6 +1,6 @@
 #include "services/encoder/state_projector.h"
 
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::encoder {
 

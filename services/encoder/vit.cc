@@ -1,6 +1,6 @@
 #include "services/encoder/vit.h"
 
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::encoder {
 

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/nn/linear.h"
 #include "common/nn/transformer_block.h"
 

@@ -20,7 +20,7 @@
 #include "common/nn/norm.h"
 #include "common/nn/transformer_block.h"
 #include "common/status.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 #include "services/memory/memory_dims.h"
 #include "services/memory/slot_tail_block.h"
 

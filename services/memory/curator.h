@@ -18,7 +18,7 @@
 #include "common/nn/linear.h"
 #include "common/nn/mat.h"
 #include "common/status.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 #include "services/memory/memory_dims.h"
 
 namespace lamem::memory {

@@ -16,7 +16,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "services/memory/memory_module.h"
 
 using namespace lamem;

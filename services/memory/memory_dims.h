@@ -6,7 +6,7 @@
 // Plain value: thread-compatible.
 #pragma once
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/nn/transformer_block.h"
 #include "common/status.h"
 

@@ -11,7 +11,7 @@
 
 #include "common/service/openmp_env.h"
 #include "common/log.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/runtime.h"
 #include "common/service/host.h"

@@ -40,7 +40,7 @@
 #include "common/messages.h"
 #include "common/nn/mat.h"
 #include "common/status.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 #include "services/memory/condenser.h"
 #include "services/memory/curator.h"
 #include "services/memory/memory_dims.h"

@@ -36,7 +36,7 @@
 #include <set>
 #include <string>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/messages.h"
 #include "common/status.h"
 #include "services/memory/memory_module.h"

@@ -20,7 +20,7 @@
 #include "common/nn/norm.h"
 #include "common/nn/transformer_block.h"
 #include "common/status.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::memory {
 

@@ -5,7 +5,7 @@
 
 #include "common/nn/activations.h"
 #include "common/nn/fast_math.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::reasoner {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/nn/attention.h"
 #include "common/nn/linear.h"
 #include "common/nn/norm.h"

@@ -1,7 +1,7 @@
 // lamem-reasoner: EncodedObservation(t) + MemoryTokens(t) -> ActionTokens(t).
 //   lamem-reasoner --checkpoint DIR [--join-timeout-ms 3000] [--vendor ...]
 #include "common/service/openmp_env.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
 #include "services/reasoner/reasoner_stage.h"

@@ -1,6 +1,6 @@
 #include "services/reasoner/reasoner_stage.h"
 
-#include "common/memory_conditioning.h"
+#include "common/model/memory_conditioning.h"
 #include "common/service/tensor_mat.h"
 #include "common/validate.h"
 
@@ -75,22 +75,14 @@ void ReasonerStage::TryRun(const Key& key) {
   if (!p.encoded || (uses_memory_ && !p.memory)) return;
   service::TensorToMat(p.encoded->visual_tokens, &x_);
   service::TensorToMat(p.encoded->instruction_tokens, &prompt_);
-  const nn::Mat* st = nullptr;
-  if (config_.NumStateTokens() == 1) {  // validated in OnEncoded: [1 x C]
-    service::TensorToMat(p.encoded->state_tokens, &state_);
-    st = &state_;
-  }
-  const nn::Mat* ms = nullptr;
-  const nn::Mat* ml = nullptr;
-  if (uses_memory_ && config_.WeavesMemory()) {  // eq. 9: memory woven into S_t
-    if (config_.memory.use_short) {
-      service::TensorToMat(p.memory->memory_short, &m_short_);
-      ms = &m_short_;
-    }
-    if (config_.memory.use_long) {
-      service::TensorToMat(p.memory->memory_long, &m_long_);
-      ml = &m_long_;
-    }
+  service::TensorToMat(p.encoded->state_tokens, &state_);  // validated in OnEncoded
+  // The memory tensors as received ([0 x C] when the stage is off); the
+  // weaver takes those its memory consumer weaves (eq. 9).
+  m_short_.Resize(0, config_.llm.hidden);
+  m_long_.Resize(0, config_.llm.hidden);
+  if (uses_memory_ && config_.WeavesMemory()) {
+    if (config_.memory.use_short) service::TensorToMat(p.memory->memory_short, &m_short_);
+    if (config_.memory.use_long) service::TensorToMat(p.memory->memory_long, &m_long_);
   }
   msg::ActionTokens out;
   out.episode_id = key.first;
@@ -107,7 +99,9 @@ void ReasonerStage::TryRun(const Key& key) {
     out.memory_long = out.memory_short;
   }
   pending_.erase(it);
-  if (Status s = weaver_.Forward(prompt_, x_, st, ms, ml, &z_); !s.ok()) return fail_(key.first, key.second, s);
+  if (Status s = weaver_.ForwardStep(prompt_, x_, state_, m_short_, m_long_, &z_); !s.ok()) {
+    return fail_(key.first, key.second, s);
+  }
   out.action_tokens = service::MatToTensor(z_);
   replies_.Put(key.first, key.second, out);
   emit_(out);
@@ -130,12 +124,9 @@ void ReasonerStage::Tick(Clock::time_point now) {
 Status ReasonerStage::Warmup() {
   const int c = config_.llm.hidden;
   // The longest memory rows (weaver_raw: K units each), so scratch is sized once.
-  nn::Mat prompt(12, c), x(config_.NumPatches(), c), st(1, c), ms(config_.MemoryShortRows().max, c),
-      ml(config_.MemoryLongRows().max, c);
-  const bool woven = config_.WeavesMemory();
-  return weaver_.Forward(prompt, x, config_.NumStateTokens() == 1 ? &st : nullptr,
-                         woven && config_.memory.use_short ? &ms : nullptr,
-                         woven && config_.memory.use_long ? &ml : nullptr, &z_);
+  nn::Mat prompt(12, c), x(config_.NumPatches(), c), st(config_.NumStateTokens(), c),
+      ms(config_.MemoryShortRows().max, c), ml(config_.MemoryLongRows().max, c);
+  return weaver_.ForwardStep(prompt, x, st, ms, ml, &z_);
 }
 
 void ReasonerStage::EndEpisode(int64_t episode_id) {

@@ -12,7 +12,7 @@
 // MemoryTokens are awaited. A repeated (e, t) is answered from a cache.
 // memory.consumer policy_side / raw_retrieval (Table 4): S_t is woven without
 // memory tokens and the received MemoryTokens' tensors (validated:
-// common/memory_conditioning.h) travel on in ActionTokens.memory_short /
+// common/model/memory_conditioning.h) travel on in ActionTokens.memory_short /
 // memory_long to the action expert; under the weaver those are [0 x C].
 // weaver_raw: the received Z_v / Z_c rows (k units each) are woven in place
 // of M_short / M_long.
@@ -26,7 +26,7 @@
 #include <optional>
 
 #include "common/messages.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/reasoner/weaver.h"

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::reasoner {
 
@@ -79,6 +79,14 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* state, cons
   z->Resize(Na, C);
   z->CopyRowsFrom(s_, T - Na, Na, 0);
   return Status::Ok();
+}
+
+Status Weaver::ForwardStep(const Mat& prompt, const Mat& x_t, const Mat& state, const Mat& m_short,
+                           const Mat& m_long, Mat* z_action) {
+  const bool woven = cfg_.WeavesMemory();
+  return Forward(prompt, x_t, cfg_.NumStateTokens() == 1 ? &state : nullptr,
+                 woven && cfg_.memory.use_short ? &m_short : nullptr,
+                 woven && cfg_.memory.use_long ? &m_long : nullptr, z_action);
 }
 
 }  // namespace lamem::reasoner

@@ -14,7 +14,7 @@
 // Not thread-safe (owns scratch); one instance per serving thread.
 #pragma once
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "services/reasoner/llama.h"
 
 namespace lamem::reasoner {
@@ -30,6 +30,14 @@ class Weaver {
   // Z_c [k N_a x C], 0 <= k <= K (ModelConfig::MemoryShortRows).
   nn::Status Forward(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat* state, const nn::Mat* m_short,
                      const nn::Mat* m_long, nn::Mat* z_action);
+  // One step as the checkpoint's memory consumer reads it: `state` is s_t
+  // ([0 x C] without a declared state); m_short / m_long are the memory
+  // stage's output (MemoryReadout), woven only where the config weaves memory
+  // and that vault is on (eq. 9), left out otherwise (the Table-4 ablations
+  // give them to the action expert instead). The reasoner service and the
+  // model library both call this.
+  nn::Status ForwardStep(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat& state, const nn::Mat& m_short,
+                         const nn::Mat& m_long, nn::Mat* z_action);
   Llama& llm() { return llm_; }
   // The assembled S_t of the last Forward (before the decoder), for tests.
   const nn::Mat& last_sequence_input() const { return s_in_; }

@@ -14,7 +14,7 @@
 #include "common/service/openmp_env.h"
 #include "common/service/cli.h"
 #include "common/service/host.h"
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 
 namespace {
@@ -81,12 +81,12 @@ int main(int argc, char** argv) {
 
   std::unique_ptr<transport::Participant> participant;
   std::unique_ptr<robot::RobotClient> client;
-  std::unique_ptr<pipeline::InProcessPolicy> local;
+  std::unique_ptr<robot::InProcessPolicy> local;
   robot::Policy* policy = nullptr;
   std::string model = "pipeline";
   try {
     if (inprocess) {
-      if (Status s = pipeline::InProcessPolicy::Create(checkpoint, ":memory:", &local); !s.ok()) {
+      if (Status s = robot::InProcessPolicy::Create(checkpoint, &local); !s.ok()) {
         return service::StartupFailed(s.ToString());
       }
       policy = local.get();

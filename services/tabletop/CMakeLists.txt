@@ -36,13 +36,13 @@ target_link_libraries(lamem_tabletop_data PUBLIC lamem_tabletop protobuf::libpro
 add_library(lamem_tabletop_eval STATIC expert_policy.cc contact_sheet.cc eval_stats.cc memory_free.cc on_policy.cc)
 target_link_libraries(lamem_tabletop_eval PUBLIC lamem_tabletop_data nlohmann_json::nlohmann_json)
 add_executable(lamem-record record_main.cc)
-target_link_libraries(lamem-record PRIVATE lamem_tabletop_eval lamem_pipeline CLI11::CLI11)
+target_link_libraries(lamem-record PRIVATE lamem_tabletop_eval lamem_inprocess CLI11::CLI11)
 add_executable(lamem-eval eval_main.cc)
-target_link_libraries(lamem-eval PRIVATE lamem_tabletop_eval lamem_pipeline lamem_service)
+target_link_libraries(lamem-eval PRIVATE lamem_tabletop_eval lamem_inprocess lamem_service)
 
 lamem_add_test(tabletop_env_test SOURCES test/env_test.cc LIBS lamem_tabletop)
 lamem_add_test(tabletop_memory_bound_test SOURCES test/memory_bound_test.cc LIBS lamem_tabletop)
 lamem_add_test(tabletop_replay_test SOURCES test/replay_test.cc test/on_policy_test.cc ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc
-               LIBS lamem_tabletop_eval lamem_pipeline TIMEOUT 600)
+               LIBS lamem_tabletop_eval lamem_inprocess TIMEOUT 600)
 add_dependencies(tabletop_replay_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
 lamem_add_test(tabletop_recorder_test SOURCES test/recorder_test.cc LIBS lamem_tabletop_data)

@@ -45,7 +45,7 @@
 #include "common/log.h"
 #include "common/service/cli.h"
 #include "common/subprocess.h"
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 #include "services/tabletop/contact_sheet.h"
 #include "services/tabletop/eval_stats.h"
@@ -76,7 +76,7 @@ struct Pipeline {
   std::vector<std::unique_ptr<ChildProcess>> services;
   std::unique_ptr<transport::Participant> participant;
   std::unique_ptr<robot::RobotClient> client;
-  std::unique_ptr<pipeline::InProcessPolicy> local;
+  std::unique_ptr<robot::InProcessPolicy> local;
   robot::Policy* policy = nullptr;
 };
 
@@ -200,7 +200,7 @@ int main(int argc, char** argv) {
     if (pname != "expert") {
       try {
         if (inprocess) {
-          if (Status s = pipeline::InProcessPolicy::Create(ckpt, ":memory:", &pipe.local); !s.ok()) {
+          if (Status s = robot::InProcessPolicy::Create(ckpt, &pipe.local); !s.ok()) {
             std::fprintf(stderr, "lamem-eval: %s\n", s.ToString().c_str());
             return 1;
           }

@@ -16,7 +16,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/tabletop/dataset_stats.h"
 #include "services/tabletop/on_policy.h"
 #include "services/tabletop/recorder.h"
@@ -66,9 +66,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "lamem-record: %s\n", s.ToString().c_str());
     return 1;
   }
-  std::unique_ptr<lamem::pipeline::InProcessPolicy> model;
+  std::unique_ptr<lamem::robot::InProcessPolicy> model;
   if (!policy_ckpt.empty()) {
-    if (auto s = lamem::pipeline::InProcessPolicy::Create(policy_ckpt, ":memory:", &model); !s.ok()) {
+    if (auto s = lamem::robot::InProcessPolicy::Create(policy_ckpt, &model); !s.ok()) {
       std::fprintf(stderr, "lamem-record: --policy: %s\n", s.ToString().c_str());
       return 1;
     }

@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::testing {
 
@@ -111,6 +111,19 @@ Status MakeStateCheckpoint(bool absolute, const std::string& dst_dir) {
 
 PipelineProcesses::PipelineProcesses(uint32_t domain, std::string checkpoint, std::string dir)
     : domain_(domain), checkpoint_(std::move(checkpoint)), dir_(std::move(dir)) {}
+
+RunningPipeline::RunningPipeline(uint32_t domain, const std::string& checkpoint, const std::string& dir,
+                                 const std::vector<ServiceSpec>& services, const std::string& client_vendor,
+                                 const robot::RobotClientConfig& config, std::chrono::seconds wait)
+    : procs_(domain, checkpoint, dir) {
+  procs_.Start(services);
+  transport::Options o;
+  o.vendor = transport::ParseVendor(client_vendor);
+  o.domain_id = domain;
+  participant_ = transport::Participant::Create(o);
+  client_ = std::make_unique<robot::RobotClient>(*participant_, config);
+  ready_ = client_->WaitForPipeline(wait);
+}
 
 PipelineProcesses::~PipelineProcesses() {
   for (auto& [name, p] : procs_) p->Signal(15);

@@ -5,14 +5,17 @@
 // it again with the same arguments. Not thread-safe.
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/status.h"
 #include "common/subprocess.h"
+#include "common/transport/transport.h"
+#include "services/robot/robot_client.h"
 
 namespace lamem::testing {
 
@@ -42,6 +45,25 @@ class PipelineProcesses {
   std::map<std::string, ServiceSpec> specs_;
   std::map<std::string, std::unique_ptr<ChildProcess>> procs_;
   std::map<std::string, int> starts_;
+};
+
+// The four services on `checkpoint` started as `services`, and a robot
+// client on `client_vendor` that waited up to `wait` for every stage.
+// ready() says whether they came up (else procs().Logs() says why).
+class RunningPipeline {
+ public:
+  RunningPipeline(uint32_t domain, const std::string& checkpoint, const std::string& dir,
+                  const std::vector<ServiceSpec>& services, const std::string& client_vendor,
+                  const robot::RobotClientConfig& config, std::chrono::seconds wait = std::chrono::seconds(90));
+  bool ready() const { return ready_; }
+  robot::RobotClient& client() { return *client_; }
+  PipelineProcesses& procs() { return procs_; }
+
+ private:
+  PipelineProcesses procs_;  // declared first: outlives the client
+  std::unique_ptr<transport::Participant> participant_;
+  std::unique_ptr<robot::RobotClient> client_;
+  bool ready_ = false;
 };
 
 std::string TinyCheckpoint();  // $LAMEM_SOURCE_DIR/checkpoints/tiny-untrained

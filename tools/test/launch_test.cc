@@ -68,7 +68,7 @@ TEST(Launch, RunsTheSimAndStopsEveryServiceCleanly) {
 
 // --client tabletop on the default checkpoint (what scripts/run.sh runs):
 // lamem-eval drives the launched services through one episode of one task
-// and the summary reports that task's success rate and the checkpoint note.
+// and the summary reports that task's success rate; the start-up line names the checkpoint.
 TEST(Launch, TabletopClientReportsTaskSuccess) {
   const std::string dir = MakeTempDir("lamem-launch");
   std::vector<std::string> args = {"lamem-launch", "--checkpoint", DefaultCheckpoint(), "--client", "tabletop",
@@ -78,7 +78,11 @@ TEST(Launch, TabletopClientReportsTaskSuccess) {
   ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
   const std::string out = launch.ReadLog();
   EXPECT_TRUE(std::regex_search(out, std::regex("tabletop: +task +memory +model"))) << out;
-  EXPECT_NE(out.find("checkpoint note: TRAINED"), std::string::npos) << out;
+  // The start-up line names the checkpoint and its one-line summary, no recipe pointers.
+  std::smatch line;
+  ASSERT_TRUE(std::regex_search(out, line, std::regex("checkpoint [^\n]*tiny-tabletop \\(tiny-tabletop: TRAINED[^\n]*")))
+      << out;
+  EXPECT_EQ(line.str().find("training/"), std::string::npos) << line.str();
   // One contact sheet per task, and the summary says where.
   EXPECT_NE(out.find("pictures:   " + dir + "/run/sheets/"), std::string::npos) << out;
   EXPECT_TRUE(std::filesystem::exists(dir + "/run/sheets/model-hidden-1000000000.png")) << out;

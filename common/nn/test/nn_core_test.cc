@@ -11,7 +11,7 @@
 #include "common/nn/linear.h"
 #include "common/nn/norm.h"
 #include "common/nn/transformer_block.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::nn {
 namespace {

@@ -17,9 +17,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/config.h"
-#include "common/weights/checkpoint.h"
-#include "common/weights/safetensors.h"
+#include "common/model/config.h"
+#include "common/model/checkpoint.h"
+#include "common/nn/safetensors.h"
 #include "services/action_expert/test/fixture.h"
 
 namespace lamem::testing {

@@ -12,7 +12,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "common/memory_conditioning.h"
+#include "common/model/memory_conditioning.h"
 #include "common/service/tensor_mat.h"
 #include "services/action_expert/action_expert.h"
 #include "services/action_expert/action_expert_stage.h"

@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "common/config.h"
-#include "common/weights/safetensors.h"
+#include "common/model/config.h"
+#include "common/nn/safetensors.h"
 #include "services/action_expert/action_expert.h"
 #include "services/action_expert/prng.h"
 #include "services/encoder/encoder.h"

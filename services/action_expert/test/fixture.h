@@ -12,8 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/config.h"
-#include "common/weights/safetensors.h"
+#include "common/model/config.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::testing {
 

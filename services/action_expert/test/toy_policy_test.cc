@@ -10,7 +10,7 @@
 #include <cstdlib>
 #include <memory>
 
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "services/action_expert/action_expert.h"
 #include "services/encoder/encoder.h"
 #include "services/memory/memory_module.h"

@@ -16,7 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/service/tensor_mat.h"
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 #include "services/action_expert/test/fixture.h"
 #include "services/encoder/encoder_stage.h"
 

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/nn/mat.h"
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 #include "services/memory/memory_dims.h"
 
 namespace lamem::memory::testing {

@@ -60,7 +60,7 @@ TEST_F(ParityTest, ParameterCountMatchesStateDict) {
   EXPECT_EQ(MemoryParameterCount(dims_), param_count_);
 }
 
-// common/config.cc's ParameterCount has its own copy of the layout: they must agree.
+// common/model/config.cc's ParameterCount has its own copy of the layout: they must agree.
 TEST(ParameterCountTest, MatchesModelConfigBreakdown) {
   for (const char* name : {"tiny", "base", "paper"}) {
     ModelConfig c;

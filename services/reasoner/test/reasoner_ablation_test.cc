@@ -2,7 +2,7 @@
 // raw_retrieval): S_t is woven without memory tokens (Z_action equals the
 // reference weaver without memory, eq. 9), the MemoryTokens' tensors travel
 // on unchanged in ActionTokens.memory_short / memory_long, and their shapes
-// are checked (common/memory_conditioning.h). Under the weaver the new
+// are checked (common/model/memory_conditioning.h). Under the weaver the new
 // fields are [0 x C]. Under weaver_raw the retrieved units (k per vault as
 // the vaults fill) are woven in place of M_short / M_long: Z_action equals
 // the reference weaver over them (tests/fixtures/ablation/weaver_raw).

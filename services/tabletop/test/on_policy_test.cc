@@ -7,7 +7,7 @@
 
 #include <cmath>
 
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/tabletop/expert.h"
 #include "services/tabletop/expert_policy.h"
 #include "services/tabletop/on_policy.h"
@@ -206,8 +206,8 @@ TEST(OnPolicy, HandoffRecordsTheExpertUntilTheDecisionThenTheShare) {
 }
 
 TEST(OnPolicy, RealCheckpointDrivesInProcess) {
-  std::unique_ptr<pipeline::InProcessPolicy> model;
-  ASSERT_TRUE(pipeline::InProcessPolicy::Create(testing::TinyCheckpoint(), ":memory:", &model).ok());
+  std::unique_ptr<robot::InProcessPolicy> model;
+  ASSERT_TRUE(robot::InProcessPolicy::Create(testing::TinyCheckpoint(), &model).ok());
   auto env = Env("hidden", 2);
   OnPolicyResult r = RecordOnPolicy(*env, *model, {.episode_id = 7, .expert_seed = 2, .policy_seed = 2});
   EXPECT_TRUE(r.errors.empty()) << r.errors.front().message;

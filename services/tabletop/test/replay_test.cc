@@ -5,7 +5,7 @@
 // services as processes over DDS).
 #include <gtest/gtest.h>
 
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/tabletop/expert_policy.h"
 #include "tests/support/pipeline_fixture.h"
 #include "tests/support/test_domain.h"
@@ -55,8 +55,8 @@ robot::RobotClientConfig OpenLoop8() {
 }
 
 TEST(ExpertReplay, InProcessPipelineReproducesTheExpert) {
-  std::unique_ptr<pipeline::InProcessPolicy> pipe;
-  Status s = pipeline::InProcessPolicy::Create(testing::TinyCheckpoint(), ":memory:", &pipe);
+  std::unique_ptr<robot::InProcessPolicy> pipe;
+  Status s = robot::InProcessPolicy::Create(testing::TinyCheckpoint(), &pipe);
   ASSERT_TRUE(s.ok()) << s.ToString();
   int64_t ep = 1;
   for (const auto& task : TaskNames()) {
@@ -73,14 +73,12 @@ TEST(ExpertReplay, InProcessPipelineReproducesTheExpert) {
 TEST(ExpertReplay, DistributedPipelineReproducesTheExpert) {
   const uint32_t domain = lamem::testing::ClaimTestDomain();
   const std::string dir = MakeTempDir("lamem-tabletop-replay");
-  lamem::testing::PipelineProcesses procs(domain, lamem::testing::TinyCheckpoint(), dir);
-  procs.Start(lamem::testing::PipelineProcesses::AllOn("cyclone"));
-  transport::Options o;
-  o.vendor = transport::ParseVendor("cyclone");
-  o.domain_id = domain;
-  auto participant = transport::Participant::Create(o);
-  robot::RobotClient client(*participant, OpenLoop8());
-  ASSERT_TRUE(client.WaitForPipeline(120s)) << procs.Logs();
+  lamem::testing::RunningPipeline run(domain, lamem::testing::TinyCheckpoint(), dir,
+                                      lamem::testing::PipelineProcesses::AllOn("cyclone"), "cyclone", OpenLoop8(),
+                                      120s);
+  ASSERT_TRUE(run.ready()) << run.procs().Logs();
+  robot::RobotClient& client = run.client();
+  lamem::testing::PipelineProcesses& procs = run.procs();
   int64_t ep = 100;
   for (const std::string task : {"hidden", "count"}) {  // one visual, one progress memory task
     const uint64_t seed = 1000000000 + 3;

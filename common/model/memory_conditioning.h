@@ -1,5 +1,5 @@
 // What the memory tensors must look like, per the checkpoint's
-// memory.consumer (common/config.h, docs/MODEL.md). As the memory service
+// memory.consumer (common/model/config.h, docs/MODEL.md). As the memory service
 // sends them (MemoryTokens.memory_short / memory_long):
 //   weaver, policy_side      M_short exactly [L_s x C], M_long exactly [L_l x C] (eq. 8)
 //   raw_retrieval, weaver_raw  Z_v [k N_s x C], Z_c [k N_a x C], 0 <= k <= K
@@ -13,7 +13,7 @@
 
 #include <string>
 
-#include "common/config.h"
+#include "common/model/config.h"
 #include "common/status.h"
 #include "common/tensor.h"
 

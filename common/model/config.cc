@@ -1,4 +1,4 @@
-#include "common/config.h"
+#include "common/model/config.h"
 
 #include <cmath>
 #include <fstream>
@@ -450,6 +450,22 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
   p.total = p.vision + p.projector + p.llm + p.weaver + p.memory + p.action_expert + p.policy_memory +
             p.state_projector;
   return p;
+}
+
+std::string ModelConfig::Summary() const {
+  std::string s = note.substr(0, note.find('\n'));
+  size_t open = 0;
+  while ((open = s.find(" (", open)) != std::string::npos) {
+    const size_t close = s.find(')', open);
+    if (close == std::string::npos) break;
+    if (s.compare(open + 2, 9, "training/") == 0) {
+      s.erase(open, close + 1 - open);
+    } else {
+      open += 2;
+    }
+  }
+  if (size_t stop = s.find(". "); stop != std::string::npos) s.erase(stop + 1);
+  return s;
 }
 
 }  // namespace lamem

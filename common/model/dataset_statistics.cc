@@ -1,4 +1,4 @@
-#include "common/weights/dataset_statistics.h"
+#include "common/model/dataset_statistics.h"
 
 #include <fstream>
 #include <sstream>

@@ -5,8 +5,8 @@
 
 #include <cstdlib>
 
-#include "common/config.h"
-#include "common/weights/safetensors.h"
+#include "common/model/config.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem {
 namespace {
@@ -33,6 +33,21 @@ TEST(Config, CommittedConfigsParse) {
   EXPECT_EQ(t.VisionFeatureDim(), 256);
   EXPECT_EQ(t.NumMemoryTokens(), 12);
   EXPECT_EQ(t.SequenceLength(20), 20 + 12 + 64 + 4);
+}
+
+// The start-up line: the note's first sentence, pointers into training/ dropped.
+TEST(Config, SummaryIsOneLineWithoutLabPointers) {
+  ModelConfig c;
+  c.note = "TRAINED per-frame policy (training/recipes/x.sh): state token (4 values). Round 2 of DAgger.\nmore";
+  EXPECT_EQ(c.Summary(), "TRAINED per-frame policy: state token (4 values).");
+  c.note = "UNTRAINED: seeded random init (seed 0); actions are meaningless";
+  EXPECT_EQ(c.Summary(), c.note);
+  c.note = "";
+  EXPECT_EQ(c.Summary(), "");
+  const char* src = std::getenv("LAMEM_SOURCE_DIR");
+  ASSERT_TRUE(LoadConfig(std::string(src ? src : ".") + "/checkpoints/tiny-tabletop/config.json", &c).ok());
+  EXPECT_EQ(c.Summary().find("training/"), std::string::npos) << c.Summary();
+  EXPECT_EQ(c.Summary().rfind("TRAINED", 0), 0u) << c.Summary();
 }
 
 TEST(Config, BadFieldsAreNamed) {

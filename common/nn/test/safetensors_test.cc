@@ -7,8 +7,8 @@
 #include <fstream>
 #include <iterator>
 
-#include "common/weights/checkpoint.h"
-#include "common/weights/safetensors.h"
+#include "common/model/checkpoint.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::weights {
 namespace {

@@ -1,4 +1,4 @@
-#include "common/weights/checkpoint.h"
+#include "common/model/checkpoint.h"
 
 #include <sys/stat.h>
 

@@ -69,12 +69,12 @@ struct ConditioningRows {
 };
 
 struct MemoryConfig {
-  int n_short_tokens = 0;   // N_s: tokens per short-term unit (eq. 2)
-  int capacity = 0;         // L
-  int top_k = 0;            // K
-  int n_query_slots = 0;    // K_q (eq. 5)
-  int n_short_latents = 0;  // L_s (eq. 7)
-  int n_long_latents = 0;   // L_l (eq. 7)
+  int n_short_tokens = 0;   // N_s: tokens per short-term unit (eq. 3)
+  int capacity = 0;         // L: units per vault before a merge (eq. 4)
+  int top_k = 0;            // K: units retrieved per vault (eq. 7)
+  int n_query_slots = 0;    // K_q (eq. 6)
+  int n_short_latents = 0;  // L_s (eq. 8)
+  int n_long_latents = 0;   // L_l (eq. 8)
   int heads = 0;
   float mlp_ratio = 4.f;
   int blocks = 2;
@@ -131,6 +131,10 @@ struct ActionSpaceConfig {
 struct ModelConfig {
   std::string name;
   std::string note;
+  // The note as one start-up line: its first line and first sentence,
+  // without parenthesised pointers into training/ (how a checkpoint was made
+  // is docs/TRAINING.md's business, not a log line's).
+  std::string Summary() const;
   int image_size = 224;
   std::vector<VisionConfig> vision;
   LlmConfig llm;

@@ -1,4 +1,4 @@
-#include "common/memory_conditioning.h"
+#include "common/model/memory_conditioning.h"
 
 #include "common/validate.h"
 

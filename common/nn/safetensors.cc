@@ -1,4 +1,4 @@
-#include "common/weights/safetensors.h"
+#include "common/nn/safetensors.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>

@@ -8,8 +8,8 @@
 #include <memory>
 #include <string>
 
-#include "common/config.h"
-#include "common/weights/safetensors.h"
+#include "common/model/config.h"
+#include "common/nn/safetensors.h"
 
 namespace lamem::weights {
 

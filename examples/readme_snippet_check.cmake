@@ -1,0 +1,18 @@
+# Fails unless README.md's ```cpp block that follows the marker line
+# "<!-- examples/embed.cc -->" is examples/embed.cc, byte for byte.
+file(READ ${README} readme)
+file(READ ${EXAMPLE} example)
+set(marker "<!-- examples/embed.cc -->\n```cpp\n")
+string(FIND "${readme}" "${marker}" at)
+if(at EQUAL -1)
+  message(FATAL_ERROR "README.md has no block after the marker <!-- examples/embed.cc -->")
+endif()
+string(LENGTH "${marker}" mlen)
+math(EXPR start "${at} + ${mlen}")
+string(SUBSTRING "${readme}" ${start} -1 rest)
+string(FIND "${rest}" "```" end)
+string(SUBSTRING "${rest}" 0 ${end} snippet)
+if(NOT snippet STREQUAL example)
+  message(FATAL_ERROR "README.md's embedding example differs from examples/embed.cc: copy the file into the README")
+endif()
+message(STATUS "README.md's embedding example is examples/embed.cc")

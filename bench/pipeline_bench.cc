@@ -3,8 +3,8 @@
 //
 // It starts the four services as child processes on one DDS domain, then
 // alternates episodes: one through the services (RobotClient over DDS), the
-// same episode in this process (InProcessPolicy, the very same stage
-// classes), so drift in machine load hits both alike. It prints per-stage
+// same episode in this process (InProcessPolicy: the model library, the
+// same model parts as the stages), so drift in machine load hits both alike. It prints per-stage
 // latency (from the in-process path, where each stage is timed alone),
 // end-to-end p50/p99 of both paths, the pipeline's overhead and steps/s.
 //

@@ -5,7 +5,7 @@ target_link_libraries(lamem_action_expert PUBLIC lamem_nn)
 
 lamem_add_test(action_expert_test SOURCES test/action_expert_test.cc LIBS lamem_action_expert)
 
-# The action expert service: its logic (shared with the in-process policy) and the executable.
+# The action expert service: its logic and the executable.
 add_library(lamem_action_expert_stage STATIC action_expert_stage.cc)
 target_link_libraries(lamem_action_expert_stage PUBLIC lamem_action_expert lamem_service)
 add_executable(lamem-action-expert action_expert_main.cc)

@@ -1,5 +1,5 @@
-// ActionExpertStage: the action expert service's logic, shared by the
-// lamem-action-expert executable and the in-process policy.
+// ActionExpertStage: the lamem-action-expert service's logic over the same
+// ActionExpert the model library (lamem/model.h) runs.
 //
 // ActionTokens (Z_action, seed, and for memory.consumer policy_side /
 // raw_retrieval the memory rows memory_short / memory_long) -> ActionChunk

@@ -4,7 +4,7 @@ target_link_libraries(lamem_reasoner PUBLIC lamem_nn)
 
 lamem_add_test(reasoner_test SOURCES test/reasoner_test.cc LIBS lamem_reasoner)
 
-# The reasoner service: its logic (shared with the in-process policy) and the executable.
+# The reasoner service: its logic and the executable.
 add_library(lamem_reasoner_stage STATIC reasoner_stage.cc unacked_writes.cc)
 target_link_libraries(lamem_reasoner_stage PUBLIC lamem_reasoner lamem_service)
 add_executable(lamem-reasoner reasoner_main.cc)

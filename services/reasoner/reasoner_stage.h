@@ -1,5 +1,5 @@
-// ReasonerStage: the reasoner-weaver service's logic, shared by the
-// lamem-reasoner executable and the in-process policy.
+// ReasonerStage: the lamem-reasoner service's logic over the same
+// Weaver::ForwardStep the model library (lamem/model.h) runs.
 //
 // Joins EncodedObservation(e, t) with MemoryTokens(e, t) (DDS delivers the two
 // topics in any order), runs the weaver over S_t (eq. 9) and emits

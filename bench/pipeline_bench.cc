@@ -3,8 +3,8 @@
 //
 // It starts the four services as child processes on one DDS domain, then
 // alternates episodes: one through the services (RobotClient over DDS), the
-// same episode in this process (InProcessPolicy, the very same stage
-// classes), so drift in machine load hits both alike. It prints per-stage
+// same episode in this process (InProcessPolicy: the model library, the
+// same model parts as the stages), so drift in machine load hits both alike. It prints per-stage
 // latency (from the in-process path, where each stage is timed alone),
 // end-to-end p50/p99 of both paths, the pipeline's overhead and steps/s.
 //
@@ -18,7 +18,7 @@
 #include "common/service/openmp_env.h"
 #include "common/log.h"
 #include "common/subprocess.h"
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 
 namespace {
@@ -72,8 +72,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "pipeline did not come up; logs in %s\n", dir.c_str());
     return 1;
   }
-  std::unique_ptr<pipeline::InProcessPolicy> local;
-  if (Status s = pipeline::InProcessPolicy::Create(checkpoint, ":memory:", &local); !s.ok()) {
+  std::unique_ptr<robot::InProcessPolicy> local;
+  if (Status s = robot::InProcessPolicy::Create(checkpoint, &local); !s.ok()) {
     std::fprintf(stderr, "%s\n", s.ToString().c_str());
     return 1;
   }

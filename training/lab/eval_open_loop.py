@@ -52,7 +52,7 @@ def load_checkpoint(d):
     p = os.path.join(d, "config.json")
     with open(p) as f:
         raw = json.load(f)
-    consumer = raw["memory"].get("consumer", "weaver")  # as the C++ loader reads it (common/config.h)
+    consumer = raw["memory"].get("consumer", "weaver")  # as the C++ loader reads it (common/model/config.h)
     mode = None if consumer in WOVEN else consumer
     variant = raw.get("training_variant", "full" if mode is None else mode)
     if variant not in VARIANTS:

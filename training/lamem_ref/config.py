@@ -1,4 +1,4 @@
-"""Reads the model config JSON (schema in common/config.h)."""
+"""Reads the model config JSON (schema in common/model/config.h)."""
 
 import json
 from types import SimpleNamespace

@@ -5,7 +5,7 @@
 set -euo pipefail
 
 PKGS=(
-  build-essential cmake ninja-build ccache pkg-config git
+  build-essential cmake ninja-build ccache pkg-config git openssl
   libfastrtps-dev libfastcdr-dev fastddsgen
   cyclonedds-dev cyclonedds-tools
   libeigen3-dev libopencv-dev libprotobuf-dev protobuf-compiler

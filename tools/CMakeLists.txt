@@ -33,3 +33,7 @@ lamem_add_test(reshard_test SOURCES test/reshard_test.cc LIBS lamem_memory_servi
 add_dependencies(reshard_test lamem-reshard)
 lamem_add_test(launch_test SOURCES test/launch_test.cc LIBS lamem_common nlohmann_json::nlohmann_json TIMEOUT 600)
 add_dependencies(launch_test lamem-launch lamem-eval lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem-sim lamem_spm)
+
+# lamem-keys: DDS Security keystores (a bash script over Debian's openssl),
+# copied next to the executables so build/bin holds every lamem command.
+configure_file(lamem-keys ${CMAKE_BINARY_DIR}/bin/lamem-keys COPYONLY)

@@ -41,6 +41,9 @@ int main(int argc, char** argv) {
   app.add_option("--qos", qos_name, "stream | state | control");
   app.add_flag("--shm", shm, "use the vendor's shared-memory transport");
   app.add_flag("--any-network", any_network, "discover beyond loopback");
+  std::string security, identity = "bench";
+  app.add_option("--security", security, "DDS Security keystore (lamem-keys)")->envname("LAMEM_DDS_SECURITY");
+  app.add_option("--identity", identity, "identity in the keystore")->envname("LAMEM_DDS_IDENTITY");
   app.add_flag("--stdin-exit", stdin_exit, "exit when stdin reaches EOF (tests)");
   app.add_option("--log-level", level, "trace|debug|info|warn|error");
   CLI11_PARSE(app, argc, argv);
@@ -57,6 +60,8 @@ int main(int argc, char** argv) {
   opts.shared_memory = shm;
   opts.loopback_only = !any_network;
   opts.participant_name = "lamem-echo";
+  opts.security_keystore = security;
+  opts.security_identity = identity;
   const transport::Qos qos = qos_name == "state"     ? transport::Qos::kState
                              : qos_name == "control" ? transport::Qos::kControl
                                                      : transport::Qos::kStream;

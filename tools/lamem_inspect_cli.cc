@@ -24,6 +24,10 @@ void AddDdsFlags(CLI::App* sub, DdsFlags* f) {
       ->check(CLI::Range(0, 232));
   sub->add_flag("--any-network", f->any_network, "discover beyond loopback (multi-host deployments)");
   sub->add_option("--partition", f->partitions, "DDS partition(s) of the endpoints (echo, record)");
+  sub->add_option("--security", f->security, "DDS Security keystore made by lamem-keys (empty: plain DDS)")
+      ->envname("LAMEM_DDS_SECURITY");
+  sub->add_option("--identity", f->identity, "identity in the keystore")->envname("LAMEM_DDS_IDENTITY")
+      ->capture_default_str();
 }
 
 transport::Options ToOptions(const DdsFlags& f, const std::string& participant_name) {
@@ -33,6 +37,8 @@ transport::Options ToOptions(const DdsFlags& f, const std::string& participant_n
   o.loopback_only = !f.any_network;
   o.partitions = f.partitions;
   o.participant_name = participant_name;
+  o.security_keystore = f.security;
+  o.security_identity = f.identity;
   return o;
 }
 

@@ -20,13 +20,18 @@
 
 namespace lamem::inspect {
 
-// --vendor, --domain, --any-network, --partition (environment as in
-// transport::OptionsFromEnv: LAMEM_DDS_VENDOR, LAMEM_DDS_DOMAIN).
+// --vendor, --domain, --any-network, --partition, --security, --identity
+// (environment as in transport::OptionsFromEnv: LAMEM_DDS_VENDOR,
+// LAMEM_DDS_DOMAIN, LAMEM_DDS_SECURITY, LAMEM_DDS_IDENTITY). With security
+// the identity defaults to "inspect", which may read every lamem topic and
+// write none.
 struct DdsFlags {
   std::string vendor = "cyclone";
   uint32_t domain = 0;
   bool any_network = false;
   std::vector<std::string> partitions;
+  std::string security;
+  std::string identity = "inspect";
 };
 void AddDdsFlags(CLI::App* sub, DdsFlags* flags);
 // Throws transport::TransportError on an unknown vendor.

@@ -16,7 +16,10 @@
 //   lamem-launch [--checkpoint checkpoints/tiny-tabletop] [--episodes 3 --steps 20 --seed 1]
 //                [--client sim|tabletop] [--tasks pick_place,cue]
 //                [--memory-shards N] [--vendor cyclone] [--vendor-of encoder=fastdds ...]
-//                [--domain N] [--run-dir DIR] [--data-dir DIR] [--bin-dir DIR] [-- <extra lamem-sim args>]
+//                [--domain N] [--security KEYSTORE] [--run-dir DIR] [--data-dir DIR] [--bin-dir DIR]
+//                [-- <extra lamem-sim args>]
+// --security (LAMEM_DDS_SECURITY) passes a lamem-keys keystore to every
+// process; each authenticates as its own role's identity.
 #include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -119,7 +122,7 @@ std::string CheckpointNote(const std::string& checkpoint) {
 int main(int argc, char** argv) {
   CLI::App app{"lamem-launch: runs the LaMem-VLA pipeline (four services + lamem-sim or lamem-eval) on this host"};
   std::string checkpoint = "checkpoints/tiny-tabletop", run_dir, data_dir, bin_dir = ExeDir();
-  std::string vendor = "cyclone", log_level, client = "sim", tasks;
+  std::string vendor = "cyclone", log_level, client = "sim", tasks, security;
   std::vector<std::string> vendor_of, sim_args;
   int episodes = 3, steps = 20, shards = 1, domain = -1, grace_s = 10;
   launch::RestartPolicy policy;
@@ -137,6 +140,8 @@ int main(int argc, char** argv) {
                                            "action-expert, sim)");
   app.add_option("--domain", domain, "DDS domain id for every process (default: a free one in 1-99)")
       ->check(CLI::Range(0, 232));
+  app.add_option("--security", security, "DDS Security keystore made by lamem-keys, for every process")
+      ->envname("LAMEM_DDS_SECURITY");
   app.add_option("--run-dir", run_dir, "logs, results and (by default) memory data go here (default var/run/<time>)");
   app.add_option("--data-dir", data_dir, "memory service data dir (default <run-dir>/memory)");
   app.add_option("--bin-dir", bin_dir, "where the lamem executables are (default: next to lamem-launch)");
@@ -180,6 +185,14 @@ int main(int argc, char** argv) {
     }
   }
   checkpoint = Absolute(checkpoint);
+  if (!security.empty()) {
+    security = Absolute(security);
+    if (::access((security + "/ca.pem").c_str(), R_OK) != 0) {
+      std::fprintf(stderr, "lamem-launch: %s/ca.pem not found: --security must name a keystore (lamem-keys create)\n",
+                   security.c_str());
+      return 2;
+    }
+  }
   if (::access((checkpoint + "/config.json").c_str(), R_OK) != 0) {
     std::fprintf(stderr, "lamem-launch: %s/config.json not found: --checkpoint must name a checkpoint directory\n",
                  checkpoint.c_str());
@@ -204,12 +217,15 @@ int main(int argc, char** argv) {
   auto common = [&](const std::string& proc) {
     std::vector<std::string> a = {"--vendor", vendors[proc], "--domain", std::to_string(domain)};
     if (!log_level.empty()) a.insert(a.end(), {"--log-level", log_level});
+    if (!security.empty()) a.insert(a.end(), {"--security", security});
     return a;
   };
   // Several OpenMP processes share the cores: idle threads that spin would
   // steal them from the busy stage, so they sleep unless the user says otherwise.
   std::vector<std::string> child_env;
   if (!std::getenv("OMP_WAIT_POLICY")) child_env.push_back("OMP_WAIT_POLICY=passive");
+  // Every process uses its own role's identity, whatever this shell names.
+  child_env.push_back("LAMEM_DDS_IDENTITY=");
   std::vector<launch::ServiceSpec> specs;
   std::vector<std::string> spec_vendor;
   auto add = [&](const std::string& name, const std::string& exe, const std::string& proc,
@@ -249,7 +265,8 @@ int main(int argc, char** argv) {
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
 
-  Say("run dir " + run_dir + ", DDS domain " + std::to_string(domain) + ", checkpoint " + checkpoint);
+  Say("run dir " + run_dir + ", DDS domain " + std::to_string(domain) + ", checkpoint " + checkpoint +
+      (security.empty() ? ", DDS security off" : ", DDS security keystore " + security));
   const std::string note = CheckpointNote(checkpoint);
   const std::string untrained = note.find("UNTRAINED") != std::string::npos ? note : "";
   if (!note.empty()) Say("checkpoint note: " + note);

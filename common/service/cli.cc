@@ -7,13 +7,17 @@ void CommonFlags::Add(CLI::App& app, bool needs_checkpoint) {
   app.add_option("--domain", domain, "DDS domain id (0-232)")->envname("LAMEM_DDS_DOMAIN")->check(CLI::Range(0, 232));
   app.add_flag("--shm", shm, "use the vendor's shared-memory transport")->envname("LAMEM_DDS_SHM");
   app.add_flag("--any-network", any_network, "discover peers beyond loopback (multi-host)");
+  app.add_option("--security", security, "DDS Security keystore made by lamem-keys (empty: plain DDS)")
+      ->envname("LAMEM_DDS_SECURITY");
+  app.add_option("--identity", identity, "identity in the keystore (default: this process's role)")
+      ->envname("LAMEM_DDS_IDENTITY");
   app.add_option("--log-level", log_level, "trace|debug|info|warn|error")->envname("LAMEM_LOG_LEVEL");
   if (needs_checkpoint) {
     app.add_option("--checkpoint", checkpoint, "checkpoint directory")->envname("LAMEM_CHECKPOINT")->required();
   }
 }
 
-transport::Options CommonFlags::TransportOptions(const std::string& participant_name) const {
+transport::Options CommonFlags::TransportOptions(const std::string& participant_name, const std::string& role) const {
   transport::Options o;
   o.vendor = transport::ParseVendor(vendor);
   o.domain_id = domain;
@@ -21,6 +25,8 @@ transport::Options CommonFlags::TransportOptions(const std::string& participant_
   o.loopback_only = !any_network;
   if (const char* n = std::getenv("LAMEM_DDS_NETWORK"); n && std::string(n) == "any") o.loopback_only = false;
   o.participant_name = participant_name;
+  o.security_keystore = security;
+  o.security_identity = identity.empty() ? role : identity;
   return o;
 }
 

@@ -1,5 +1,6 @@
 // Command-line options every lamem service shares (CLI11): transport
-// (--vendor, --domain, --shm, --any-network; env LAMEM_DDS_*), --checkpoint
+// (--vendor, --domain, --shm, --any-network, --security, --identity; env
+// LAMEM_DDS_*), --checkpoint
 // (env LAMEM_CHECKPOINT) and --log-level (env LAMEM_LOG_LEVEL).
 // After parsing, Finish() turns them into transport::Options.
 #pragma once
@@ -17,12 +18,16 @@ struct CommonFlags {
   uint32_t domain = 0;
   bool shm = false;
   bool any_network = false;
+  std::string security;  // keystore dir (lamem-keys); empty = plain DDS
+  std::string identity;  // identity in it; empty = the process's own role
   std::string checkpoint;
   std::string log_level;
 
   void Add(CLI::App& app, bool needs_checkpoint);
-  // Throws transport::TransportError on an unknown vendor.
-  transport::Options TransportOptions(const std::string& participant_name) const;
+  // Throws transport::TransportError on an unknown vendor. `role` is the
+  // identity used with --security unless --identity names another
+  // ("encoder", "memory", "reasoner", "action_expert", "robot").
+  transport::Options TransportOptions(const std::string& participant_name, const std::string& role) const;
 };
 
 }  // namespace lamem::service

@@ -31,6 +31,8 @@ Options OptionsFromEnv(Options o) {
     else throw TransportError("bad LAMEM_DDS_NETWORK '" + s + "' (expected loopback or any)");
   }
   if (const char* s = std::getenv("LAMEM_DDS_SHM"); s && *s) o.shared_memory = std::string(s) == "1";
+  if (const char* k = std::getenv("LAMEM_DDS_SECURITY"); k && *k) o.security_keystore = k;
+  if (const char* i = std::getenv("LAMEM_DDS_IDENTITY"); i && *i) o.security_identity = i;
   return o;
 }
 
@@ -74,6 +76,15 @@ void Participant::InvokeGuarded(const RawCallback& cb, void* msg, const std::str
 }
 
 std::unique_ptr<Participant> Participant::Create(const Options& options) {
+  if (!options.loopback_only && options.security_keystore.empty()) {
+    // Said on every participant, at error level: on a shared network anyone
+    // can read observations and publish action chunks.
+    log::Get()->error(
+        "event=insecure_network vendor={} domain={} msg=\"WARNING: multi-host DDS (LAMEM_DDS_NETWORK=any) WITHOUT "
+        "security: any host on the network can read every observation and write action chunks the robot executes. "
+        "Run with --security <keystore> (LAMEM_DDS_SECURITY), see docs/OPERATIONS.md Security\"",
+        VendorName(options.vendor), options.domain_id);
+  }
   switch (options.vendor) {
     case Vendor::kFastDds: return CreateFastDdsParticipant(options);
     case Vendor::kCyclone: return CreateCycloneParticipant(options);

@@ -53,10 +53,17 @@ struct Options {
   // DDS partitions for every reader and writer (empty = default partition).
   std::vector<std::string> partitions;
   std::string participant_name = "lamem";
+  // DDS Security (docs/OPERATIONS.md "Security"): the `lamem-keys` keystore
+  // and the identity in it this participant authenticates as, with that
+  // identity's permissions. Empty keystore = plain DDS. Create() fails closed:
+  // TransportError when the credentials are missing or the vendor refuses them.
+  std::string security_keystore;
+  std::string security_identity;
 };
 
 // Fills Options from the environment: LAMEM_DDS_VENDOR (fastdds|cyclone),
-// LAMEM_DDS_DOMAIN, LAMEM_DDS_NETWORK (loopback|any), LAMEM_DDS_SHM (0|1).
+// LAMEM_DDS_DOMAIN, LAMEM_DDS_NETWORK (loopback|any), LAMEM_DDS_SHM (0|1),
+// LAMEM_DDS_SECURITY (keystore dir), LAMEM_DDS_IDENTITY.
 Options OptionsFromEnv(Options defaults = {});
 
 class TransportError : public std::runtime_error {
@@ -120,7 +127,9 @@ bool PollUntil(const std::function<bool()>& done, std::chrono::milliseconds time
 
 class Participant {
  public:
-  // Throws TransportError when the vendor cannot create the participant.
+  // Throws TransportError when the vendor cannot create the participant (or,
+  // with security on, cannot load or is refused its credentials). Logs a loud
+  // warning for a multi-host network without security.
   static std::unique_ptr<Participant> Create(const Options& options);
   virtual ~Participant() = default;
 

@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
   // Warm up before any subscription exists: the stage is not thread-safe.
   if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
   try {
-    service::Runtime rt({"action_expert", ckpt->model_id(), flags.TransportOptions("lamem-action-expert")});
+    service::Runtime rt({"action_expert", ckpt->model_id(), flags.TransportOptions("lamem-action-expert", "action_expert")});
     auto out = rt.participant().CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);
     service::WorkQueue queue;
     auto in = service::Subscribe<msg::ActionTokens>(rt, queue, topics::kActionTokens, [&](msg::ActionTokens&& a) {

@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   // Warm up before any subscription exists: the stage is not thread-safe.
   if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
   try {
-    service::Runtime rt({"encoder", ckpt->model_id(), flags.TransportOptions("lamem-encoder")});
+    service::Runtime rt({"encoder", ckpt->model_id(), flags.TransportOptions("lamem-encoder", "encoder")});
     auto out = rt.participant().CreateWriter<msg::EncodedObservation>(topics::kEncodedObservation.name,
                                                                       topics::kEncodedObservation.qos);
     service::WorkQueue queue;

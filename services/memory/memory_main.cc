@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    service::Runtime rt({"memory", ckpt->model_id(), flags.TransportOptions("lamem-memory")});
+    service::Runtime rt({"memory", ckpt->model_id(), flags.TransportOptions("lamem-memory", "memory")});
     TransportOutbox outbox(rt);
     std::unique_ptr<memory::MemoryService> svc;
     if (Status s = memory::MemoryService::Create(ckpt->config, std::move(model), std::move(store), options, &outbox,

@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
   auto ckpt = std::make_unique<weights::Checkpoint>();
   if (Status s = weights::OpenCheckpoint(flags.checkpoint, ckpt.get()); !s.ok()) return service::StartupFailed(s.ToString());
   try {
-    service::Runtime rt({"reasoner", ckpt->model_id(), flags.TransportOptions("lamem-reasoner")});
+    service::Runtime rt({"reasoner", ckpt->model_id(), flags.TransportOptions("lamem-reasoner", "reasoner")});
     auto out = rt.participant().CreateWriter<msg::ActionTokens>(topics::kActionTokens.name, topics::kActionTokens.qos);
     std::unique_ptr<reasoner::ReasonerStage> stage;
     reasoner::UnackedWrites unacked;  // the memory's lost-write recovery (unacked_writes.h)

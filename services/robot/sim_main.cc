@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
       policy = local.get();
       model = local->model_id() + " (in-process)";
     } else {
-      participant = transport::Participant::Create(flags.TransportOptions("lamem-sim"));
+      participant = transport::Participant::Create(flags.TransportOptions("lamem-sim", "robot"));
       client = std::make_unique<robot::RobotClient>(*participant, cfg);
       std::printf("waiting for the pipeline (encoder, memory, reasoner, action_expert)...\n");
       std::fflush(stdout);

@@ -213,11 +213,13 @@ int main(int argc, char** argv) {
               std::vector<std::string> a = {BinDir() + "/" + exe, "--checkpoint", ckpt, "--vendor", flags.vendor,
                                             "--domain", std::to_string(flags.domain)};
               if (exe == "lamem-memory") a.insert(a.end(), {"--data-dir", dir + "/memory-data"});
+              // Each service authenticates as its own role: --identity is the robot's alone.
+              if (!flags.security.empty()) a.insert(a.end(), {"--security", flags.security});
               pipe.services.push_back(std::make_unique<ChildProcess>(a, dir + "/" + exe + ".log",
-                                                                     std::vector<std::string>{"OMP_WAIT_POLICY=passive"}));
+                                                                     std::vector<std::string>{"OMP_WAIT_POLICY=passive", "LAMEM_DDS_IDENTITY="}));
             }
           }
-          pipe.participant = transport::Participant::Create(flags.TransportOptions("lamem-eval"));
+          pipe.participant = transport::Participant::Create(flags.TransportOptions("lamem-eval", "robot"));
           pipe.client = std::make_unique<robot::RobotClient>(*pipe.participant, cfg);
           std::printf("%s: waiting for the pipeline on domain %u (checkpoint %s)...\n", pname.c_str(), flags.domain,
                       ckpt.c_str());

@@ -15,6 +15,7 @@
 
 #include "common/log.h"
 #include "common/transport/cyclone/cyclone_domain.h"
+#include "common/transport/cyclone/cyclone_security.h"
 #include "common/transport/discovery.h"
 
 namespace lamem::transport {
@@ -80,9 +81,15 @@ DiscoveredEndpoint ToEndpoint(const dds_builtintopic_endpoint_t& s, bool is_writ
 class CycloneDiscoveryMonitor final : public DiscoveryMonitor {
  public:
   explicit CycloneDiscoveryMonitor(const Options& o) {
-    domain_ = DomainRef::Acquire(o.domain_id, DomainXml(o));
+    domain_ = DomainRef::Acquire(o.domain_id, DomainXml(o), SecurityKey(o));
     dds_qos_t* q = dds_create_qos();
     dds_qset_entity_name(q, o.participant_name.c_str());
+    try {
+      if (!o.security_keystore.empty()) AddSecurityQos(o, q);
+    } catch (...) {
+      dds_delete_qos(q);
+      throw;
+    }
     participant_ = dds_create_participant(static_cast<dds_domainid_t>(o.domain_id), q, nullptr);
     dds_delete_qos(q);
     if (participant_ < 0)

@@ -54,6 +54,7 @@ std::string SocketBufferXml() {
 struct Entry {
   dds_entity_t handle = 0;
   std::string xml;
+  std::string security;
   int refs = 0;
 };
 
@@ -144,11 +145,23 @@ std::string DomainXml(const Options& o) {
          "</Domain></CycloneDDS>";
 }
 
-std::unique_ptr<DomainRef> DomainRef::Acquire(uint32_t domain_id, const std::string& xml) {
+std::string SecurityKey(const Options& o) {
+  return o.security_keystore.empty() ? "" : o.security_keystore + "|" + o.security_identity;
+}
+
+std::unique_ptr<DomainRef> DomainRef::Acquire(uint32_t domain_id, const std::string& xml,
+                                              const std::string& security_key) {
   std::lock_guard<std::mutex> lock(RegistryMutex());
   auto& reg = Registry();
   auto it = reg.find(domain_id);
   if (it != reg.end()) {
+    if (it->second.security != security_key) {
+      auto say = [](const std::string& k) { return k.empty() ? std::string("no security") : "identity " + k; };
+      throw TransportError("Cyclone domain " + std::to_string(domain_id) + " already has a participant with " +
+                           say(it->second.security) + " in this process; refusing one with " + say(security_key) +
+                           ": Cyclone DDS 0.10 would give it the first participant's security settings. Use one "
+                           "identity per process and domain");
+    }
     if (it->second.xml != xml)
       throw TransportError("Cyclone domain " + std::to_string(domain_id) +
                            " already exists in this process with other network/shared-memory options; "
@@ -164,7 +177,7 @@ std::unique_ptr<DomainRef> DomainRef::Acquire(uint32_t domain_id, const std::str
   if (h < 0)
     throw TransportError("dds_create_domain(" + std::to_string(domain_id) + ") failed: " + dds_strretcode(h) +
                          " (Cyclone's own error lines above say why; config: " + xml + ")");
-  reg[domain_id] = Entry{h, xml, 1};
+  reg[domain_id] = Entry{h, xml, security_key, 1};
   log::Get()->debug("event=cyclone_domain_created domain={} config={}", domain_id, xml);
   return std::unique_ptr<DomainRef>(new DomainRef(domain_id));
 }

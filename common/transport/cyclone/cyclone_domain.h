@@ -14,6 +14,14 @@
 // domain that something else in the process already created implicitly
 // (possibly from CYCLONEDDS_URI) is refused with a TransportError.
 //
+// Security: Cyclone 0.10 gives every participant of a domain in one process
+// the security settings of the first one (measured: a second participant
+// with another identity got the first one's permissions; a plain participant
+// after a secure one fails to be created). So the security identity is part
+// of what must match: a participant asking for another identity (or for none,
+// or for one where the first had none) on a domain this process already uses
+// gets a TransportError instead of silently wrong permissions.
+//
 // Thread-safe: Acquire() and ~DomainRef() may run on any thread.
 #pragma once
 
@@ -28,13 +36,17 @@ namespace lamem::transport::cyclone {
 // The <CycloneDDS> XML for these options (see the .cc for every element and
 // why). Throws TransportError when shared_memory is requested but cannot work.
 std::string DomainXml(const Options& options);
+// "keystore|identity", or "" without security.
+std::string SecurityKey(const Options& options);
 
 // Holds one reference on a Cyclone domain; the last one deletes it.
 class DomainRef {
  public:
   // Creates domain `domain_id` with `xml`, or shares the one lamem already
-  // created with the same xml. Throws TransportError otherwise.
-  static std::unique_ptr<DomainRef> Acquire(uint32_t domain_id, const std::string& xml);
+  // created with the same xml and security identity (SecurityKey()).
+  // Throws TransportError otherwise.
+  static std::unique_ptr<DomainRef> Acquire(uint32_t domain_id, const std::string& xml,
+                                            const std::string& security_key);
   ~DomainRef();
   DomainRef(const DomainRef&) = delete;
   DomainRef& operator=(const DomainRef&) = delete;

@@ -44,6 +44,7 @@
 #include "common/log.h"
 #include "common/transport/cyclone/cyclone_convert.h"
 #include "common/transport/cyclone/cyclone_domain.h"
+#include "common/transport/cyclone/cyclone_security.h"
 #include "common/transport/cyclone/resident_heap.h"
 #include "common/transport/transport.h"
 
@@ -111,7 +112,9 @@ class CycloneWriter final : public RawWriter {
     writer_ = dds_create_writer(publisher, topic_, qos.q, nullptr);
     if (writer_ < 0) {
       dds_delete(topic_);
-      throw TransportError("cyclone: dds_create_writer('" + topic + "') failed: " + Rc(writer_));
+      throw TransportError("cyclone: dds_create_writer('" + topic + "') failed: " + Rc(writer_) +
+                           (writer_ == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY ? " (this identity's permissions do not grant "
+                                                                             "publishing it)" : ""));
     }
     // Cyclone decides per writer whether it publishes through iceoryx (QoS
     // permitting); only those writers need the chunk-size guard.
@@ -185,7 +188,9 @@ class CycloneReader final : public RawReader {
     dds_delete_listener(listener);  // the reader keeps its own copy
     if (reader_ < 0) {
       dds_delete(topic_);
-      throw TransportError("cyclone: dds_create_reader('" + topic + "') failed: " + Rc(reader_));
+      throw TransportError("cyclone: dds_create_reader('" + topic + "') failed: " + Rc(reader_) +
+                           (reader_ == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY ? " (this identity's permissions do not grant "
+                                                                             "subscribing to it)" : ""));
     }
   }
   ~CycloneReader() override {
@@ -258,11 +263,19 @@ class CycloneParticipant final : public Participant {
  public:
   explicit CycloneParticipant(const Options& o) : Participant(o) {
     KeepLargeBuffersResident();
-    domain_ = DomainRef::Acquire(o.domain_id, DomainXml(o));
+    domain_ = DomainRef::Acquire(o.domain_id, DomainXml(o), SecurityKey(o));
     if (o.shared_memory) shm_max_sample_ = IoxMaxSampleBytes();
     QosPtr pqos;
     dds_qset_entity_name(pqos.q, o.participant_name.c_str());
+    if (!o.security_keystore.empty()) AddSecurityQos(o, pqos.q);
     participant_ = dds_create_participant(static_cast<dds_domainid_t>(o.domain_id), pqos.q, nullptr);
+    if (participant_ < 0 && !o.security_keystore.empty())
+      throw TransportError("cyclone: security refused identity '" + o.security_identity + "' of keystore " +
+                           o.security_keystore + " on domain " + std::to_string(o.domain_id) + ": " +
+                           Rc(participant_) +
+                           " (expired or not-yet-valid certificate, certificate or permissions not signed by the "
+                           "keystore's CA, or permissions that do not grant this domain; Cyclone's error lines say "
+                           "which); refusing to start");
     if (participant_ < 0)
       throw TransportError("cyclone: dds_create_participant(domain " + std::to_string(o.domain_id) +
                            ") failed: " + Rc(participant_));
@@ -279,8 +292,10 @@ class CycloneParticipant final : public Participant {
       dds_delete(participant_);
       throw TransportError("cyclone: creating publisher/subscriber failed: " + Rc(rc));
     }
-    log::Get()->info("event=participant_created vendor=cyclone domain={} loopback_only={} shm={} partitions={}",
-                     o.domain_id, o.loopback_only, o.shared_memory, o.partitions.size());
+    log::Get()->info("event=participant_created vendor=cyclone domain={} loopback_only={} shm={} partitions={} "
+                     "security={}",
+                     o.domain_id, o.loopback_only, o.shared_memory, o.partitions.size(),
+                     o.security_keystore.empty() ? "off" : "identity:" + o.security_identity);
   }
 
   ~CycloneParticipant() override {

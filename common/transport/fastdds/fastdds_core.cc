@@ -51,10 +51,19 @@ void CheckTopicName(const std::string& name) {
 
 Core::Core(const Options& o) : id_(o.domain_id, o.loopback_only) {
   QuietFastDdsLog();
+  if (!o.security_keystore.empty())
+    refusal_hint_ = " (security: identity '" + o.security_identity + "' may lack the permission for this topic)";
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos = ParticipantQos(o);
   qos.wire_protocol().participant_id = id_.id();
   participant_ = factory->create_participant(o.domain_id, qos);
+  if (participant_ == nullptr) id_.Burn();
+  if (participant_ == nullptr && !o.security_keystore.empty())
+    throw TransportError("fastdds: security refused identity '" + o.security_identity + "' of keystore " +
+                         o.security_keystore + " on domain " + std::to_string(o.domain_id) +
+                         " (expired or not-yet-valid certificate, certificate or permissions not signed by the "
+                         "keystore's CA, or permissions that do not grant this domain; Fast DDS's error lines say "
+                         "which); refusing to start");
   if (participant_ == nullptr)
     throw TransportError("fastdds: cannot create participant on domain " + std::to_string(o.domain_id) +
                          (o.shared_memory ? " (shared memory on)" : ""));
@@ -69,8 +78,9 @@ Core::Core(const Options& o) : id_(o.domain_id, o.loopback_only) {
     throw;
   }
   log::Get()->info("event=dds_participant vendor=fastdds domain={} participant_id={} loopback_only={} shm={} "
-                   "partitions={}",
-                   o.domain_id, id_.id(), o.loopback_only, o.shared_memory, o.partitions.size());
+                   "partitions={} security={}",
+                   o.domain_id, id_.id(), o.loopback_only, o.shared_memory, o.partitions.size(),
+                   o.security_keystore.empty() ? "off" : "identity:" + o.security_identity);
 }
 
 Core::~Core() { Destroy(); }

@@ -39,6 +39,8 @@ class Core {
   void ReleaseTopic(const std::string& name);
 
   eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
+  // Why an endpoint may be refused, for error messages ("" without security).
+  const std::string& refusal_hint() const { return refusal_hint_; }
   eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
 
  private:
@@ -53,6 +55,7 @@ class Core {
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::string refusal_hint_;
   std::mutex mu_;  // guards topics_
   std::map<std::string, TopicEntry> topics_;
 };

@@ -43,7 +43,8 @@ class FastWriter final : public RawWriter {
         dds::StatusMask::publication_matched() << dds::StatusMask::offered_incompatible_qos());
     if (writer_ == nullptr) {
       core_->ReleaseTopic(topic_name_);
-      throw TransportError("fastdds: cannot create writer on '" + topic + "' (qos " + QosName(qos) + ")");
+      throw TransportError("fastdds: cannot create writer on '" + topic + "' (qos " + QosName(qos) + ")" +
+                           core_->refusal_hint());
     }
     listener_.topic = topic;
   }
@@ -107,7 +108,8 @@ class FastReader final : public RawReader {
                                           << dds::StatusMask::requested_incompatible_qos());
     if (reader_ == nullptr) {
       core_->ReleaseTopic(topic_name_);
-      throw TransportError("fastdds: cannot create reader on '" + topic + "' (qos " + QosName(qos) + ")");
+      throw TransportError("fastdds: cannot create reader on '" + topic + "' (qos " + QosName(qos) + ")" +
+                           core_->refusal_hint());
     }
   }
   ~FastReader() override {

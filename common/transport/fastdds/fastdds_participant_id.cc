@@ -57,7 +57,7 @@ ParticipantIdLease::ParticipantIdLease(uint32_t domain_id, bool loopback_only) :
 
 ParticipantIdLease::~ParticipantIdLease() {
   std::lock_guard<std::mutex> lock(g_mu);
-  g_in_use.erase(id_);
+  if (!burned_) g_in_use.erase(id_);
 }
 
 }  // namespace lamem::transport::fastdds

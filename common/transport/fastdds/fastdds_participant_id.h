@@ -26,6 +26,11 @@ class ParticipantIdLease {
   ParticipantIdLease& operator=(const ParticipantIdLease&) = delete;
 
   int32_t id() const { return id_; }
+  // Keeps the id out of reach for the rest of the process: Fast DDS 2.9 keeps
+  // the id of a participant whose creation failed (e.g. security refused its
+  // certificate) registered, and the next participant given that id fails
+  // with "RTPSParticipant with the same ID already exists".
+  void Burn() { burned_ = true; }
 
   // Ids beyond the initial-peers range still work for multicast discovery
   // and for peers that discover us first, so the search goes a bit further.
@@ -33,6 +38,7 @@ class ParticipantIdLease {
 
  private:
   int32_t id_;
+  bool burned_ = false;
 };
 
 }  // namespace lamem::transport::fastdds

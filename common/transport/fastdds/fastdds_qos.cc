@@ -6,6 +6,8 @@
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 
+#include "common/transport/security.h"
+
 namespace lamem::transport::fastdds {
 
 namespace dds = eprosima::fastdds::dds;
@@ -89,6 +91,21 @@ dds::DomainParticipantQos ParticipantQos(const Options& o) {
     // the multicast announcement address (0 multicast packets, dds.md).
     builtin.metatrafficUnicastLocatorList.push_back(Loopback());
     builtin.initialPeersList.push_back(Loopback());
+  }
+  if (!o.security_keystore.empty()) {
+    // Fast DDS 2.9's names for the OMG builtin plugins and their files
+    // (security.h resolves and checks the files first: fail closed).
+    const SecurityFiles f = ResolveSecurity(o);
+    auto& props = q.properties().properties();
+    props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", f.identity_ca);
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", f.certificate);
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", f.private_key);
+    props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", f.permissions_ca);
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", f.governance);
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", f.permissions);
+    props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
   }
   // A crashed peer disappears after 3 s instead of Fast DDS's default 20 s.
   builtin.discovery_config.leaseDuration = Duration_t(3, 0);

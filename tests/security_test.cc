@@ -1,0 +1,356 @@
+// DDS Security end to end: the four services as real processes on this
+// test's domain with a keystore made by `lamem-keys create`.
+//
+// - With security on (Cyclone only, Fast DDS only, mixed) the pipeline gives
+//   byte-identical ActionChunks to the in-process path, which the plain
+//   pipeline equals too (pipeline_test), for the same inputs and seeds.
+// - A participant without credentials discovers no lamem endpoint, reads
+//   nothing, and what it writes (a malformed Observation, a NaN ActionChunk
+//   for the robot's episode) reaches no one: the robot's episode completes
+//   unaffected.
+// - Valid identities with the wrong permissions (inspect writing, a robot
+//   writing action chunks) are refused; expired and foreign-CA certificates
+//   are refused; a secure service without credentials refuses to start.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <set>
+#include <filesystem>
+#include <thread>
+
+#include "common/transport/discovery.h"
+#include "common/transport/topics.h"
+#include "common/transport/transport.h"
+#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/robot_client.h"
+#include "tests/support/collector.h"
+#include "tests/support/pipeline_fixture.h"
+#include "tests/support/test_domain.h"
+
+namespace lamem {
+namespace {
+
+using namespace std::chrono_literals;
+using robot::EpisodeResult;
+using transport::Vendor;
+
+constexpr int kSteps = 6;
+
+robot::RobotClientConfig ClientConfig() {
+  robot::RobotClientConfig c;
+  c.step_deadline = 4000ms;
+  c.max_retries = 8;
+  return c;
+}
+
+int Sh(const std::string& cmd) {
+  int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+// lamem-keys as an operator runs it.
+std::string Keys() { return BinDir() + "/lamem-keys"; }
+
+// One keystore per test binary (key generation takes seconds): the roles,
+// plus an identity whose certificate expired in 2020.
+const std::string& Keystore() {
+  static const std::string ks = [] {
+    std::string d = MakeTempDir("lamem-keystore") + "/ks";
+    EXPECT_EQ(Sh(Keys() + " create " + d + " >/dev/null"), 0);
+    EXPECT_EQ(Sh(Keys() + " add " + d + " robot_expired --role robot --valid-from 20200101000000Z "
+                 "--valid-until 20200102000000Z >/dev/null"),
+              0);
+    return d;
+  }();
+  return ks;
+}
+// Another deployment's keystore: a CA the pipeline does not trust.
+const std::string& ForeignKeystore() {
+  static const std::string ks = [] {
+    std::string d = MakeTempDir("lamem-keystore-foreign") + "/ks";
+    EXPECT_EQ(Sh(Keys() + " create " + d + " >/dev/null"), 0);
+    return d;
+  }();
+  return ks;
+}
+
+transport::Options Opts(Vendor v, uint32_t domain, const std::string& identity = "",
+                        const std::string& keystore = Keystore()) {
+  transport::Options o;
+  o.vendor = v;
+  o.domain_id = domain;
+  o.participant_name = "security-test";
+  if (!identity.empty()) {
+    o.security_keystore = keystore;
+    o.security_identity = identity;
+  }
+  return o;
+}
+
+EpisodeResult Reference(int64_t episode, int64_t seed) {
+  static std::map<std::pair<int64_t, int64_t>, EpisodeResult> cache;
+  if (auto it = cache.find({episode, seed}); it != cache.end()) return it->second;
+  std::unique_ptr<pipeline::InProcessPolicy> p;
+  Status s = pipeline::InProcessPolicy::Create(testing::TinyCheckpoint(), ":memory:", &p);
+  EXPECT_TRUE(s.ok()) << s.ToString();
+  EpisodeResult r = robot::RunEpisode(*p, ClientConfig(), episode, static_cast<uint64_t>(seed), seed, kSteps);
+  EXPECT_TRUE(r.completed);
+  return cache[{episode, seed}] = r;
+}
+
+::testing::AssertionResult SameChunks(const EpisodeResult& a, const EpisodeResult& b) {
+  if (!a.completed || !b.completed) return ::testing::AssertionFailure() << "incomplete episode";
+  if (a.steps.size() != b.steps.size())
+    return ::testing::AssertionFailure() << "steps " << a.steps.size() << " vs " << b.steps.size();
+  for (size_t i = 0; i < a.steps.size(); ++i)
+    if (!(a.steps[i].chunk.actions == b.steps[i].chunk.actions))
+      return ::testing::AssertionFailure() << "chunk of step " << i << " differs";
+  return ::testing::AssertionSuccess();
+}
+
+class Security : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    domain_ = testing::ClaimTestDomain();
+    dir_ = MakeTempDir("lamem-security");
+    procs_ = std::make_unique<testing::PipelineProcesses>(domain_, testing::TinyCheckpoint(), dir_);
+  }
+  void StartSecure(const std::string& enc, const std::string& mem, const std::string& rea, const std::string& ae) {
+    const std::vector<std::string> sec = {"--security", Keystore()};
+    procs_->Start({{"encoder", enc, sec}, {"memory", mem, sec}, {"reasoner", rea, sec}, {"action_expert", ae, sec}});
+  }
+  // A secure robot client; nullptr (and a failure) when the pipeline never gets ready.
+  std::unique_ptr<robot::RobotClient> Robot(Vendor v, const std::string& identity = "robot") {
+    participants_.push_back(transport::Participant::Create(Opts(v, domain_, identity)));
+    auto c = std::make_unique<robot::RobotClient>(*participants_.back(), ClientConfig());
+    if (!c->WaitForPipeline(90s)) {
+      ADD_FAILURE() << "pipeline not ready\n" << procs_->Logs();
+      return nullptr;
+    }
+    return c;
+  }
+  void ExpectSameAsPlain(Vendor client, int64_t episode, bool strict_errors) {
+    auto robot = Robot(client);
+    ASSERT_NE(robot, nullptr);
+    EpisodeResult got = robot->RunEpisode(episode, 5, 5, kSteps);
+    EXPECT_TRUE(SameChunks(got, Reference(episode, 5))) << procs_->Logs();
+    // Mixed vendors may lose the first samples after matching (docs/ARCHITECTURE.md): a
+    // DEADLINE_EXCEEDED the robot's retry bridges is not a failure there.
+    if (strict_errors) EXPECT_TRUE(got.errors.empty()) << procs_->Logs();
+  }
+
+  uint32_t domain_ = 0;
+  std::string dir_;
+  std::vector<std::unique_ptr<transport::Participant>> participants_;
+  std::unique_ptr<testing::PipelineProcesses> procs_;
+};
+
+TEST_F(Security, CycloneOnlyPipelineEqualsPlain) {
+  StartSecure("cyclone", "cyclone", "cyclone", "cyclone");
+  ExpectSameAsPlain(Vendor::kCyclone, 301, true);
+}
+
+TEST_F(Security, FastDdsOnlyPipelineEqualsPlain) {
+  StartSecure("fastdds", "fastdds", "fastdds", "fastdds");
+  ExpectSameAsPlain(Vendor::kFastDds, 302, true);
+}
+
+TEST_F(Security, MixedVendorPipelineEqualsPlain) {
+  StartSecure("fastdds", "cyclone", "fastdds", "cyclone");
+  ExpectSameAsPlain(Vendor::kFastDds, 303, false);
+}
+
+// A malformed Observation and a NaN ActionChunk for `episode`, written
+// again and again from `p` until stop: the attacks of issue 28.
+void Attack(transport::Participant& p, int64_t episode, std::atomic<bool>* stop, std::atomic<int>* writes) {
+  auto obs = p.CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos);
+  auto chunk = p.CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);
+  msg::Observation bad;
+  bad.episode_id = episode;
+  bad.width = 7;  // 7 x 7 RGB claimed, 3 bytes sent
+  bad.height = 7;
+  bad.image = {1, 2, 3};
+  msg::ActionChunk nan;
+  nan.episode_id = episode;
+  nan.actions = Tensor::Zeros(DType::kF32, {16, 7});
+  for (size_t i = 0; i < nan.actions.data.size() / 4; ++i) {
+    const float x = std::nanf("");
+    std::memcpy(nan.actions.data.data() + 4 * i, &x, 4);
+  }
+  for (int32_t step = 0; !stop->load(); step = (step + 1) % kSteps) {
+    bad.step = nan.step = step;
+    if (obs->Write(bad) && chunk->Write(nan)) writes->fetch_add(1);
+    std::this_thread::sleep_for(5ms);
+  }
+}
+
+// The secure robot is a Fast DDS participant here: Cyclone allows one
+// security identity per process and domain (cyclone_domain.h), and the plain
+// Cyclone outsiders live in this process.
+TEST_F(Security, OutsidersReadNothingAndReachNoService) {
+  StartSecure("cyclone", "cyclone", "cyclone", "cyclone");
+  auto robot = Robot(Vendor::kFastDds);
+  ASSERT_NE(robot, nullptr);
+
+  // Positive control: the inspect identity reads heartbeats, the robot's own
+  // observation writer matches the encoder.
+  {
+    auto inspect = transport::Participant::Create(Opts(Vendor::kFastDds, domain_, "inspect"));
+    testing::Collector<msg::Heartbeat> hb;
+    auto r = inspect->CreateReader<msg::Heartbeat>(topics::kHeartbeat.name, topics::kHeartbeat.qos, hb.Callback());
+    EXPECT_TRUE(hb.WaitCount(1, 10s)) << "the inspect identity should read heartbeats";
+  }
+
+  for (Vendor v : {Vendor::kCyclone, Vendor::kFastDds}) {
+    SCOPED_TRACE(transport::VendorName(v));
+    auto mon = transport::DiscoveryMonitor::Create(Opts(v, domain_));
+    auto plain = transport::Participant::Create(Opts(v, domain_));
+    testing::Collector<msg::Heartbeat> hb;
+    testing::Collector<msg::ActionChunk> chunks;
+    auto r1 = plain->CreateReader<msg::Heartbeat>(topics::kHeartbeat.name, topics::kHeartbeat.qos, hb.Callback());
+    auto r2 = plain->CreateReader<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos,
+                                                   chunks.Callback());
+    auto w = plain->CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos);
+    // Heartbeats are transient-local and sent every second: a matched reader gets one at once.
+    EXPECT_FALSE(hb.WaitCount(1, 3s)) << "an uncredentialed reader received a heartbeat";
+    EXPECT_EQ(w->MatchedReaders(), 0);
+    EXPECT_EQ(r1->MatchedWriters(), 0);
+    // The plain monitor sees this test's own plain endpoints, and none of the pipeline's.
+    const transport::DiscoverySnapshot snap = mon->Snapshot();
+    std::set<std::string> own;
+    for (const auto& p : snap.participants)
+      if (p.name == "security-test") own.insert(p.guid_prefix);
+    EXPECT_FALSE(own.empty()) << "the plain monitor did not even see its plain neighbour";
+    int lamem_endpoints = 0;
+    for (const auto& e : snap.endpoints)
+      if (e.topic.rfind("lamem/", 0) == 0 && !own.count(e.participant_prefix)) ++lamem_endpoints;
+    EXPECT_EQ(lamem_endpoints, 0) << "an uncredentialed monitor discovered secure lamem endpoints";
+    EXPECT_EQ(chunks.Size(), 0u);
+  }
+
+  // The attacks, from plain participants of both vendors, during a whole episode.
+  const int64_t episode = 304;
+  std::atomic<bool> stop{false};
+  std::atomic<int> writes{0};
+  std::vector<std::unique_ptr<transport::Participant>> attackers;
+  std::vector<std::thread> threads;
+  for (Vendor v : {Vendor::kCyclone, Vendor::kFastDds}) {
+    attackers.push_back(transport::Participant::Create(Opts(v, domain_)));
+    threads.emplace_back(Attack, std::ref(*attackers.back()), episode, &stop, &writes);
+  }
+  EpisodeResult got = robot->RunEpisode(episode, 5, 5, kSteps);
+  stop = true;
+  for (auto& t : threads) t.join();
+  EXPECT_GT(writes.load(), 10) << "the attackers did not write";
+  EXPECT_TRUE(SameChunks(got, Reference(episode, 5))) << procs_->Logs();
+  EXPECT_TRUE(got.errors.empty()) << "an outsider's sample reached a service: " << got.errors.front().message;
+}
+
+TEST_F(Security, WrongPermissionsExpiredAndForeignCertificatesAreRefused) {
+  for (Vendor v : {Vendor::kCyclone, Vendor::kFastDds}) {
+    SCOPED_TRACE(transport::VendorName(v));
+    {  // inspect reads but never writes.
+      auto inspect = transport::Participant::Create(Opts(v, domain_, "inspect"));
+      EXPECT_THROW(inspect->CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos),
+                   transport::TransportError);
+      EXPECT_THROW(inspect->CreateWriter<msg::EpisodeControl>(topics::kEpisodeControl.name,
+                                                              topics::kEpisodeControl.qos),
+                   transport::TransportError);
+      EXPECT_NO_THROW(inspect->CreateReader<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos,
+                                                              [](msg::ActionChunk&&) {}));
+    }
+    {  // Only the action expert publishes action chunks, only the reasoner action tokens.
+      auto robot = transport::Participant::Create(Opts(v, domain_, "robot"));
+      EXPECT_THROW(robot->CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos),
+                   transport::TransportError);
+      EXPECT_THROW(robot->CreateWriter<msg::ActionTokens>(topics::kActionTokens.name, topics::kActionTokens.qos),
+                   transport::TransportError);
+      EXPECT_NO_THROW(robot->CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos));
+      if (v == Vendor::kCyclone) {
+        // Cyclone 0.10 would hand a second identity on this domain the robot's permissions: refused.
+        EXPECT_THROW(transport::Participant::Create(Opts(v, domain_, "inspect")), transport::TransportError);
+        EXPECT_THROW(transport::Participant::Create(Opts(v, domain_)), transport::TransportError);
+      }
+    }
+    // A certificate that expired in 2020.
+    EXPECT_THROW(transport::Participant::Create(Opts(v, domain_, "robot_expired")), transport::TransportError);
+  }
+
+  // A robot of another deployment (a CA the pipeline does not trust) never
+  // sees the pipeline, and its observations reach no encoder.
+  StartSecure("cyclone", "fastdds", "cyclone", "fastdds");
+  auto own = Robot(Vendor::kFastDds);  // positive control: the pipeline is up for its own robot
+  ASSERT_NE(own, nullptr);
+  for (Vendor v : {Vendor::kCyclone, Vendor::kFastDds}) {
+    SCOPED_TRACE(transport::VendorName(v));
+    auto foreign = transport::Participant::Create(Opts(v, domain_, "robot", ForeignKeystore()));
+    robot::RobotClient client(*foreign, ClientConfig());
+    EXPECT_FALSE(client.WaitForPipeline(4s)) << "a foreign-CA robot saw the pipeline";
+    auto w = foreign->CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos);
+    EXPECT_FALSE(w->WaitForReaders(1, 1s)) << "a foreign-CA writer matched a service";
+  }
+}
+
+// The defect the per-vendor certificates work around (tools/lamem-keys,
+// vendor_cn): when Fast DDS 2.9 starts the handshake (its GUID is the
+// smaller) it proposes DH+MODP-2048-256, whose key Cyclone 0.10 cannot decode,
+// and the two never match. Swapping the two certificates of one identity
+// makes Fast DDS start. If this test fails, the installed versions fixed the
+// defect and the workaround may go.
+TEST_F(Security, FastDdsStartedHandshakeWithCycloneFails) {
+  namespace fs = std::filesystem;
+  const std::string swapped = dir_ + "/swapped-ks";
+  fs::copy(Keystore(), swapped, fs::copy_options::recursive);
+  const std::string id = swapped + "/identities/bench/";
+  fs::rename(id + "cert-cyclone.pem", id + "tmp.pem");
+  fs::rename(id + "cert-fastdds.pem", id + "cert-cyclone.pem");
+  fs::rename(id + "tmp.pem", id + "cert-fastdds.pem");
+  auto matches = [&](const std::string& ks, const std::string& topic) {
+    auto fast = transport::Participant::Create(Opts(Vendor::kFastDds, domain_, "bench", ks));
+    auto cyc = transport::Participant::Create(Opts(Vendor::kCyclone, domain_, "bench", ks));
+    auto r = cyc->CreateReader<msg::ActionTokens>(topic, transport::Qos::kStream, [](msg::ActionTokens&&) {});
+    auto w = fast->CreateWriter<msg::ActionTokens>(topic, transport::Qos::kStream);
+    return w->WaitForReaders(1, 8s);
+  };
+  EXPECT_TRUE(matches(Keystore(), "lamem/bench/handshake_ok")) << "the keystore as made should match";
+  EXPECT_FALSE(matches(swapped, "lamem/bench/handshake_swapped")) << "Fast DDS-started handshake matched";
+}
+
+// Fail closed: told to be secure without usable credentials, a service exits
+// at start with an error naming what is missing.
+TEST_F(Security, SecureServiceWithoutCredentialsRefusesToStart) {
+  namespace fs = std::filesystem;
+  const std::string broken = dir_ + "/broken-ks";
+  fs::copy(Keystore(), broken, fs::copy_options::recursive);
+  fs::remove(broken + "/identities/encoder/key.pem");
+  struct Case {
+    std::string vendor;
+    std::vector<std::string> args;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      {"cyclone", {"--security", dir_ + "/no-such-keystore"}, "is not a directory"},
+      {"fastdds", {"--security", broken}, "cannot read the private key"},
+      {"cyclone", {"--security", Keystore(), "--identity", "robot_expired"}, "security refused identity"},
+      {"fastdds", {"--security", Keystore(), "--identity", "robot_expired"}, "security refused identity"},
+  };
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const auto& c = cases[i];
+    SCOPED_TRACE(c.vendor + " " + c.expect);
+    std::vector<std::string> argv = {"lamem-encoder", "--checkpoint", testing::TinyCheckpoint(), "--vendor", c.vendor,
+                                     "--domain", std::to_string(domain_)};
+    argv.insert(argv.end(), c.args.begin(), c.args.end());
+    ChildProcess p(argv, dir_ + "/refuse." + std::to_string(i) + ".log");
+    const int rc = p.Wait(60s);
+    EXPECT_NE(rc, 0) << p.ReadLog();
+    EXPECT_NE(rc, -1) << "still running\n" << p.ReadLog();
+    EXPECT_NE(p.ReadLog().find(c.expect), std::string::npos) << p.ReadLog();
+    EXPECT_NE(p.ReadLog().find("refusing to start"), std::string::npos) << p.ReadLog();
+  }
+}
+
+}  // namespace
+}  // namespace lamem

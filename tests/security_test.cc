@@ -111,6 +111,20 @@ EpisodeResult Reference(int64_t episode, int64_t seed) {
   return ::testing::AssertionSuccess();
 }
 
+// Errors other than a step-0 DEADLINE_EXCEEDED. Secure matching takes a
+// handshake per pair of participants, so right after the robot sees every
+// heartbeat a stage-to-stage pair may still be matching and lose step 0's
+// first sample (docs/ARCHITECTURE.md, reliable + volatile); the robot's retry
+// bridges it and the chunks stay identical. Anything else (the attacks'
+// INVALID_ARGUMENT, NON_FINITE, ...) is reported.
+std::string UnexpectedErrors(const EpisodeResult& r) {
+  std::string out;
+  for (const auto& e : r.errors)
+    if (!(e.step == 0 && e.code == static_cast<int32_t>(ErrorCode::kDeadlineExceeded)))
+      out += e.stage + " step " + std::to_string(e.step) + " code " + std::to_string(e.code) + ": " + e.message + "\n";
+  return out;
+}
+
 class Security : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -132,14 +146,12 @@ class Security : public ::testing::Test {
     }
     return c;
   }
-  void ExpectSameAsPlain(Vendor client, int64_t episode, bool strict_errors) {
+  void ExpectSameAsPlain(Vendor client, int64_t episode) {
     auto robot = Robot(client);
     ASSERT_NE(robot, nullptr);
     EpisodeResult got = robot->RunEpisode(episode, 5, 5, kSteps);
     EXPECT_TRUE(SameChunks(got, Reference(episode, 5))) << procs_->Logs();
-    // Mixed vendors may lose the first samples after matching (docs/ARCHITECTURE.md): a
-    // DEADLINE_EXCEEDED the robot's retry bridges is not a failure there.
-    if (strict_errors) EXPECT_TRUE(got.errors.empty()) << procs_->Logs();
+    EXPECT_EQ(UnexpectedErrors(got), "") << procs_->Logs();
   }
 
   uint32_t domain_ = 0;
@@ -150,17 +162,17 @@ class Security : public ::testing::Test {
 
 TEST_F(Security, CycloneOnlyPipelineEqualsPlain) {
   StartSecure("cyclone", "cyclone", "cyclone", "cyclone");
-  ExpectSameAsPlain(Vendor::kCyclone, 301, true);
+  ExpectSameAsPlain(Vendor::kCyclone, 301);
 }
 
 TEST_F(Security, FastDdsOnlyPipelineEqualsPlain) {
   StartSecure("fastdds", "fastdds", "fastdds", "fastdds");
-  ExpectSameAsPlain(Vendor::kFastDds, 302, true);
+  ExpectSameAsPlain(Vendor::kFastDds, 302);
 }
 
 TEST_F(Security, MixedVendorPipelineEqualsPlain) {
   StartSecure("fastdds", "cyclone", "fastdds", "cyclone");
-  ExpectSameAsPlain(Vendor::kFastDds, 303, false);
+  ExpectSameAsPlain(Vendor::kFastDds, 303);
 }
 
 // A malformed Observation and a NaN ActionChunk for `episode`, written
@@ -246,7 +258,7 @@ TEST_F(Security, OutsidersReadNothingAndReachNoService) {
   for (auto& t : threads) t.join();
   EXPECT_GT(writes.load(), 10) << "the attackers did not write";
   EXPECT_TRUE(SameChunks(got, Reference(episode, 5))) << procs_->Logs();
-  EXPECT_TRUE(got.errors.empty()) << "an outsider's sample reached a service: " << got.errors.front().message;
+  EXPECT_EQ(UnexpectedErrors(got), "") << "an outsider's sample reached a service\n" << procs_->Logs();
 }
 
 TEST_F(Security, WrongPermissionsExpiredAndForeignCertificatesAreRefused) {

@@ -8,7 +8,10 @@
 // latency (from the in-process path, where each stage is timed alone),
 // end-to-end p50/p99 of both paths, the pipeline's overhead and steps/s.
 //
-//   lamem-bench-pipeline --checkpoint DIR [--episodes 4] [--steps 20] [--vendor cyclone]
+// With --security KEYSTORE a second, secure pipeline runs next to the plain
+// one (domain + 1), and episodes alternate between the three paths.
+//
+//   lamem-bench-pipeline --checkpoint DIR [--episodes 4] [--steps 20] [--vendor cyclone] [--security KEYSTORE]
 #include <algorithm>
 #include <cstdio>
 #include <numeric>
@@ -44,34 +47,53 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "steps per episode");
   app.add_option("--warmup", warmup, "untimed steps first (JIT, page faults)");
   app.add_option("--vendor", vendor, "DDS vendor of every process");
-  app.add_option("--domain", domain, "DDS domain id");
+  app.add_option("--domain", domain, "DDS domain id (the secure pipeline uses the next one)");
+  std::string keystore;
+  app.add_option("--security", keystore, "also run a secure pipeline (lamem-keys keystore), episodes alternating");
   CLI11_PARSE(app, argc, argv);
   log::Init("bench", "warn");
 
   const std::string bin = BinDir();
   const std::string dir = MakeTempDir("lamem-bench-pipeline");
-  std::vector<std::unique_ptr<ChildProcess>> services;
-  for (std::string s : {"encoder", "memory", "reasoner", "action-expert"}) {
-    std::vector<std::string> a = {bin + "/lamem-" + s, "--checkpoint", checkpoint, "--vendor", vendor,
-                                  "--domain", std::to_string(domain), "--log-level", "warn"};
-    if (s == "memory") {
-      a.push_back("--data-dir");
-      a.push_back(dir + "/memory");
-    }
-    services.push_back(std::make_unique<ChildProcess>(a, dir + "/" + s + ".log",
-                                                      std::vector<std::string>{"OMP_WAIT_POLICY=passive"}));
-  }
-  transport::Options o;
-  o.vendor = transport::ParseVendor(vendor);
-  o.domain_id = domain;
-  auto participant = transport::Participant::Create(o);
   robot::RobotClientConfig cfg;
   cfg.step_deadline = std::chrono::seconds(30);
-  robot::RobotClient client(*participant, cfg);
-  if (!client.WaitForPipeline(std::chrono::seconds(300))) {
-    std::fprintf(stderr, "pipeline did not come up; logs in %s\n", dir.c_str());
-    return 1;
+  // One pipeline: four services on `dom` (secure with `ks`) and a robot client.
+  struct Pipe {
+    std::vector<std::unique_ptr<ChildProcess>> services;
+    std::unique_ptr<transport::Participant> participant;
+    std::unique_ptr<robot::RobotClient> client;
+  };
+  auto start = [&](uint32_t dom, const std::string& ks, const std::string& name) {
+    auto p = std::make_unique<Pipe>();
+    for (std::string s : {"encoder", "memory", "reasoner", "action-expert"}) {
+      std::vector<std::string> a = {bin + "/lamem-" + s, "--checkpoint", checkpoint, "--vendor", vendor,
+                                    "--domain", std::to_string(dom), "--log-level", "warn"};
+      if (s == "memory") a.insert(a.end(), {"--data-dir", dir + "/" + name + "-memory"});
+      if (!ks.empty()) a.insert(a.end(), {"--security", ks});
+      p->services.push_back(std::make_unique<ChildProcess>(a, dir + "/" + name + "-" + s + ".log",
+                                                           std::vector<std::string>{"OMP_WAIT_POLICY=passive"}));
+    }
+    transport::Options o;
+    o.vendor = transport::ParseVendor(vendor);
+    o.domain_id = dom;
+    if (!ks.empty()) {
+      o.security_keystore = ks;
+      o.security_identity = "robot";
+    }
+    p->participant = transport::Participant::Create(o);
+    p->client = std::make_unique<robot::RobotClient>(*p->participant, cfg);
+    return p;
+  };
+  auto plain = start(domain, "", "plain");
+  std::unique_ptr<Pipe> secure;
+  if (!keystore.empty()) secure = start(domain + 1, keystore, "secure");
+  for (Pipe* p : {plain.get(), secure.get()}) {
+    if (p && !p->client->WaitForPipeline(std::chrono::seconds(300))) {
+      std::fprintf(stderr, "pipeline did not come up; logs in %s\n", dir.c_str());
+      return 1;
+    }
   }
+  robot::RobotClient& client = *plain->client;
   std::unique_ptr<pipeline::InProcessPolicy> local;
   if (Status s = pipeline::InProcessPolicy::Create(checkpoint, ":memory:", &local); !s.ok()) {
     std::fprintf(stderr, "%s\n", s.ToString().c_str());
@@ -79,13 +101,19 @@ int main(int argc, char** argv) {
   }
   // Warm both paths (oneDNN primitive creation, first-touch page faults).
   robot::RunEpisode(client, cfg, 9000, 1, 1, warmup);
+  if (secure) robot::RunEpisode(*secure->client, cfg, 9000, 1, 1, warmup);
   robot::RunEpisode(*local, cfg, 9000, 1, 1, warmup);
 
-  std::vector<double> dist, inproc, enc, mread, reas, mwrite, expert;
+  std::vector<double> dist, dist_sec, inproc, enc, mread, reas, mwrite, expert;
   for (int e = 0; e < episodes; ++e) {
     const int64_t id = 1 + e;
     auto d = robot::RunEpisode(client, cfg, id, static_cast<uint64_t>(id), id, steps);
     for (const auto& s : d.steps) dist.push_back(s.latency_ms);
+    if (secure) {
+      auto ds = robot::RunEpisode(*secure->client, cfg, id, static_cast<uint64_t>(id), id, steps);
+      for (const auto& s : ds.steps) dist_sec.push_back(s.latency_ms);
+      if (!ds.completed) std::fprintf(stderr, "secure episode %lld incomplete\n", static_cast<long long>(id));
+    }
     robot::RunEpisode(*local, cfg, id, static_cast<uint64_t>(id), id, steps, nullptr);
     // Per-stage times of the in-process run, one step at a time.
     auto r = robot::RunEpisode(*local, cfg, 1000 + id, static_cast<uint64_t>(id), id, steps, [&](int32_t t) {
@@ -111,9 +139,17 @@ int main(int argc, char** argv) {
   row("stage action expert", expert);
   row("in-process step", inproc);
   row("distributed step", dist);
+  if (secure) row("distributed step (security)", dist_sec);
   const double p50d = Pct(dist, .5), p50i = Pct(inproc, .5);
-  const double mean_d = dist.empty() ? 0 : std::accumulate(dist.begin(), dist.end(), 0.0) / dist.size();
+  auto mean = [](const std::vector<double>& v) { return v.empty() ? 0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size(); };
+  const double mean_d = mean(dist);
   std::printf("pipeline overhead (p50): %+.1f%%   distributed %.1f steps/s (mean %.2f ms)\n",
               p50i > 0 ? 100.0 * (p50d - p50i) / p50i : 0.0, mean_d > 0 ? 1000.0 / mean_d : 0.0, mean_d);
+  if (secure) {
+    const double mean_s = mean(dist_sec);
+    std::printf("security cost (p50): %+.1f%%   secure distributed %.1f steps/s (mean %.2f ms)\n",
+                p50d > 0 ? 100.0 * (Pct(dist_sec, .5) - p50d) / p50d : 0.0, mean_s > 0 ? 1000.0 / mean_s : 0.0,
+                mean_s);
+  }
   return 0;
 }

@@ -5,8 +5,11 @@
 // each payload size, it ping-pongs ActionTokens tensors and reports p50/p99
 // round trip, the implied one-way latency (RTT/2), burst throughput, and
 // memcpy of the same size measured in the same run for scale.
+// With --security KEYSTORE every case runs twice, plain then with DDS
+// Security on (both sides the keystore's "bench" identity; lamem/bench/*
+// topics are encrypted and signed like the pipeline's data topics).
 //
-//   lamem-bench-transport [--sizes 4096,262144,1048576,8388608] [--iters 200]
+//   lamem-bench-transport [--sizes 4096,262144,1048576,8388608] [--iters 200] [--security KEYSTORE]
 #include <algorithm>
 #include <condition_variable>
 #include <mutex>
@@ -130,28 +133,45 @@ int main(int argc, char** argv) {
   app.add_option("--sizes", sizes, "payload sizes in bytes")->delimiter(',');
   app.add_option("--iters", iters, "timed round trips per case");
   app.add_option("--domain", domain, "DDS domain id");
+  std::string keystore, only;
+  app.add_option("--only", only, "run one pairing only, e.g. fastdds-cyclone or fastdds-fastdds-shm");
+  app.add_option("--security", keystore, "also run every case with DDS Security (lamem-keys keystore)");
   CLI11_PARSE(app, argc, argv);
   log::Init("bench", "warn");
 
   struct Case {
     transport::Vendor a, b;
     bool shm;
+    bool secure = false;
   };
   using V = transport::Vendor;
-  const std::vector<Case> cases = {{V::kCyclone, V::kCyclone, false}, {V::kFastDds, V::kFastDds, false},
-                                   {V::kFastDds, V::kFastDds, true},  {V::kFastDds, V::kCyclone, false},
-                                   {V::kCyclone, V::kFastDds, false}};
+  std::vector<Case> cases = {{V::kCyclone, V::kCyclone, false}, {V::kFastDds, V::kFastDds, false},
+                             {V::kFastDds, V::kFastDds, true},  {V::kFastDds, V::kCyclone, false},
+                             {V::kCyclone, V::kFastDds, false}};
+  if (!keystore.empty()) {
+    std::vector<Case> both;
+    for (Case c : cases) {
+      both.push_back(c);
+      c.secure = true;
+      both.push_back(c);
+    }
+    cases = both;
+  }
   const std::string bin = BinDir();
-  std::printf("%-22s %-5s %10s %10s %10s %11s %10s %6s %10s\n", "pairing", "path", "bytes", "rtt_p50_us",
+  std::printf("%-22s %-5s %-6s %10s %10s %10s %11s %10s %6s %10s\n", "pairing", "path", "sec", "bytes", "rtt_p50_us",
               "rtt_p99_us", "oneway_us", "MB/s", "lost", "memcpy_us");
   for (const auto& c : cases) {
+    const std::string name = std::string(transport::VendorName(c.a)) + "-" + transport::VendorName(c.b) +
+                             (c.shm ? "-shm" : "");
+    if (!only.empty() && name != only) continue;
     // Cyclone accepts only [A-Za-z0-9_/] in topic names.
     std::string prefix = std::string("lamem/bench/") + transport::VendorName(c.a) + "_" + transport::VendorName(c.b) +
-                         (c.shm ? "_shm" : "");
+                         (c.shm ? "_shm" : "") + (c.secure ? "_sec" : "");
     std::vector<std::string> argv_echo = {bin + "/lamem-echo", "--vendor", transport::VendorName(c.b), "--domain",
                                           std::to_string(domain), "--in", prefix + "/in", "--out", prefix + "/out",
                                           "--stdin-exit", "--log-level", "warn"};
     if (c.shm) argv_echo.push_back("--shm");
+    if (c.secure) argv_echo.insert(argv_echo.end(), {"--security", keystore, "--identity", "bench"});
     ChildProcess echo(argv_echo, "/tmp/lamem-bench-echo.log");
     if (!echo.WaitForLine("READY", std::chrono::seconds(20))) {
       std::fprintf(stderr, "echo did not start: %s\n", echo.ReadLog().c_str());
@@ -161,12 +181,16 @@ int main(int argc, char** argv) {
     o.vendor = c.a;
     o.domain_id = domain;
     o.shared_memory = c.shm;
+    if (c.secure) {
+      o.security_keystore = keystore;
+      o.security_identity = "bench";
+    }
     auto p = transport::Participant::Create(o);
     for (size_t bytes : sizes) {
       Result r = Run(*p, prefix, bytes, iters);
       std::string pairing = std::string(transport::VendorName(c.a)) + "->" + transport::VendorName(c.b);
-      std::printf("%-22s %-5s %10zu %10.1f %10.1f %11.1f %10.1f %6d %10.1f\n", pairing.c_str(),
-                  c.shm ? "shm" : "udp", bytes, r.p50_us, r.p99_us, r.p50_us / 2, r.burst_mb_s, r.lost,
+      std::printf("%-22s %-5s %-6s %10zu %10.1f %10.1f %11.1f %10.1f %6d %10.1f\n", pairing.c_str(),
+                  c.shm ? "shm" : "udp", c.secure ? "secure" : "plain", bytes, r.p50_us, r.p99_us, r.p50_us / 2, r.burst_mb_s, r.lost,
                   MemcpyUs(bytes, 50));
       std::fflush(stdout);
     }

@@ -54,8 +54,10 @@ int Sh(const std::string& cmd) {
 // lamem-keys as an operator runs it.
 std::string Keys() { return BinDir() + "/lamem-keys"; }
 
-// One keystore per test binary (key generation takes seconds): the roles,
-// plus an identity whose certificate expired in 2020.
+// One keystore per test binary (key generation takes seconds): the roles, a
+// second robot added with add-robot (the Cyclone-only pipeline's robot), the
+// encoder's certificate rotated once (every pipeline uses the new one), and an
+// identity whose certificate expired in 2020.
 const std::string& Keystore() {
   static const std::string ks = [] {
     std::string d = MakeTempDir("lamem-keystore") + "/ks";
@@ -63,6 +65,10 @@ const std::string& Keystore() {
     EXPECT_EQ(Sh(Keys() + " add " + d + " robot_expired --role robot --valid-from 20200101000000Z "
                  "--valid-until 20200102000000Z >/dev/null"),
               0);
+    EXPECT_EQ(Sh(Keys() + " add-robot " + d + " arm2 >/dev/null"), 0);
+    EXPECT_EQ(Sh(Keys() + " rotate " + d + " encoder >/dev/null"), 0);
+    EXPECT_EQ(Sh("! cmp -s " + d + "/identities/encoder/cert-cyclone.pem " + d + "/previous/encoder/cert-cyclone.pem"), 0)
+        << "rotate kept the old certificate";
     return d;
   }();
   return ks;
@@ -146,8 +152,8 @@ class Security : public ::testing::Test {
     }
     return c;
   }
-  void ExpectSameAsPlain(Vendor client, int64_t episode) {
-    auto robot = Robot(client);
+  void ExpectSameAsPlain(Vendor client, int64_t episode, const std::string& identity = "robot") {
+    auto robot = Robot(client, identity);
     ASSERT_NE(robot, nullptr);
     EpisodeResult got = robot->RunEpisode(episode, 5, 5, kSteps);
     EXPECT_TRUE(SameChunks(got, Reference(episode, 5))) << procs_->Logs();
@@ -162,7 +168,7 @@ class Security : public ::testing::Test {
 
 TEST_F(Security, CycloneOnlyPipelineEqualsPlain) {
   StartSecure("cyclone", "cyclone", "cyclone", "cyclone");
-  ExpectSameAsPlain(Vendor::kCyclone, 301);
+  ExpectSameAsPlain(Vendor::kCyclone, 301, "arm2");
 }
 
 TEST_F(Security, FastDdsOnlyPipelineEqualsPlain) {

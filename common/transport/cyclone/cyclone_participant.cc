@@ -273,7 +273,7 @@ class CycloneParticipant final : public Participant {
       throw TransportError("cyclone: security refused identity '" + o.security_identity + "' of keystore " +
                            o.security_keystore + " on domain " + std::to_string(o.domain_id) + ": " +
                            Rc(participant_) +
-                           " (expired or not-yet-valid certificate, certificate or permissions not signed by the "
+                           " (expired or not-yet-valid certificate (`lamem-keys list` shows end dates), certificate or permissions not signed by the "
                            "keystore's CA, or permissions that do not grant this domain; Cyclone's error lines say "
                            "which); refusing to start");
     if (participant_ < 0)

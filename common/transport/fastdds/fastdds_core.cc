@@ -61,7 +61,7 @@ Core::Core(const Options& o) : id_(o.domain_id, o.loopback_only) {
   if (participant_ == nullptr && !o.security_keystore.empty())
     throw TransportError("fastdds: security refused identity '" + o.security_identity + "' of keystore " +
                          o.security_keystore + " on domain " + std::to_string(o.domain_id) +
-                         " (expired or not-yet-valid certificate, certificate or permissions not signed by the "
+                         " (expired or not-yet-valid certificate (`lamem-keys list` shows end dates), certificate or permissions not signed by the "
                          "keystore's CA, or permissions that do not grant this domain; Fast DDS's error lines say "
                          "which); refusing to start");
   if (participant_ == nullptr)

@@ -181,11 +181,21 @@ TEST_F(Security, MixedVendorPipelineEqualsPlain) {
   ExpectSameAsPlain(Vendor::kFastDds, 303);
 }
 
-// A malformed Observation and a NaN ActionChunk for `episode`, written
-// again and again from `p` until stop: the attacks of issue 28.
-void Attack(transport::Participant& p, int64_t episode, std::atomic<bool>* stop, std::atomic<int>* writes) {
-  auto obs = p.CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos);
-  auto chunk = p.CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);
+// A malformed Observation (unless chunks_only) and a NaN ActionChunk for
+// `episode`, written again and again from `p` until stop: the attacks of
+// issue 28. `writes` counts successful writes, `matched` keeps the most
+// readers any attacking writer ever matched.
+void Attack(transport::Participant& p, int64_t episode, bool chunks_only, std::atomic<bool>* stop,
+            std::atomic<int>* writes, std::atomic<int>* matched) {
+  std::unique_ptr<transport::Writer<msg::Observation>> obs;
+  std::unique_ptr<transport::Writer<msg::ActionChunk>> chunk;
+  try {
+    if (!chunks_only) obs = p.CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos);
+    chunk = p.CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "attacker could not even create its writers: " << e.what();
+    return;
+  }
   msg::Observation bad;
   bad.episode_id = episode;
   bad.width = 7;  // 7 x 7 RGB claimed, 3 bytes sent
@@ -200,14 +210,41 @@ void Attack(transport::Participant& p, int64_t episode, std::atomic<bool>* stop,
   }
   for (int32_t step = 0; !stop->load(); step = (step + 1) % kSteps) {
     bad.step = nan.step = step;
-    if (obs->Write(bad) && chunk->Write(nan)) writes->fetch_add(1);
+    bool ok = chunk->Write(nan);
+    if (obs) ok = obs->Write(bad) && ok;
+    if (ok) writes->fetch_add(1);
+    int m = chunk->MatchedReaders() + (obs ? obs->MatchedReaders() : 0);
+    for (int cur = matched->load(); m > cur && !matched->compare_exchange_weak(cur, m);) {
+    }
     std::this_thread::sleep_for(5ms);
   }
 }
 
-// The secure robot is a Fast DDS participant here: Cyclone allows one
-// security identity per process and domain (cyclone_domain.h), and the plain
-// Cyclone outsiders live in this process.
+// Insiders: valid identities (inspect, the second robot arm2) with forged
+// permissions. A keystore copy with a permissions CA of the attacker's own
+// (permissions_ca.pem), the genuine governance re-signed by it, and for both
+// identities permissions to publish every lamem topic signed by it: the
+// attacker's own stack accepts that and creates any writer; the services
+// check the permissions against the deployment's CA.
+std::string ForgedKeystore(const std::string& dir) {
+  namespace fs = std::filesystem;
+  const std::string ks = dir + "/forged-ks";
+  fs::copy(Keystore(), ks, fs::copy_options::recursive);
+  const std::string sign = "openssl smime -sign -text -signer " + ks + "/permissions_ca.pem -inkey " + ks + "/evil.key";
+  EXPECT_EQ(Sh("openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:prime256v1 -out " + ks + "/evil.key 2>/dev/null"
+               " && openssl req -x509 -new -key " + ks + "/evil.key -subj /CN=lamem-ca -days 30 -out " + ks +
+               "/permissions_ca.pem && " + sign + " -in " + ks + "/governance.xml -out " + ks + "/governance.p7s"),
+            0);
+  for (const char* id : {"inspect", "arm2"}) {
+    const std::string p = ks + "/identities/" + id + "/permissions";
+    // Every <subscribe> block becomes a publish block for lamem/* (any partition).
+    EXPECT_EQ(Sh("sed -i 's|<subscribe>|<publish>|; s|</subscribe>|</publish>|; s|<topic>lamem/[^<]*</topic>|<topic>lamem/*</topic>|' " +
+                 p + ".xml && " + sign + " -in " + p + ".xml -out " + p + ".p7s"),
+              0);
+  }
+  return ks;
+}
+
 TEST_F(Security, OutsidersReadNothingAndReachNoService) {
   StartSecure("cyclone", "cyclone", "cyclone", "cyclone");
   auto robot = Robot(Vendor::kFastDds);
@@ -249,22 +286,39 @@ TEST_F(Security, OutsidersReadNothingAndReachNoService) {
     EXPECT_EQ(chunks.Size(), 0u);
   }
 
-  // The attacks, from plain participants of both vendors, during a whole episode.
+  // The attacks during a whole episode: from plain participants of both
+  // vendors, and from insiders with valid identities and forged permissions
+  // (Fast DDS: Cyclone allows one identity per process and domain, and this
+  // process has plain Cyclone participants): inspect writing observations and
+  // chunks, a second robot writing chunks.
   const int64_t episode = 304;
+  const std::string insider = ForgedKeystore(dir_);
   std::atomic<bool> stop{false};
-  std::atomic<int> writes{0};
+  std::atomic<int> writes{0}, outsider_matched{0}, insider_writes{0}, insider_matched{0};
   std::vector<std::unique_ptr<transport::Participant>> attackers;
   std::vector<std::thread> threads;
   for (Vendor v : {Vendor::kCyclone, Vendor::kFastDds}) {
     attackers.push_back(transport::Participant::Create(Opts(v, domain_)));
-    threads.emplace_back(Attack, std::ref(*attackers.back()), episode, &stop, &writes);
+    threads.emplace_back(Attack, std::ref(*attackers.back()), episode, false, &stop, &writes, &outsider_matched);
   }
+  attackers.push_back(transport::Participant::Create(Opts(Vendor::kFastDds, domain_, "inspect", insider)));
+  threads.emplace_back(Attack, std::ref(*attackers.back()), episode, false, &stop, &insider_writes, &insider_matched);
+  attackers.push_back(transport::Participant::Create(Opts(Vendor::kFastDds, domain_, "arm2", insider)));
+  threads.emplace_back(Attack, std::ref(*attackers.back()), episode, true, &stop, &insider_writes, &insider_matched);
+  std::this_thread::sleep_for(2s);  // time to match, were they allowed to
   EpisodeResult got = robot->RunEpisode(episode, 5, 5, kSteps);
   stop = true;
   for (auto& t : threads) t.join();
-  EXPECT_GT(writes.load(), 10) << "the attackers did not write";
+  EXPECT_GT(writes.load(), 10) << "the outsiders did not write";
+  EXPECT_GT(insider_writes.load(), 10) << "the insiders did not write";
+  EXPECT_EQ(outsider_matched.load(), 0) << "an outsider's writer matched a reader";
+  EXPECT_EQ(insider_matched.load(), 0) << "an insider's unauthorised writer matched a reader";
   EXPECT_TRUE(SameChunks(got, Reference(episode, 5))) << procs_->Logs();
-  EXPECT_EQ(UnexpectedErrors(got), "") << "an outsider's sample reached a service\n" << procs_->Logs();
+  EXPECT_EQ(UnexpectedErrors(got), "") << "an attacker's sample reached a service\n" << procs_->Logs();
+  // Every service refused the insiders' forged permissions itself (Cyclone's line for it).
+  for (const char* name : {"encoder", "memory", "reasoner", "action_expert"})
+    EXPECT_NE(procs_->Get(name)->ReadLog().find("Could not get remote participant"), std::string::npos)
+        << name << " did not refuse the forged permissions\n" << procs_->Get(name)->ReadLog();
 }
 
 TEST_F(Security, WrongPermissionsExpiredAndForeignCertificatesAreRefused) {

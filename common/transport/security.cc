@@ -33,7 +33,11 @@ SecurityFiles ResolveSecurity(const Options& o) {
   const std::string ks = o.security_keystore, id = ks + "/identities/" + o.security_identity;
   SecurityFiles f;
   f.identity_ca = Uri(o, ks + "/ca.pem", "the identity CA");
-  f.permissions_ca = f.identity_ca;
+  // A separate permissions CA when the keystore has one (as SROS2 keystores do).
+  std::error_code pec;
+  f.permissions_ca = std::filesystem::exists(ks + "/permissions_ca.pem", pec)
+                         ? Uri(o, ks + "/permissions_ca.pem", "the permissions CA")
+                         : f.identity_ca;
   f.governance = Uri(o, ks + "/governance.p7s", "the governance document");
   // One certificate per vendor: their subjects order the GUIDs so that
   // Cyclone starts every Cyclone <-> Fast DDS handshake (tools/lamem-keys,

@@ -7,6 +7,8 @@
 // certificate, its private key and its signed permissions document:
 //   <keystore>/ca.pem, <keystore>/governance.p7s,
 //   <keystore>/identities/<identity>/{cert-<vendor>.pem,key.pem,permissions.p7s}
+// and, optionally, <keystore>/permissions_ca.pem: a permissions CA other than
+// the identity CA (lamem-keys uses one CA for both).
 // Pure functions; thread-safe.
 #pragma once
 

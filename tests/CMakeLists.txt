@@ -30,5 +30,6 @@ function(lamem_add_integration_tests)
   add_dependencies(bad_input_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
   lamem_add_test(security_test SOURCES ${PROJECT_SOURCE_DIR}/tests/security_test.cc
                  ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_pipeline TIMEOUT 600)
-  add_dependencies(security_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
+  add_dependencies(security_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm
+                   lamem-launch lamem-sim lamem-inspect)
 endfunction()

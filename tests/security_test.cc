@@ -19,6 +19,8 @@
 #include <cstring>
 #include <set>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <thread>
 
 #include "common/transport/discovery.h"
@@ -389,6 +391,41 @@ TEST_F(Security, FastDdsStartedHandshakeWithCycloneFails) {
   };
   EXPECT_TRUE(matches(Keystore(), "lamem/bench/handshake_ok")) << "the keystore as made should match";
   EXPECT_FALSE(matches(swapped, "lamem/bench/handshake_swapped")) << "Fast DDS-started handshake matched";
+}
+
+// The tools pass the keystore on: lamem-launch to every process it starts
+// (each then authenticates as its own role), lamem-inspect to its reader.
+TEST_F(Security, LaunchAndInspectCarryTheKeystore) {
+  {
+    ChildProcess launch({"lamem-launch", "--checkpoint", testing::TinyCheckpoint(), "--episodes", "1", "--steps", "5",
+                         "--domain", std::to_string(domain_), "--security", Keystore(), "--vendor-of",
+                         "encoder=fastdds", "--run-dir", dir_ + "/launch"},
+                        dir_ + "/launch.log");
+    ASSERT_EQ(launch.Wait(120s), 0) << launch.ReadLog();
+    for (const auto& [log, role] : std::vector<std::pair<std::string, std::string>>{
+             {"encoder", "encoder"}, {"memory", "memory"}, {"reasoner", "reasoner"},
+             {"action-expert", "action_expert"}, {"sim", "robot"}}) {
+      std::ifstream f(dir_ + "/launch/" + log + ".log");
+      const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+      EXPECT_NE(text.find("security=identity:" + role), std::string::npos) << log << ":\n" << text;
+    }
+  }
+  StartSecure("cyclone", "cyclone", "fastdds", "cyclone");
+  ASSERT_NE(Robot(Vendor::kFastDds), nullptr);
+  // Heartbeats are transient-local and sent every second: a matched reader gets one at once.
+  auto inspect = [&](const std::vector<std::string>& extra, const std::string& name) {
+    std::vector<std::string> a = {"lamem-inspect", "echo", "lamem/heartbeat", "--domain", std::to_string(domain_),
+                                  "--count", "1", "--timeout-s", "5"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    auto p = std::make_unique<ChildProcess>(a, dir_ + "/" + name + ".log");
+    const int rc = p->Wait(60s);  // before ReadLog: argument order is unspecified
+    return std::make_pair(rc, p->ReadLog());
+  };
+  auto secure = inspect({"--security", Keystore()}, "inspect-secure");
+  EXPECT_EQ(secure.first, 0) << secure.second;
+  EXPECT_NE(secure.second.find("service"), std::string::npos) << secure.second;
+  auto plain = inspect({}, "inspect-plain");
+  EXPECT_NE(plain.first, 0) << "a plain inspector read a secure heartbeat:\n" << plain.second;
 }
 
 // Fail closed: told to be secure without usable credentials, a service exits

@@ -7,6 +7,8 @@ add_library(lamem_common STATIC
   domain_lock.cc
   validate.cc
   subprocess.cc
+  crc32c.cc
+  image_header.cc
 )
 target_include_directories(lamem_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_common PUBLIC spdlog::spdlog Threads::Threads)
@@ -15,6 +17,7 @@ add_subdirectory(transport)
 
 lamem_add_test(common_validate_test SOURCES test/validate_test.cc LIBS lamem_common)
 lamem_add_test(subprocess_test SOURCES test/subprocess_test.cc LIBS lamem_common)
+lamem_add_test(crc32c_test SOURCES test/crc32c_test.cc LIBS lamem_common)
 
 # lamem_nn: the model engine's numeric core (Mat, GEMM, Linear, norms,
 # attention, transformer block), the safetensors loader and the model config.

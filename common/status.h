@@ -22,6 +22,8 @@ enum class ErrorCode : int32_t {
   kNotFound = 9,          // missing file, tensor or config entry
   kInternal = 10,         // a bug: an invariant of lamem itself failed
   kUnavailable = 11,      // a dependency (peer stage, store) is not ready
+  kDataLost = 12,         // the store is behind what it committed and acknowledged (rolled back)
+  kResourceExhausted = 13,  // a configured cap (open episodes, queue) is reached
 };
 
 const char* ErrorCodeName(ErrorCode code);

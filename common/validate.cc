@@ -1,5 +1,7 @@
 #include "common/validate.h"
 
+#include "common/image_header.h"
+
 #include <cmath>
 #include <cstring>
 
@@ -153,13 +155,18 @@ Status ValidateObservation(const msg::Observation& o, const ObservationLimits& l
     return {ErrorCode::kOutOfRange, "image: " + std::to_string(o.image.size()) + " bytes exceeds the bound " +
                                         std::to_string(limits.max_image_bytes)};
   }
+  // One limit for every format: a PNG/JPEG's dims come from its header, before anything decodes it.
+  auto check_dims = [&](uint32_t w, uint32_t h, const char* what) -> Status {
+    if (w == 0 || h == 0 || w > limits.max_width || h > limits.max_height) {
+      return {ErrorCode::kOutOfRange, std::string(what) + ": " + std::to_string(w) + "x" + std::to_string(h) +
+                                          " outside 1.." + std::to_string(limits.max_width) + "x" +
+                                          std::to_string(limits.max_height)};
+    }
+    return Status::Ok();
+  };
   switch (static_cast<msg::ImageFormat>(o.image_format)) {
     case msg::ImageFormat::kRawRgb8: {
-      if (o.width == 0 || o.height == 0 || o.width > limits.max_width || o.height > limits.max_height) {
-        return {ErrorCode::kOutOfRange, "width/height: " + std::to_string(o.width) + "x" + std::to_string(o.height) +
-                                            " outside 1.." + std::to_string(limits.max_width) + "x" +
-                                            std::to_string(limits.max_height)};
-      }
+      LAMEM_RETURN_IF_ERROR(check_dims(o.width, o.height, "width/height"));
       const size_t need = size_t{o.width} * o.height * 3;
       if (o.image.size() != need) {
         return {ErrorCode::kInvalidArgument, "image: raw RGB8 " + std::to_string(o.width) + "x" +
@@ -169,11 +176,29 @@ Status ValidateObservation(const msg::Observation& o, const ObservationLimits& l
       return Status::Ok();
     }
     case msg::ImageFormat::kPng:
-    case msg::ImageFormat::kJpeg:
+    case msg::ImageFormat::kJpeg: {
       if (o.image.empty()) return {ErrorCode::kInvalidArgument, "image: empty encoded image"};
-      return Status::Ok();
+      const bool png = o.image_format == static_cast<uint8_t>(msg::ImageFormat::kPng);
+      uint32_t w = 0, h = 0;
+      LAMEM_RETURN_IF_ERROR(ReadImageHeader(png ? ImageContainer::kPng : ImageContainer::kJpeg, o.image.data(),
+                                            o.image.size(), &w, &h));
+      return check_dims(w, h, png ? "image: PNG header's width/height" : "image: JPEG header's width/height");
+    }
   }
   return {ErrorCode::kInvalidArgument, "image_format: unknown code " + std::to_string(o.image_format)};
+}
+
+}  // namespace lamem
+
+namespace lamem {
+
+Status ValidateEpisodeControl(const msg::EpisodeControl& c, size_t max_text_bytes) {
+  LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(c.episode_id, 0));
+  if (c.command > static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) {
+    return {ErrorCode::kInvalidArgument, "command: unknown code " + std::to_string(c.command)};
+  }
+  LAMEM_RETURN_IF_ERROR(ValidateText(c.instruction, max_text_bytes, "episode_control.instruction"));
+  return ValidateText(c.task, max_text_bytes, "episode_control.task");
 }
 
 }  // namespace lamem

@@ -48,10 +48,16 @@ struct ObservationLimits {
 };
 
 // Episode id > 0, step >= 0, known image format, raw RGB8 size = w*h*3,
-// non-empty encoded payload, instruction valid UTF-8 without control bytes
+// a PNG/JPEG's header dims (image_header.h) within the same max_width x
+// max_height as a raw image's, instruction valid UTF-8 without control bytes
 // (other than none) and within bounds, state at most max_state_values finite
 // values.
 Status ValidateObservation(const msg::Observation& o, const ObservationLimits& limits = {});
+
+// EpisodeControl: episode id > 0, a known command, instruction and task
+// checked like an Observation's instruction (valid UTF-8, no control bytes,
+// at most max_text_bytes; empty allowed, as an end carries none).
+Status ValidateEpisodeControl(const msg::EpisodeControl& c, size_t max_text_bytes = 1024);
 
 // Valid UTF-8, no NUL or C0 control characters except '\t' and '\n'.
 Status ValidateText(const std::string& s, size_t max_bytes, const std::string& field);

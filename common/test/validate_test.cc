@@ -114,13 +114,95 @@ TEST(ValidateObservation, RawAndEncodedImages) {
   o.image_format = static_cast<uint8_t>(msg::ImageFormat::kPng);
   o.image.clear();
   EXPECT_EQ(ValidateObservation(o).code(), ErrorCode::kInvalidArgument);
-  o.image = {1, 2, 3};
+  o.image = {1, 2, 3};  // no PNG header
+  EXPECT_NE(ValidateObservation(o).message().find("PNG signature"), std::string::npos);
+  o.image = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R', 0, 0, 0, 8, 0, 0, 0, 4, 8, 2};
   EXPECT_TRUE(ValidateObservation(o).ok());
   o.episode_id = 0;
   EXPECT_NE(ValidateObservation(o).message().find("episode_id"), std::string::npos);
   o.episode_id = 1;
   o.step = -1;
   EXPECT_NE(ValidateObservation(o).message().find("step"), std::string::npos);
+}
+
+// Encoded images: dims from the header, one limit for every format.
+TEST(ValidateObservation, EncodedImageDimsComeFromTheHeader) {
+  msg::Observation o;
+  o.episode_id = 3;
+  o.instruction = "stack the blocks";
+  o.image_format = static_cast<uint8_t>(msg::ImageFormat::kPng);
+  auto png = [](uint32_t w, uint32_t h) {
+    std::vector<uint8_t> b = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R'};
+    for (uint32_t v : {w, h})
+      for (int k = 3; k >= 0; --k) b.push_back(static_cast<uint8_t>(v >> (8 * k)));
+    b.insert(b.end(), {8, 2, 0, 0, 0});
+    return b;
+  };
+  o.image = png(4096, 4096);
+  EXPECT_TRUE(ValidateObservation(o).ok());
+  o.image = png(8192, 8192);
+  Status s = ValidateObservation(o);
+  EXPECT_EQ(s.code(), ErrorCode::kOutOfRange);
+  EXPECT_NE(s.message().find("8192x8192 outside 1..4096x4096"), std::string::npos) << s.message();
+  o.image = png(0, 5);
+  EXPECT_EQ(ValidateObservation(o).code(), ErrorCode::kOutOfRange);
+  o.image = png(8, 8);
+  o.image.resize(20);  // truncated inside IHDR
+  EXPECT_EQ(ValidateObservation(o).code(), ErrorCode::kInvalidArgument);
+  // Raw images share the limit.
+  o.image_format = static_cast<uint8_t>(msg::ImageFormat::kRawRgb8);
+  o.width = 4097;
+  o.height = 1;
+  o.image.assign(4097 * 3, 0);
+  EXPECT_EQ(ValidateObservation(o).code(), ErrorCode::kOutOfRange);
+
+  // JPEG: SOI, an APP0 segment, then SOF0 (precision, height, width).
+  o.image_format = static_cast<uint8_t>(msg::ImageFormat::kJpeg);
+  auto jpeg = [](uint16_t w, uint16_t h, uint8_t sof) {
+    std::vector<uint8_t> b = {0xFF, 0xD8, 0xFF, 0xE0, 0x00, 0x10, 'J', 'F', 'I', 'F', 0, 1, 1, 0, 0, 1, 0, 1, 0, 0};
+    b.insert(b.end(), {0xFF, 0xFF, sof, 0x00, 0x11, 0x08, static_cast<uint8_t>(h >> 8), static_cast<uint8_t>(h),
+                       static_cast<uint8_t>(w >> 8), static_cast<uint8_t>(w), 3, 1, 0x22, 0, 2, 0x11, 1, 3, 0x11, 1});
+    return b;
+  };
+  o.image = jpeg(640, 480, 0xC0);
+  EXPECT_TRUE(ValidateObservation(o).ok());
+  o.image = jpeg(640, 480, 0xC2);  // progressive
+  EXPECT_TRUE(ValidateObservation(o).ok());
+  o.image = jpeg(60000, 480, 0xC0);
+  s = ValidateObservation(o);
+  EXPECT_EQ(s.code(), ErrorCode::kOutOfRange);
+  EXPECT_NE(s.message().find("JPEG header's width/height: 60000x480"), std::string::npos) << s.message();
+  o.image = jpeg(640, 480, 0xDA);  // scan data before any frame header
+  EXPECT_EQ(ValidateObservation(o).code(), ErrorCode::kInvalidArgument);
+  o.image = {0xFF, 0xD8, 0xFF, 0xE0, 0x00};
+  EXPECT_EQ(ValidateObservation(o).code(), ErrorCode::kInvalidArgument);
+  o.image = {0x00, 0xD8, 0xFF};
+  EXPECT_NE(ValidateObservation(o).message().find("SOI"), std::string::npos);
+}
+
+TEST(ValidateEpisodeControl, StringsAreCheckedLikeInstructions) {
+  msg::EpisodeControl c;
+  c.episode_id = 4;
+  c.instruction = "stack the blocks";
+  c.task = "stack";
+  EXPECT_TRUE(ValidateEpisodeControl(c).ok());
+  c.instruction.clear();  // an end carries none
+  EXPECT_TRUE(ValidateEpisodeControl(c).ok());
+  c.instruction = "bad \xff";
+  Status s = ValidateEpisodeControl(c);
+  EXPECT_EQ(s.code(), ErrorCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("episode_control.instruction: invalid UTF-8"), std::string::npos) << s.message();
+  c.instruction = "ok";
+  c.task = "red\x1b[0m";
+  EXPECT_NE(ValidateEpisodeControl(c).message().find("episode_control.task: control byte"), std::string::npos);
+  c.task = std::string(1025, 'a');
+  EXPECT_EQ(ValidateEpisodeControl(c).code(), ErrorCode::kOutOfRange);
+  c.task.clear();
+  c.command = 9;
+  EXPECT_NE(ValidateEpisodeControl(c).message().find("command"), std::string::npos);
+  c.command = 0;
+  c.episode_id = 0;
+  EXPECT_NE(ValidateEpisodeControl(c).message().find("episode_id"), std::string::npos);
 }
 
 TEST(ValidateObservation, State) {

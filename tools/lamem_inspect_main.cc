@@ -7,7 +7,8 @@
 //   lamem-inspect timeline <trace.jsonl>      render a retrieval timeline PNG (lamem_inspect_timeline.cc)
 //
 // Logs go to stderr (warnings and up unless --log-level), results to stdout.
-// Exit codes: 0 success, 1 runtime failure (DDS, file, store, timeout), 2 usage.
+// Exit codes: 0 success, 1 runtime failure (DDS, file, store, timeout), 2 usage,
+// 3 `vault` read the store but found damaged episodes (listed with the intact ones).
 #include <iostream>
 
 #include <CLI/CLI.hpp>

@@ -43,7 +43,9 @@ Status ProbeReadOnly(const std::string& path) {
   for (const auto& t : tables)
     if (!ours.count(t))
       return {ErrorCode::kCorruptData, "vault store: " + path + " is not a lamem vault store (foreign table '" + t + "')"};
-  if (!tables.count("meta"))
+  // No tables but a commit log: a store whose -wal (holding every commit) is
+  // gone; the store reports each lost episode from the log.
+  if (!tables.count("meta") && stat((path + ".commits").c_str(), &st) != 0)
     return {ErrorCode::kCorruptData, "vault store: " + path + " is not a lamem vault store (no meta table)"};
   return Status::Ok();
 }
@@ -118,31 +120,50 @@ struct Args {
 
 int RunVault(const Args& a) {
   std::vector<EpisodeReport> eps;
-  Status s = LoadVaultReport(a.path, a.have_episode ? &a.episode : nullptr, &eps);
+  std::string note;
+  Status s = LoadVaultReport(a.path, a.have_episode ? &a.episode : nullptr, &eps, &note);
   if (!s.ok()) {
     std::cerr << "lamem-inspect: " << s.ToString() << "\n";
     return 1;
   }
   if (a.json) std::cout << VaultReportJson(a.path, eps).dump(2) << "\n";
   else std::cout << FormatVaultReport(a.path, eps, a.have_episode || a.all);
-  return 0;
+  if (!note.empty()) std::cerr << "lamem-inspect: note: " << note << "\n";
+  size_t damaged = 0;
+  for (const auto& e : eps) damaged += e.damage.ok() ? 0 : 1;
+  if (damaged == 0) return 0;
+  std::cerr << "lamem-inspect: " << damaged << " of " << eps.size()
+            << " episode(s) damaged; the memory service refuses them (docs/OPERATIONS.md \"Recover\")\n";
+  return kExitDamaged;
 }
 
 }  // namespace
 
-Status LoadVaultReport(const std::string& path, const int64_t* episode, std::vector<EpisodeReport>* out) {
+Status LoadVaultReport(const std::string& path, const int64_t* episode, std::vector<EpisodeReport>* out,
+                       std::string* note) {
   LAMEM_RETURN_IF_ERROR(ProbeReadOnly(path));
   std::unique_ptr<memory::VaultStore> store;
-  LAMEM_RETURN_IF_ERROR(memory::VaultStore::Open(path, false, &store));
-  std::vector<memory::StoredEpisode> stored;
+  LAMEM_RETURN_IF_ERROR(memory::VaultStore::OpenReadOnly(path, &store));
+  if (note) *note = store->commit_log_note();
+  std::vector<int64_t> ids;
   if (episode) {
-    stored.emplace_back();
-    LAMEM_RETURN_IF_ERROR(store->LoadEpisode(*episode, &stored.back()));
+    ids.push_back(*episode);
   } else {
-    LAMEM_RETURN_IF_ERROR(store->LoadAll(&stored));
+    LAMEM_RETURN_IF_ERROR(store->ListEpisodes(&ids));
+    for (int64_t id : store->MissingEpisodes()) ids.push_back(id);
   }
   out->clear();
-  for (const auto& e : stored) {
+  for (int64_t id : ids) {
+    memory::StoredEpisode e;
+    Status st = store->LoadEpisode(id, &e);
+    if (st.code() == ErrorCode::kCorruptData || st.code() == ErrorCode::kDataLost) {
+      EpisodeReport r;
+      r.episode_id = id;
+      r.damage = st;
+      out->push_back(std::move(r));
+      continue;
+    }
+    LAMEM_RETURN_IF_ERROR(st);
     EpisodeReport r;
     r.episode_id = e.episode_id;
     r.open = e.open;
@@ -160,6 +181,10 @@ std::string FormatVaultReport(const std::string& path, const std::vector<Episode
   std::ostringstream out;
   out << "store " << path << ": " << eps.size() << " episode(s)\n";
   for (const auto& e : eps) {
+    if (!e.damage.ok()) {
+      out << "episode " << e.episode_id << "  DAMAGED  " << e.damage.ToString() << "\n";
+      continue;
+    }
     out << "episode " << e.episode_id << "  " << (e.open ? "open" : "closed") << "  last step " << e.last_step
         << "  short " << e.short_vault.units.size() << "/" << e.short_vault.capacity << "  long "
         << e.long_vault.units.size() << "/" << e.long_vault.capacity << "  seed " << e.seed << "  instruction \""
@@ -174,7 +199,11 @@ std::string FormatVaultReport(const std::string& path, const std::vector<Episode
 Json VaultReportJson(const std::string& path, const std::vector<EpisodeReport>& eps) {
   Json list = Json::array();
   for (const auto& e : eps)
-    list.push_back({{"episode_id", e.episode_id}, {"open", e.open}, {"last_step", e.last_step}, {"seed", e.seed},
+    if (!e.damage.ok())
+      list.push_back({{"episode_id", e.episode_id}, {"damaged", true},
+                      {"code", ErrorCodeName(e.damage.code())}, {"error", e.damage.message()}});
+    else
+      list.push_back({{"episode_id", e.episode_id}, {"open", e.open}, {"last_step", e.last_step}, {"seed", e.seed},
                     {"instruction", e.instruction}, {"short", VaultJson(e.short_vault)},
                     {"long", VaultJson(e.long_vault)}});
   return {{"store", path}, {"episodes", list}};

@@ -6,7 +6,11 @@
 // VaultStore::Open, which would otherwise initialise or switch the journal
 // mode of whatever file it is given. Everything else (corrupt records, a
 // wrong format version) is the store's own error, passed on unchanged.
-// Reading is safe while the memory service writes (SQLite WAL readers).
+// Reading is safe while the memory service writes (SQLite WAL readers); the
+// store is opened read-only (VaultStore::OpenReadOnly), so inspecting never
+// folds in or deletes a `-wal`. An episode that fails its checksums
+// (CORRUPT_DATA) or is behind the store's commit log (DATA_LOST) is listed
+// as damaged with why, and every intact one is listed as usual.
 // Thread-safety: none needed; plain functions on values.
 #pragma once
 
@@ -42,11 +46,17 @@ struct EpisodeReport {
   int64_t seed = 0;
   std::string instruction;
   VaultRows short_vault, long_vault;
+  Status damage;  // not ok: the episode could not be read back intact (and nothing above is filled)
 };
 
+// Exit code of `vault` when the store was read but some episode is damaged.
+constexpr int kExitDamaged = 3;
+
 // Every episode, or only `*episode` when episode != nullptr (kUnknownEpisode
-// when the store lacks it).
-Status LoadVaultReport(const std::string& path, const int64_t* episode, std::vector<EpisodeReport>* out);
+// when the store lacks it). Damaged episodes are reports with `damage` set;
+// `note` (if given) receives the store's commit-log caveat, if any.
+Status LoadVaultReport(const std::string& path, const int64_t* episode, std::vector<EpisodeReport>* out,
+                       std::string* note = nullptr);
 // units=false: one line per episode; true: every unit of both vaults.
 std::string FormatVaultReport(const std::string& path, const std::vector<EpisodeReport>& eps, bool units);
 Json VaultReportJson(const std::string& path, const std::vector<EpisodeReport>& eps);

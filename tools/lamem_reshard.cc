@@ -39,11 +39,13 @@ int Fail(const std::string& what) {
   return 1;
 }
 
-// Opens and fully decodes a store; returns its episode count or -1 (with *error).
-int CountValidated(const std::string& path, std::string* error) {
+// Opens and fully decodes a store (checksums and commit log included);
+// returns its episode count or -1 (with *error). An old store is opened
+// read-only (never modified); a new one read-write, which writes its commit log.
+int CountValidated(const std::string& path, bool read_only, std::string* error) {
   std::unique_ptr<memory::VaultStore> store;
   std::vector<memory::StoredEpisode> all;
-  Status s = memory::VaultStore::Open(path, false, &store);
+  Status s = read_only ? memory::VaultStore::OpenReadOnly(path, &store) : memory::VaultStore::Open(path, false, &store);
   if (s.ok()) s = store->LoadAll(&all);
   if (!s.ok()) {
     *error = path + ": " + s.ToString();
@@ -79,8 +81,8 @@ int main(int argc, char** argv) {
       continue;
     }
     std::string error;
-    int n = CountValidated(p, &error);
-    if (n < 0) return Fail("refusing to reshard: " + error + " (move the corrupt store aside first)");
+    int n = CountValidated(p, true, &error);
+    if (n < 0) return Fail("refusing to reshard: " + error + " (a damaged or rolled-back episode: reset it, or move the store aside first)");
     std::printf("%s: %d episodes\n", p.c_str(), n);
     total += n;
     sources.push_back(p);
@@ -124,7 +126,7 @@ int main(int argc, char** argv) {
     }
     sqlite3_close(db);
     std::string error;
-    int n = CountValidated(dst, &error);
+    int n = CountValidated(dst, false, &error);
     if (n < 0) return Fail("new store does not validate: " + error);
     std::printf("%s: %d episodes\n", dst.c_str(), n);
     written += n;

@@ -31,7 +31,7 @@ endif()
 
 # lamem_vault_store: the memory service's durable vaults (SQLite WAL + protobuf).
 protobuf_generate_cpp(VAULT_STORE_PB_SRCS VAULT_STORE_PB_HDRS vault_store.proto)
-add_library(lamem_vault_store STATIC vault_store.cc ${VAULT_STORE_PB_SRCS})
+add_library(lamem_vault_store STATIC vault_store.cc commit_log.cc store_precheck.cc ${VAULT_STORE_PB_SRCS})
 target_include_directories(lamem_vault_store PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(lamem_vault_store PUBLIC lamem_memory protobuf::libprotobuf SQLite::SQLite3)
 lamem_add_test(memory_vault_store_test SOURCES test/vault_store_test.cc LIBS lamem_vault_store)

@@ -14,10 +14,12 @@
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
 #include "common/service/runtime.h"
+#include "common/service/episode_activity.h"
 #include "common/service/host.h"
 #include "common/service/work_queue.h"
 #include "common/transport/topics.h"
 #include "services/memory/memory_service.h"
+#include "services/memory/store_precheck.h"
 
 namespace {
 
@@ -61,13 +63,17 @@ int main(int argc, char** argv) {
   CLI::App app{"lamem-memory: curator, vaults, seeker and condenser as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);
+  flags.AddEpisodeBounds(app);
   std::string data_dir = "var/memory", shard = "0/1";
   int order_timeout_ms = 3000;
   bool full_sync = false;
+  size_t queue_capacity = 1024;
   app.add_option("--data-dir", data_dir, "directory of the vault store")->envname("LAMEM_MEMORY_DATA");
   app.add_option("--shard", shard, "serve shard i of N: episodes whose id hashes to i")->envname("LAMEM_MEMORY_SHARD");
   app.add_option("--order-timeout-ms", order_timeout_ms, "how long step t waits for step t-1's vault writes");
   app.add_flag("--full-sync", full_sync, "fsync every commit (survives power loss, slower)");
+  app.add_option("--queue-capacity", queue_capacity, "requests waiting for the worker; an overflow drops the oldest and answers it UNAVAILABLE")
+      ->check(CLI::Range(size_t{1}, size_t{1} << 20));
   CLI11_PARSE(app, argc, argv);
 
   memory::MemoryServiceOptions options;
@@ -76,6 +82,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   options.order_timeout = std::chrono::milliseconds(order_timeout_ms);
+  options.max_open_episodes = flags.max_open_episodes;  // a start beyond: RESOURCE_EXHAUSTED
+  options.idle_timeout = std::chrono::seconds(flags.episode_idle_timeout_s);  // the store keeps it
   log::Init("memory" + (options.num_shards > 1 ? "-" + std::to_string(options.shard) : std::string()), flags.log_level);
 
   auto ckpt = std::make_unique<weights::Checkpoint>();
@@ -96,6 +104,17 @@ int main(int argc, char** argv) {
   ::mkdir(data_dir.c_str(), 0755);
   const std::string store_path = data_dir + "/vaults-shard" + std::to_string(options.shard) + "of" +
                                  std::to_string(options.num_shards) + ".db";
+  // Read-only first: a damaged or rolled-back store is copied aside before
+  // SQLite, opened for writing, may recover or checkpoint its -wal.
+  memory::PrecheckResult pre;
+  if (Status s = memory::PrecheckStore(store_path, &pre); !s.ok()) {
+    log::Get()->critical("event=startup_failed store={} what=\"{}\"", store_path, s.ToString());
+    return 1;
+  }
+  if (!pre.copy_dir.empty()) {
+    log::Get()->error("event=store_damaged store={} damaged_episodes={} copy={}", store_path, pre.damaged.size(),
+                      pre.copy_dir);
+  }
   std::unique_ptr<memory::VaultStore> store;
   if (Status s = memory::VaultStore::Open(store_path, full_sync, &store); !s.ok()) {
     log::Get()->critical("event=startup_failed store={} what=\"{}\"", store_path, s.ToString());
@@ -114,7 +133,7 @@ int main(int argc, char** argv) {
     }
     // Warm up before any subscription exists: the service is not thread-safe.
     if (Status w = svc->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
-    service::WorkQueue queue(1024);
+    service::WorkQueue queue(queue_capacity);
     memory::MemoryService* m = svc.get();
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl,
                                                            [m](msg::EpisodeControl&& c) { m->OnControl(c); });
@@ -126,8 +145,8 @@ int main(int argc, char** argv) {
       m->Tick();
       rt.SetLoad(static_cast<float>(queue.Pending()));
     });
-    log::Get()->info("event=ready store={} shard={}/{} open_episodes={}", store_path, options.shard,
-                     options.num_shards, svc->open_episodes());
+    log::Get()->info("event=ready store={} shard={}/{} open_episodes={} quarantined={}", store_path, options.shard,
+                     options.num_shards, svc->open_episodes(), svc->quarantined().size());
     rt.SetReady(true);
     rt.WaitForShutdown();
     control.reset();

@@ -46,28 +46,86 @@ Status MemoryService::Create(const ModelConfig& config, std::unique_ptr<MemoryMo
   }
   std::unique_ptr<MemoryService> s(
       new MemoryService(config, std::move(model), std::move(store), options, outbox));
-  std::vector<StoredEpisode> stored;
-  LAMEM_RETURN_IF_ERROR(s->store_->LoadAll(&stored));
-  for (auto& e : stored) {
-    if (!s->Owns(e.episode_id)) continue;
-    if (!e.open) {
-      s->closed_.insert(e.episode_id);
+  std::vector<int64_t> ids;
+  LAMEM_RETURN_IF_ERROR(s->store_->ListEpisodes(&ids));
+  for (int64_t id : s->store_->MissingEpisodes()) ids.push_back(id);
+  if (!s->store_->commit_log_note().empty()) {
+    log::Get()->warn("event=commit_log_incomplete what=\"{}\"", s->store_->commit_log_note());
+  }
+  for (int64_t id : ids) {
+    if (!s->Owns(id)) continue;
+    StoredEpisode e;
+    Status st = s->store_->LoadEpisode(id, &e);
+    if (st.code() == ErrorCode::kCorruptData || st.code() == ErrorCode::kDataLost) {
+      // Quarantined: reported to whoever asks for it; the other episodes serve on.
+      log::Event(spdlog::level::err, id, -1, "episode_quarantined", "code={} what=\"{}\"", ErrorCodeName(st.code()),
+                 st.message());
+      s->quarantined_.emplace(id, st);
       continue;
     }
-    Episode ep;
-    ep.module = std::make_unique<MemoryModule>(s->model_.get());
-    ep.seed = e.seed;
-    ep.instruction = e.instruction;
-    Status st = ep.module->Import(e.short_vault, e.long_vault, e.last_written_step);
-    if (!st.ok()) return nn::WithContext(st, "reloading episode " + std::to_string(e.episode_id));
-    ep.reloaded = true;
-    log::Event(spdlog::level::info, e.episode_id, e.last_written_step, "episode_reloaded", "short={} long={}",
-               ep.module->short_vault().size(), ep.module->long_vault().size());
-    auto& ref = s->episodes_.emplace(e.episode_id, std::move(ep)).first->second;
-    s->PublishState(e.episode_id, ref, true);  // where this store stands: the reasoner resends what is beyond
+    LAMEM_RETURN_IF_ERROR(st);
+    if (!e.open) {
+      s->closed_.insert(id);
+      continue;
+    }
+    if (s->episodes_.size() >= s->options_.max_open_episodes) {
+      s->evicted_.insert(id);  // beyond the cap: reloaded when asked for, room permitting
+      continue;
+    }
+    LAMEM_RETURN_IF_ERROR(s->Reload(e));
   }
   *out = std::move(s);
   return Status::Ok();
+}
+
+Status MemoryService::Reload(const StoredEpisode& e) {
+  Episode ep;
+  ep.module = std::make_unique<MemoryModule>(model_.get());
+  ep.seed = e.seed;
+  ep.instruction = e.instruction;
+  Status st = ep.module->Import(e.short_vault, e.long_vault, e.last_written_step);
+  if (!st.ok()) return nn::WithContext(st, "reloading episode " + std::to_string(e.episode_id));
+  ep.reloaded = true;
+  log::Event(spdlog::level::info, e.episode_id, e.last_written_step, "episode_reloaded", "short={} long={}",
+             ep.module->short_vault().size(), ep.module->long_vault().size());
+  auto& ref = episodes_.emplace(e.episode_id, std::move(ep)).first->second;
+  PublishState(e.episode_id, ref, true);  // where this store stands: the reasoner resends what is beyond
+  return Status::Ok();
+}
+
+bool MemoryService::Refused(int64_t id, int32_t step) {
+  auto q = quarantined_.find(id);
+  if (q == quarantined_.end()) return false;
+  outbox_->ReportError(id, step, q->second);
+  return true;
+}
+
+MemoryService::Episode* MemoryService::FindOrReload(int64_t id, int32_t step, Clock::time_point now) {
+  if (Episode* ep = Find(id)) {
+    ep->last_active = now;
+    return ep;
+  }
+  if (!evicted_.count(id)) return nullptr;
+  if (episodes_.size() >= options_.max_open_episodes) {
+    outbox_->ReportError(id, step, {ErrorCode::kResourceExhausted,
+                                    "episode " + std::to_string(id) + " is idle-evicted and " +
+                                        std::to_string(episodes_.size()) + " episodes are held, the cap "
+                                        "(--max-open-episodes); end an episode first"});
+    return nullptr;
+  }
+  StoredEpisode e;
+  Status st = store_->LoadEpisode(id, &e);
+  if (st.ok()) st = Reload(e);
+  if (!st.ok()) {
+    evicted_.erase(id);
+    if (st.code() == ErrorCode::kCorruptData || st.code() == ErrorCode::kDataLost) quarantined_.emplace(id, st);
+    outbox_->ReportError(id, step, st);
+    return nullptr;
+  }
+  evicted_.erase(id);
+  Episode* ep = Find(id);
+  ep->last_active = now;
+  return ep;
 }
 
 MemoryService::Episode* MemoryService::Find(int64_t id) {
@@ -114,13 +172,45 @@ void MemoryService::OnControl(const msg::EpisodeControl& c) {
     outbox_->ReportError(c.episode_id, -1, s);
     return;
   }
+  if (Status s = ValidateEpisodeControl(c); !s.ok()) {
+    outbox_->ReportError(c.episode_id, -1, s);
+    return;
+  }
   const auto cmd = static_cast<msg::EpisodeCommand>(c.command);
-  Episode* ep = Find(c.episode_id);
+  if (quarantined_.count(c.episode_id)) {
+    if (cmd != msg::EpisodeCommand::kReset) {
+      Refused(c.episode_id, -1);
+      return;
+    }
+    // A reset starts the damaged episode afresh: its rows go (a copy of the
+    // damaged store was kept before this process opened it).
+    if (Status s = store_->EraseEpisode(c.episode_id); !s.ok()) {
+      outbox_->ReportError(c.episode_id, -1, s);
+      return;
+    }
+    quarantined_.erase(c.episode_id);
+    if (Status s = OpenEpisode(c.episode_id, c.seed, c.instruction); !s.ok()) {
+      outbox_->ReportError(c.episode_id, -1, s);
+      return;
+    }
+    log::Event(spdlog::level::warn, c.episode_id, 0, "quarantine_cleared_by_reset", "");
+    return;
+  }
+  Episode* ep = FindOrReload(c.episode_id, -1, Clock::now());
+  if (!ep && evicted_.count(c.episode_id)) return;  // could not reload: reported
   switch (cmd) {
     case msg::EpisodeCommand::kStart: {
       // A start for a known episode is a replay (transient-local control, or
       // a restart of this service): never reset it. Use kReset for that.
       if (ep || closed_.count(c.episode_id)) return;
+      if (episodes_.size() >= options_.max_open_episodes) {
+        outbox_->ReportError(c.episode_id, -1,
+                             {ErrorCode::kResourceExhausted,
+                              "start refused: " + std::to_string(episodes_.size()) +
+                                  " episodes are open, the cap of this memory service (--max-open-episodes); "
+                                  "end an episode first"});
+        return;
+      }
       if (Status s = OpenEpisode(c.episode_id, c.seed, c.instruction); !s.ok()) {
         outbox_->ReportError(c.episode_id, -1, s);
         return;
@@ -186,10 +276,19 @@ void MemoryService::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now
     outbox_->ReportError(e.episode_id, e.step, s);
     return;
   }
-  Episode* ep = Find(e.episode_id);
+  if (Refused(e.episode_id, e.step)) return;
+  const bool was_evicted = evicted_.count(e.episode_id) > 0;
+  Episode* ep = FindOrReload(e.episode_id, e.step, now);
   if (!ep) {
+    if (was_evicted) return;  // could not reload: reported
     if (closed_.count(e.episode_id)) {
       outbox_->ReportError(e.episode_id, e.step, {ErrorCode::kUnknownEpisode, "episode has ended"});
+      return;
+    }
+    if (!unstarted_.count(e.episode_id) && unstarted_.size() >= options_.max_open_episodes) {
+      outbox_->ReportError(e.episode_id, e.step,
+                           {ErrorCode::kResourceExhausted, std::to_string(unstarted_.size()) +
+                                                               " episodes already wait for their start"});
       return;
     }
     auto& slot = unstarted_[e.episode_id];
@@ -275,8 +374,11 @@ void MemoryService::OnActionTokens(msg::ActionTokens&& a, Clock::time_point now)
     outbox_->ReportError(a.episode_id, a.step, s);
     return;
   }
-  Episode* ep = Find(a.episode_id);
+  if (Refused(a.episode_id, a.step)) return;
+  const bool was_evicted = evicted_.count(a.episode_id) > 0;
+  Episode* ep = FindOrReload(a.episode_id, a.step, now);
   if (!ep) {
+    if (was_evicted) return;  // could not reload: reported
     outbox_->ReportError(a.episode_id, a.step,
                          {ErrorCode::kUnknownEpisode, closed_.count(a.episode_id) ? "episode has ended"
                                                                                   : "episode never started"});
@@ -403,6 +505,21 @@ void MemoryService::Tick(Clock::time_point now) {
       }
     }
     if (nack) PublishState(id, ep, true);  // asks again for the write the expired read waited for
+  }
+  if (options_.idle_timeout.count() > 0) {
+    for (auto it = episodes_.begin(); it != episodes_.end();) {
+      Episode& ep = it->second;
+      if (ep.parked_reads.empty() && ep.parked_writes.empty() && ep.unit_by_step.empty() &&
+          now - ep.last_active >= options_.idle_timeout) {
+        // Everything it holds is in the store already (every write is committed before it is acknowledged).
+        log::Event(spdlog::level::info, it->first, ep.module->last_written_step(), "episode_evicted",
+                   "idle_ms={}", std::chrono::duration_cast<std::chrono::milliseconds>(now - ep.last_active).count());
+        evicted_.insert(it->first);
+        it = episodes_.erase(it);
+      } else {
+        ++it;
+      }
+    }
   }
 }
 

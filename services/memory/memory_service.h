@@ -23,6 +23,15 @@
 // service carries on exactly where the store says it was.
 // Shard filter: with shard i of N, episodes whose ShardOf(id, N) != i are
 // ignored entirely (another process serves them).
+// Quarantine: an episode the store cannot give back intact (kCorruptData: a
+// record fails its checksum; kDataLost: the store is behind its commit log)
+// is not loaded; every request for it is answered with that error, every
+// other episode is served. A reset of it starts it afresh (its rows are
+// erased: the caller keeps a copy of a damaged store first, memory_main.cc).
+// Bounds: at most `max_open_episodes` episodes are held in memory (a start,
+// or a reload, beyond it is answered RESOURCE_EXHAUSTED), as many may wait
+// for their start; an open episode idle for `idle_timeout` is dropped from
+// memory (not ended: the store keeps it, the next request reloads it).
 //
 // Outputs go through MemoryOutbox. Thread-safety: none; the memory service
 // executable calls every method from its one worker thread.
@@ -56,6 +65,8 @@ struct MemoryServiceOptions {
   std::chrono::milliseconds order_timeout{3000};
   int shard = 0;
   int num_shards = 1;
+  size_t max_open_episodes = 256;          // ~355 KB each at the tiny checkpoint's sizes
+  std::chrono::milliseconds idle_timeout{0};  // 0: never evicted for idleness
 };
 
 // The shard that serves an episode (a fixed hash, stable across versions).
@@ -81,6 +92,8 @@ class MemoryService {
   bool Owns(int64_t episode_id) const { return ShardOf(episode_id, options_.num_shards) == options_.shard; }
   size_t open_episodes() const { return episodes_.size(); }
   uint64_t handled() const { return handled_; }
+  // Episodes refused at reload, with why (CORRUPT_DATA or DATA_LOST).
+  const std::map<int64_t, Status>& quarantined() const { return quarantined_; }
 
  private:
   struct Episode {
@@ -97,6 +110,7 @@ class MemoryService {
     bool reloaded = false;
     std::map<int32_t, std::pair<msg::EncodedObservation, Clock::time_point>> parked_reads;
     std::map<int32_t, std::pair<msg::ActionTokens, Clock::time_point>> parked_writes;
+    Clock::time_point last_active = Clock::now();
   };
 
   MemoryService(const ModelConfig& c, std::unique_ptr<MemoryModel> model, std::unique_ptr<VaultStore> store,
@@ -104,6 +118,10 @@ class MemoryService {
   Status Validate(const msg::EncodedObservation& e) const;
   Status ValidateTokens(const msg::ActionTokens& a) const;
   Episode* Find(int64_t id);
+  // Find(), reloading an idle-evicted episode from the store; reports why not.
+  Episode* FindOrReload(int64_t id, int32_t step, Clock::time_point now);
+  Status Reload(const StoredEpisode& e);
+  bool Refused(int64_t id, int32_t step);  // quarantined: answered with its error
   Status OpenEpisode(int64_t id, int64_t seed, const std::string& instruction);
   void Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_point now);
   void ApplyWrite(Episode& ep, msg::ActionTokens&& a, Clock::time_point now);
@@ -120,6 +138,8 @@ class MemoryService {
   std::map<int64_t, Episode> episodes_;
   std::map<int64_t, std::map<int32_t, std::pair<msg::EncodedObservation, Clock::time_point>>> unstarted_;
   std::set<int64_t> closed_;  // ended episodes (kept in the store for inspection)
+  std::set<int64_t> evicted_;  // open in the store, dropped from memory for idleness
+  std::map<int64_t, Status> quarantined_;
   MemoryReadout readout_;
   nn::Mat x_, instr_, z_, unit_;
   uint64_t handled_ = 0;

@@ -1,6 +1,12 @@
 #include "services/memory/vault_store.h"
 
+#include <sys/stat.h>
+
+#include <cstdio>
 #include <cstring>
+#include <initializer_list>
+
+#include "common/crc32c.h"
 
 #include "vault_store.pb.h"  // generated into the build tree
 
@@ -8,7 +14,20 @@ namespace lamem::memory {
 namespace {
 
 constexpr const char* kFormat = "lamem-vault-store";
-constexpr const char* kVersion = "1";
+constexpr const char* kVersion = "2";
+
+// CRC32C of a row: its key columns (little-endian) then its record bytes.
+uint32_t RowCrc(int64_t id, const std::string& record, std::initializer_list<int32_t> more = {}) {
+  uint32_t c = Crc32c(&id, sizeof id);
+  for (int32_t k : more) c = Crc32c(&k, sizeof k, c);
+  return Crc32c(record, c);
+}
+
+std::string Hex(uint32_t v) {
+  char b[16];
+  std::snprintf(b, sizeof b, "0x%08x", v);
+  return b;
+}
 
 std::string FloatBytes(const std::vector<float>& v) {
   return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
@@ -28,6 +47,7 @@ class Stmt {
   int rc() const { return rc_; }
   sqlite3_stmt* get() { return s_; }
   void Int64(int i, int64_t v) { sqlite3_bind_int64(s_, i, v); }
+  uint32_t ColumnCrc(int i) { return static_cast<uint32_t>(sqlite3_column_int64(s_, i)); }
   void Blob(int i, const std::string& b) { sqlite3_bind_blob(s_, i, b.data(), static_cast<int>(b.size()), SQLITE_TRANSIENT); }
   std::string ColumnBlob(int i) {
     const void* p = sqlite3_column_blob(s_, i);
@@ -81,34 +101,41 @@ Status VaultStore::Exec(const char* sql) {
 }
 
 Status VaultStore::Open(const std::string& path, bool full_sync, std::unique_ptr<VaultStore>* out) {
+  return OpenImpl(path, full_sync, false, out);
+}
+
+Status VaultStore::OpenReadOnly(const std::string& path, std::unique_ptr<VaultStore>* out) {
+  return OpenImpl(path, false, true, out);
+}
+
+Status VaultStore::OpenImpl(const std::string& path, bool full_sync, bool read_only,
+                            std::unique_ptr<VaultStore>* out) {
   sqlite3* db = nullptr;
-  int rc = sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
+  const int flags = (read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE) |
+                    SQLITE_OPEN_NOMUTEX;
+  int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
   if (rc != SQLITE_OK) {
     std::string m = db ? sqlite3_errmsg(db) : "out of memory";
     sqlite3_close(db);
     return {ErrorCode::kUnavailable, "vault store: cannot open " + path + ": " + m};
   }
-  std::unique_ptr<VaultStore> s(new VaultStore(db));
+  std::unique_ptr<VaultStore> s(new VaultStore(db, path));
   sqlite3_busy_timeout(db, 2000);
   // Reading the schema is the first access: a foreign or corrupt file fails
   // here, before anything (the WAL switch included) writes to it.
+  bool has_meta = false;
   {
-    Stmt q(db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name NOT IN "
-               "('meta','episodes','units','replies')");
+    Stmt q(db, "SELECT name FROM sqlite_master WHERE type='table'");
     LAMEM_RETURN_IF_ERROR(s->Check(q.rc(), "schema"));
-    if (sqlite3_step(q.get()) == SQLITE_ROW && sqlite3_column_int(q.get(), 0) > 0) {
-      return {ErrorCode::kCorruptData, "vault store: " + path + " is not a lamem vault store (foreign tables)"};
+    for (int r; (r = sqlite3_step(q.get())) == SQLITE_ROW;) {
+      const std::string name = reinterpret_cast<const char*>(sqlite3_column_text(q.get(), 0));
+      if (name == "meta") has_meta = true;
+      if (name != "meta" && name != "episodes" && name != "units" && name != "replies") {
+        return {ErrorCode::kCorruptData, "vault store: " + path + " is not a lamem vault store (foreign tables)"};
+      }
     }
   }
-  LAMEM_RETURN_IF_ERROR(s->Exec("PRAGMA journal_mode=WAL"));
-  LAMEM_RETURN_IF_ERROR(s->Exec(full_sync ? "PRAGMA synchronous=FULL" : "PRAGMA synchronous=NORMAL"));
-  LAMEM_RETURN_IF_ERROR(s->Exec(
-      "CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
-      "CREATE TABLE IF NOT EXISTS episodes(episode_id INTEGER PRIMARY KEY, record BLOB NOT NULL);"
-      "CREATE TABLE IF NOT EXISTS units(episode_id INTEGER NOT NULL, vault INTEGER NOT NULL, unit_id INTEGER NOT NULL,"
-      " record BLOB NOT NULL, PRIMARY KEY(episode_id, vault, unit_id));"
-      "CREATE TABLE IF NOT EXISTS replies(episode_id INTEGER PRIMARY KEY, step INTEGER NOT NULL, record BLOB NOT NULL);"));
-  {
+  if (has_meta) {  // the format is checked before anything is written
     Stmt q(db, "SELECT key, value FROM meta");
     LAMEM_RETURN_IF_ERROR(s->Check(q.rc(), "meta"));
     std::map<std::string, std::string> meta;
@@ -116,15 +143,113 @@ Status VaultStore::Open(const std::string& path, bool full_sync, std::unique_ptr
       meta[reinterpret_cast<const char*>(sqlite3_column_text(q.get(), 0))] =
           reinterpret_cast<const char*>(sqlite3_column_text(q.get(), 1));
     }
-    if (meta.empty()) {
-      LAMEM_RETURN_IF_ERROR(s->Exec("INSERT INTO meta VALUES('format','lamem-vault-store'),('version','1')"));
-    } else if (meta["format"] != kFormat || meta["version"] != kVersion) {
+    if (meta["format"] == kFormat && meta["version"] == "1") {
+      return {ErrorCode::kCorruptData,
+              "vault store: " + path + " is format version 1, written before stored records carried checksums; this "
+              "build reads version " + kVersion + " only and converts nothing: finish its episodes with the build "
+              "that wrote it, or move it aside (docs/OPERATIONS.md \"Recover\")"};
+    }
+    if (!meta.empty() && (meta["format"] != kFormat || meta["version"] != kVersion)) {
       return {ErrorCode::kCorruptData, "vault store: " + path + " has format '" + meta["format"] + "' version '" +
                                            meta["version"] + "', expected " + kFormat + " " + kVersion};
     }
+  } else if (read_only) {
+    // No tables at all next to a commit log: every commit lived in a -wal that
+    // is gone. Empty stand-in tables (TEMP: the file stays untouched) let the
+    // commit log report each lost episode.
+    struct stat log_st;
+    if (::stat((path + ".commits").c_str(), &log_st) != 0 || log_st.st_size == 0) {
+      return {ErrorCode::kCorruptData, "vault store: " + path + " is not a lamem vault store (no meta table)"};
+    }
+    LAMEM_RETURN_IF_ERROR(s->Exec(
+        "CREATE TEMP TABLE episodes(episode_id INTEGER PRIMARY KEY, record BLOB NOT NULL, crc INTEGER NOT NULL);"
+        "CREATE TEMP TABLE units(episode_id INTEGER NOT NULL, vault INTEGER NOT NULL, unit_id INTEGER NOT NULL,"
+        " record BLOB NOT NULL, crc INTEGER NOT NULL, PRIMARY KEY(episode_id, vault, unit_id));"
+        "CREATE TEMP TABLE replies(episode_id INTEGER PRIMARY KEY, step INTEGER NOT NULL, record BLOB NOT NULL,"
+        " crc INTEGER NOT NULL);"));
   }
+  if (!read_only) {
+    LAMEM_RETURN_IF_ERROR(s->Exec("PRAGMA journal_mode=WAL"));
+    LAMEM_RETURN_IF_ERROR(s->Exec(full_sync ? "PRAGMA synchronous=FULL" : "PRAGMA synchronous=NORMAL"));
+    LAMEM_RETURN_IF_ERROR(s->Exec(
+        "CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+        "CREATE TABLE IF NOT EXISTS episodes(episode_id INTEGER PRIMARY KEY, record BLOB NOT NULL, crc INTEGER NOT NULL);"
+        "CREATE TABLE IF NOT EXISTS units(episode_id INTEGER NOT NULL, vault INTEGER NOT NULL, unit_id INTEGER NOT NULL,"
+        " record BLOB NOT NULL, crc INTEGER NOT NULL, PRIMARY KEY(episode_id, vault, unit_id));"
+        "CREATE TABLE IF NOT EXISTS replies(episode_id INTEGER PRIMARY KEY, step INTEGER NOT NULL, record BLOB NOT NULL,"
+        " crc INTEGER NOT NULL);"));
+    if (!has_meta) {
+      LAMEM_RETURN_IF_ERROR(s->Exec("INSERT INTO meta VALUES('format','lamem-vault-store'),('version','2')"));
+    }
+  }
+  if (path != ":memory:" && !path.empty()) LAMEM_RETURN_IF_ERROR(s->OpenCommitLog(read_only, full_sync));
   *out = std::move(s);
   return Status::Ok();
+}
+
+Status VaultStore::StoredReplyStep(int64_t episode_id, int32_t* step) {
+  *step = -1;
+  Stmt q(db_, "SELECT step FROM replies WHERE episode_id=?");
+  LAMEM_RETURN_IF_ERROR(Check(q.rc(), "reply step"));
+  q.Int64(1, episode_id);
+  if (sqlite3_step(q.get()) == SQLITE_ROW) *step = sqlite3_column_int(q.get(), 0);
+  return Status::Ok();
+}
+
+Status VaultStore::OpenCommitLog(bool read_only, bool full_sync) {
+  has_log_ = true;
+  LAMEM_RETURN_IF_ERROR(log_.Open(path_ + ".commits", read_only, full_sync));
+  std::vector<int64_t> ids;
+  LAMEM_RETURN_IF_ERROR(ListEpisodes(&ids));
+  if (!log_.found() && !ids.empty()) {
+    log_note_ = "no commit log " + log_.path() + " next to a store with " + std::to_string(ids.size()) +
+                " episode(s): a rollback before now cannot be detected";
+  } else if (!log_.damage().empty()) {
+    log_note_ = "commit log " + log_.path() + ": " + log_.damage();
+  }
+  if (read_only) return Status::Ok();
+  // Compact: one record pair per episode, the larger of what the log expects
+  // and what the store holds (a crash between a commit and its log record
+  // leaves the store one commit ahead). An expectation the store does not
+  // meet is kept as it is, so the loss is reported again after a restart.
+  std::map<int64_t, CommitExpectation> merged = log_.expected();
+  for (int64_t id : ids) {
+    Stmt q(db_, "SELECT record, crc FROM episodes WHERE episode_id=?");
+    q.Int64(1, id);
+    if (sqlite3_step(q.get()) != SQLITE_ROW) continue;
+    const std::string blob = q.ColumnBlob(0);
+    store::EpisodeRecord rec;
+    if (static_cast<uint32_t>(sqlite3_column_int64(q.get(), 1)) != RowCrc(id, blob) || !rec.ParseFromString(blob)) {
+      continue;  // damaged: LoadEpisode reports it; the log keeps what it knew
+    }
+    int32_t reply = -1;
+    LAMEM_RETURN_IF_ERROR(StoredReplyStep(id, &reply));
+    auto it = merged.find(id);
+    if (it == merged.end() || it->second.erased) {
+      CommitExpectation e;
+      e.last_written_step = rec.last_written_step();
+      e.reply_step = reply;
+      e.open = rec.open();
+      merged[id] = e;
+    } else if (rec.last_written_step() >= it->second.last_written_step && reply >= it->second.reply_step &&
+               (rec.open() == it->second.open || !rec.open())) {
+      it->second.last_written_step = rec.last_written_step();
+      it->second.reply_step = reply;
+      it->second.open = rec.open();
+    }
+  }
+  return log_.Rewrite(merged);
+}
+
+std::vector<int64_t> VaultStore::MissingEpisodes() {
+  std::vector<int64_t> missing;
+  if (!has_log_) return missing;
+  std::vector<int64_t> ids;
+  if (!ListEpisodes(&ids).ok()) return missing;
+  const std::set<int64_t> have(ids.begin(), ids.end());
+  for (const auto& [id, e] : log_.expected())
+    if (!e.erased && !have.count(id)) missing.push_back(id);
+  return missing;
 }
 
 VaultStore::~VaultStore() { sqlite3_close(db_); }
@@ -177,33 +302,51 @@ Status VaultStore::SaveEpisode(const StoredEpisode& e) {
       ur.set_merged_count(u.merged_count);
       ur.set_key(FloatBytes(u.key));
       ur.set_value(FloatBytes(u.value));
-      Stmt ins(db_, "INSERT OR REPLACE INTO units VALUES(?,?,?,?)");
+      Stmt ins(db_, "INSERT OR REPLACE INTO units VALUES(?,?,?,?,?)");
+      const std::string blob = ur.SerializeAsString();
       ins.Int64(1, e.episode_id);
       ins.Int64(2, v);
       ins.Int64(3, u.unit_id);
-      ins.Blob(4, ur.SerializeAsString());
+      ins.Blob(4, blob);
+      ins.Int64(5, RowCrc(e.episode_id, blob, {v, u.unit_id}));
       if (Status s = Check(sqlite3_step(ins.get()), "insert unit"); !s.ok()) return fail(s);
     }
     it->second = std::move(now);
   }
-  Stmt up(db_, "INSERT OR REPLACE INTO episodes VALUES(?,?)");
+  Stmt up(db_, "INSERT OR REPLACE INTO episodes VALUES(?,?,?)");
+  const std::string blob = rec.SerializeAsString();
   up.Int64(1, e.episode_id);
-  up.Blob(2, rec.SerializeAsString());
+  up.Blob(2, blob);
+  up.Int64(3, RowCrc(e.episode_id, blob));
   if (Status s = Check(sqlite3_step(up.get()), "save episode"); !s.ok()) return fail(s);
   if (Status s = Exec("COMMIT"); !s.ok()) return fail(s);
-  return Status::Ok();
+  // Only now is the commit acknowledged (the caller publishes after this returns).
+  return has_log_ ? log_.RecordSave(e.episode_id, e.last_written_step, e.open) : Status::Ok();
 }
 
 Status VaultStore::LoadEpisode(int64_t episode_id, StoredEpisode* out) {
-  Stmt q(db_, "SELECT record FROM episodes WHERE episode_id=?");
+  Stmt q(db_, "SELECT record, crc FROM episodes WHERE episode_id=?");
   LAMEM_RETURN_IF_ERROR(Check(q.rc(), "load episode"));
   q.Int64(1, episode_id);
+  const std::string ep_where = "vault store: episode " + std::to_string(episode_id);
+  const auto exp_it = has_log_ ? log_.expected().find(episode_id) : log_.expected().end();
+  const bool expected = exp_it != log_.expected().end() && !exp_it->second.erased;
   if (sqlite3_step(q.get()) != SQLITE_ROW) {
+    if (expected) {
+      return {ErrorCode::kDataLost, ep_where + ": missing from the store, but its commits up to step " +
+                                        std::to_string(exp_it->second.last_written_step) +
+                                        " were acknowledged (" + log_.path() + "): the store was rolled back"};
+    }
     return {ErrorCode::kUnknownEpisode, "vault store: no episode " + std::to_string(episode_id)};
   }
+  const std::string ep_blob = q.ColumnBlob(0);
+  if (const uint32_t want = q.ColumnCrc(1), got = RowCrc(episode_id, ep_blob); want != got) {
+    return {ErrorCode::kCorruptData, ep_where + ": episode record fails its checksum (stored " + Hex(want) +
+                                         ", computed " + Hex(got) + ")"};
+  }
   store::EpisodeRecord rec;
-  if (!rec.ParseFromString(q.ColumnBlob(0)) || rec.episode_id() != episode_id) {
-    return {ErrorCode::kCorruptData, "vault store: episode " + std::to_string(episode_id) + ": record does not decode"};
+  if (!rec.ParseFromString(ep_blob) || rec.episode_id() != episode_id) {
+    return {ErrorCode::kCorruptData, ep_where + ": record does not decode"};
   }
   out->episode_id = episode_id;
   out->open = rec.open();
@@ -221,16 +364,21 @@ Status VaultStore::LoadEpisode(int64_t episode_id, StoredEpisode* out) {
     snap.appended = h.appended();
     snap.merges = h.merges();
     for (int32_t id : h.unit_ids()) {
-      Stmt u(db_, "SELECT record FROM units WHERE episode_id=? AND vault=? AND unit_id=?");
+      Stmt u(db_, "SELECT record, crc FROM units WHERE episode_id=? AND vault=? AND unit_id=?");
       u.Int64(1, episode_id);
       u.Int64(2, v);
       u.Int64(3, id);
       const std::string where =
           "vault store: episode " + std::to_string(episode_id) + (v ? " long" : " short") + " unit " + std::to_string(id);
       if (sqlite3_step(u.get()) != SQLITE_ROW) return {ErrorCode::kCorruptData, where + ": missing"};
+      const std::string blob = u.ColumnBlob(0);
+      if (const uint32_t want = u.ColumnCrc(1), got = RowCrc(episode_id, blob, {v, id}); want != got) {
+        return {ErrorCode::kCorruptData,
+                where + ": unit record fails its checksum (stored " + Hex(want) + ", computed " + Hex(got) + ")"};
+      }
       store::UnitRecord ur;
       VaultUnit unit;
-      if (!ur.ParseFromString(u.ColumnBlob(0)) || ur.unit_id() != id ||
+      if (!ur.ParseFromString(blob) || ur.unit_id() != id ||
           !BytesToFloats(ur.key(), snap.dim, &unit.key) ||
           !BytesToFloats(ur.value(), size_t{snap.rows} * snap.dim, &unit.value)) {
         return {ErrorCode::kCorruptData, where + ": record does not decode or has the wrong size"};
@@ -242,6 +390,25 @@ Status VaultStore::LoadEpisode(int64_t episode_id, StoredEpisode* out) {
       snap.units.push_back(std::move(unit));
     }
     stored_ids_[{episode_id, v}] = std::set<int32_t>(h.unit_ids().begin(), h.unit_ids().end());
+  }
+  if (expected) {  // rollback: the store is behind what was acknowledged
+    const CommitExpectation& x = exp_it->second;
+    int32_t reply = -1;
+    LAMEM_RETURN_IF_ERROR(StoredReplyStep(episode_id, &reply));
+    std::string lost;
+    if (out->last_written_step < x.last_written_step) {
+      lost = "its vaults hold steps up to " + std::to_string(out->last_written_step) + " but step " +
+             std::to_string(x.last_written_step) + "'s writes were committed and acknowledged";
+    } else if (reply < x.reply_step) {
+      lost = "its stored reply is of step " + std::to_string(reply) + " but step " + std::to_string(x.reply_step) +
+             "'s reply was committed and sent";
+    } else if (out->open && !x.open) {
+      lost = "it is open but its end was committed";
+    }
+    if (!lost.empty()) {
+      return {ErrorCode::kDataLost, ep_where + ": " + lost + " (" + log_.path() +
+                                        "): the store was rolled back, e.g. its -wal lost or truncated"};
+    }
   }
   return Status::Ok();
 }
@@ -279,7 +446,8 @@ Status VaultStore::EraseEpisode(int64_t episode_id) {
   }
   stored_ids_.erase({episode_id, 0});
   stored_ids_.erase({episode_id, 1});
-  return Exec("COMMIT");
+  LAMEM_RETURN_IF_ERROR(Exec("COMMIT"));
+  return has_log_ ? log_.RecordErase(episode_id) : Status::Ok();
 }
 
 Status VaultStore::SaveReply(const msg::MemoryTokens& m, const Tensor& short_unit) {
@@ -296,24 +464,33 @@ Status VaultStore::SaveReply(const msg::MemoryTokens& m, const Tensor& short_uni
   r.set_short_vault_size(m.trace.short_vault_size);
   r.set_long_vault_size(m.trace.long_vault_size);
   ToTensorRecord(short_unit, r.mutable_short_unit());
-  Stmt ins(db_, "INSERT OR REPLACE INTO replies VALUES(?,?,?)");
+  Stmt ins(db_, "INSERT OR REPLACE INTO replies VALUES(?,?,?,?)");
   LAMEM_RETURN_IF_ERROR(Check(ins.rc(), "save reply"));
+  const std::string blob = r.SerializeAsString();
   ins.Int64(1, m.episode_id);
   ins.Int64(2, m.step);
-  ins.Blob(3, r.SerializeAsString());
-  return Check(sqlite3_step(ins.get()), "save reply");
+  ins.Blob(3, blob);
+  ins.Int64(4, RowCrc(m.episode_id, blob, {m.step}));
+  LAMEM_RETURN_IF_ERROR(Check(sqlite3_step(ins.get()), "save reply"));
+  return has_log_ ? log_.RecordReply(m.episode_id, m.step) : Status::Ok();
 }
 
 Status VaultStore::LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens* out, bool* found,
                              Tensor* short_unit) {
   *found = false;
-  Stmt q(db_, "SELECT record FROM replies WHERE episode_id=? AND step=?");
+  Stmt q(db_, "SELECT record, crc FROM replies WHERE episode_id=? AND step=?");
   LAMEM_RETURN_IF_ERROR(Check(q.rc(), "load reply"));
   q.Int64(1, episode_id);
   q.Int64(2, step);
   if (sqlite3_step(q.get()) != SQLITE_ROW) return Status::Ok();
+  const std::string blob = q.ColumnBlob(0);
+  if (const uint32_t want = q.ColumnCrc(1), got = RowCrc(episode_id, blob, {step}); want != got) {
+    return {ErrorCode::kCorruptData, "vault store: reply of episode " + std::to_string(episode_id) + " step " +
+                                         std::to_string(step) + " fails its checksum (stored " + Hex(want) +
+                                         ", computed " + Hex(got) + ")"};
+  }
   store::ReplyRecord r;
-  if (!r.ParseFromString(q.ColumnBlob(0))) {
+  if (!r.ParseFromString(blob)) {
     return {ErrorCode::kCorruptData, "vault store: reply of episode " + std::to_string(episode_id) + " does not decode"};
   }
   out->episode_id = r.episode_id();

@@ -173,6 +173,170 @@ TEST(VaultStore, RefusesForeignAndCorruptFiles) {
     EXPECT_EQ(s.code(), ErrorCode::kCorruptData) << s.ToString();
     EXPECT_NE(s.message().find("unit 1"), std::string::npos) << s.message();
   }
+  {  // a version 1 store (no checksums): refused, saying so, and left as it was
+    sqlite3* db;
+    sqlite3_open((dir + "/v1.db").c_str(), &db);
+    sqlite3_exec(db, "CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+                     "INSERT INTO meta VALUES('format','lamem-vault-store'),('version','1')", nullptr, nullptr, nullptr);
+    sqlite3_close(db);
+    std::unique_ptr<VaultStore> st;
+    Status s = VaultStore::Open(dir + "/v1.db", false, &st);
+    EXPECT_EQ(s.code(), ErrorCode::kCorruptData);
+    EXPECT_NE(s.message().find("version 1, written before stored records carried checksums"), std::string::npos)
+        << s.message();
+  }
+}
+
+// Rewrites one byte of a row's record in place (same length: protobuf still parses).
+void FlipRecordByte(const std::string& path, const char* table, const char* where, size_t offset) {
+  sqlite3* db;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  const std::string sel = std::string("SELECT record FROM ") + table + " WHERE " + where;
+  sqlite3_stmt* q;
+  ASSERT_EQ(sqlite3_prepare_v2(db, sel.c_str(), -1, &q, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(q), SQLITE_ROW) << sel;
+  std::string blob(static_cast<const char*>(sqlite3_column_blob(q, 0)), sqlite3_column_bytes(q, 0));
+  sqlite3_finalize(q);
+  ASSERT_LT(offset, blob.size());
+  blob[offset] = static_cast<char>(blob[offset] ^ 0x10);
+  const std::string upd = std::string("UPDATE ") + table + " SET record = ? WHERE " + where;
+  ASSERT_EQ(sqlite3_prepare_v2(db, upd.c_str(), -1, &q, nullptr), SQLITE_OK);
+  sqlite3_bind_blob(q, 1, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
+  ASSERT_EQ(sqlite3_step(q), SQLITE_DONE);
+  sqlite3_finalize(q);
+  sqlite3_close(db);
+}
+
+TEST(VaultStore, ChecksumsCatchAFlippedBitInOneEpisodeOnly) {
+  const std::string path = MakeTempDir("lamem-store") + "/vaults.db";
+  {
+    std::unique_ptr<VaultStore> st;
+    ASSERT_TRUE(VaultStore::Open(path, false, &st).ok());
+    ASSERT_TRUE(st->SaveEpisode(MakeEpisode(1, 3, 4)).ok());
+    ASSERT_TRUE(st->SaveEpisode(MakeEpisode(2, 3, 4)).ok());
+    msg::MemoryTokens m;
+    m.episode_id = 2;
+    m.step = 2;
+    m.memory_short = Tensor::Zeros(DType::kF32, {2, 4});
+    m.memory_long = Tensor::Zeros(DType::kF32, {2, 4});
+    ASSERT_TRUE(st->SaveReply(m, Tensor::Zeros(DType::kF32, {2, 4})).ok());
+  }
+  // A float of episode 1's short unit 1 (its value bytes end the record): decodes fine, wrong number.
+  FlipRecordByte(path, "units", "episode_id=1 AND vault=0 AND unit_id=1", 30);
+  std::unique_ptr<VaultStore> st;
+  ASSERT_TRUE(VaultStore::Open(path, false, &st).ok());
+  StoredEpisode e;
+  Status s = st->LoadEpisode(1, &e);
+  EXPECT_EQ(s.code(), ErrorCode::kCorruptData) << s.ToString();
+  EXPECT_NE(s.message().find("short unit 1: unit record fails its checksum"), std::string::npos) << s.message();
+  EXPECT_TRUE(st->LoadEpisode(2, &e).ok());  // the other episode is intact
+  std::vector<StoredEpisode> all;
+  EXPECT_EQ(st->LoadAll(&all).code(), ErrorCode::kCorruptData);
+  // The episode header and the stored reply are checked as well.
+  st.reset();
+  FlipRecordByte(path, "episodes", "episode_id=2", 3);
+  FlipRecordByte(path, "replies", "episode_id=2", 20);
+  ASSERT_TRUE(VaultStore::Open(path, false, &st).ok());
+  s = st->LoadEpisode(2, &e);
+  EXPECT_EQ(s.code(), ErrorCode::kCorruptData) << s.ToString();
+  EXPECT_NE(s.message().find("episode record fails its checksum"), std::string::npos) << s.message();
+  msg::MemoryTokens back;
+  bool found = false;
+  s = st->LoadReply(2, 2, &back, &found);
+  EXPECT_EQ(s.code(), ErrorCode::kCorruptData) << s.ToString();
+  EXPECT_NE(s.message().find("reply of episode 2 step 2 fails its checksum"), std::string::npos) << s.message();
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+void WriteAll(const std::string& path, const std::string& b) { std::ofstream(path, std::ios::binary) << b; }
+
+TEST(VaultStore, AStoreBehindItsCommitLogIsDataLost) {
+  const std::string dir = MakeTempDir("lamem-store");
+  const std::string path = dir + "/vaults.db";
+  {
+    std::unique_ptr<VaultStore> st;
+    ASSERT_TRUE(VaultStore::Open(path, false, &st).ok());
+    ASSERT_TRUE(st->SaveEpisode(MakeEpisode(1, 3, 4)).ok());
+  }  // closed: checkpointed into the .db, no -wal left
+  const std::string old_db = ReadAll(path);  // episode 1 at step 2, no episode 2
+  {
+    std::unique_ptr<VaultStore> st;
+    ASSERT_TRUE(VaultStore::Open(path, false, &st).ok());
+    ASSERT_TRUE(st->SaveEpisode(MakeEpisode(1, 7, 4)).ok());
+    ASSERT_TRUE(st->SaveEpisode(MakeEpisode(2, 2, 4)).ok());
+    ASSERT_TRUE(st->SaveEpisode(MakeEpisode(3, 2, 4)).ok());
+    ASSERT_TRUE(st->EraseEpisode(3).ok());  // an erase is not a loss
+  }
+  WriteAll(path, old_db);  // the store rolled back under its commit log
+  for (int pass = 0; pass < 2; ++pass) {  // read-only, then read-write (which compacts the log), then again
+    std::unique_ptr<VaultStore> st;
+    ASSERT_TRUE((pass == 0 ? VaultStore::OpenReadOnly(path, &st) : VaultStore::Open(path, false, &st)).ok());
+    StoredEpisode e;
+    Status s = st->LoadEpisode(1, &e);
+    EXPECT_EQ(s.code(), ErrorCode::kDataLost) << s.ToString();
+    EXPECT_NE(s.message().find("its vaults hold steps up to 2 but step 6's writes were committed"), std::string::npos)
+        << s.message();
+    EXPECT_EQ(st->MissingEpisodes(), std::vector<int64_t>{2});
+    s = st->LoadEpisode(2, &e);
+    EXPECT_EQ(s.code(), ErrorCode::kDataLost) << s.ToString();
+    EXPECT_EQ(st->LoadEpisode(3, &e).code(), ErrorCode::kUnknownEpisode);
+  }
+  std::unique_ptr<VaultStore> st;
+  ASSERT_TRUE(VaultStore::Open(path, false, &st).ok());
+  StoredEpisode e;
+  EXPECT_EQ(st->LoadEpisode(1, &e).code(), ErrorCode::kDataLost) << "a loss stays reported across reopens";
+  // A reset (a save at step -1, as MemoryService does) is a legitimate step back.
+  StoredEpisode fresh = MakeEpisode(1, 0, 4);
+  ASSERT_TRUE(st->SaveEpisode(fresh).ok());
+  EXPECT_TRUE(st->LoadEpisode(1, &e).ok());
+}
+
+TEST(VaultStore, ATornOrDamagedCommitLogIsReadUpToTheDamage) {
+  const std::string dir = MakeTempDir("lamem-store");
+  const std::string path = dir + "/vaults.db";
+  {
+    std::unique_ptr<VaultStore> st;
+    ASSERT_TRUE(VaultStore::Open(path, false, &st).ok());
+    ASSERT_TRUE(st->SaveEpisode(MakeEpisode(1, 3, 4)).ok());
+  }
+  std::string log = ReadAll(path + ".commits");
+  ASSERT_EQ(log.size() % 24, 0u);
+  WriteAll(path + ".commits", log + std::string(10, '\x07'));  // a torn append: ignored
+  {
+    std::unique_ptr<VaultStore> st;
+    ASSERT_TRUE(VaultStore::OpenReadOnly(path, &st).ok());
+    EXPECT_TRUE(st->commit_log_note().empty()) << st->commit_log_note();
+    StoredEpisode e;
+    EXPECT_TRUE(st->LoadEpisode(1, &e).ok());
+  }
+  log[5] ^= 0x01;  // a flipped bit in the first record
+  WriteAll(path + ".commits", log);
+  std::unique_ptr<VaultStore> st;
+  ASSERT_TRUE(VaultStore::OpenReadOnly(path, &st).ok());
+  EXPECT_NE(st->commit_log_note().find("fails its checksum"), std::string::npos) << st->commit_log_note();
+}
+
+TEST(VaultStore, ReadOnlyOpenChangesNoFile) {
+  const std::string dir = MakeTempDir("lamem-store");
+  const std::string path = dir + "/vaults.db";
+  std::unique_ptr<VaultStore> writer;
+  ASSERT_TRUE(VaultStore::Open(path, false, &writer).ok());
+  ASSERT_TRUE(writer->SaveEpisode(MakeEpisode(1, 3, 4)).ok());  // kept open: its commits sit in the -wal
+  const std::string db = ReadAll(path), wal = ReadAll(path + "-wal"), log = ReadAll(path + ".commits");
+  ASSERT_FALSE(wal.empty());
+  {
+    std::unique_ptr<VaultStore> st;
+    ASSERT_TRUE(VaultStore::OpenReadOnly(path, &st).ok());
+    StoredEpisode e;
+    ASSERT_TRUE(st->LoadEpisode(1, &e).ok());
+    EXPECT_EQ(e.last_written_step, 2);
+  }
+  EXPECT_EQ(ReadAll(path), db);
+  EXPECT_EQ(ReadAll(path + "-wal"), wal);
+  EXPECT_EQ(ReadAll(path + ".commits"), log);
 }
 
 }  // namespace

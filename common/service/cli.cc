@@ -13,6 +13,17 @@ void CommonFlags::Add(CLI::App& app, bool needs_checkpoint) {
   }
 }
 
+void CommonFlags::AddEpisodeBounds(CLI::App& app) {
+  app.add_option("--max-open-episodes", max_open_episodes,
+                 "episodes this service holds state for at once; one more is answered RESOURCE_EXHAUSTED")
+      ->envname("LAMEM_MAX_OPEN_EPISODES")
+      ->check(CLI::Range(size_t{1}, size_t{1} << 20));
+  app.add_option("--episode-idle-timeout-s", episode_idle_timeout_s,
+                 "free an episode's state untouched this long (0: never)")
+      ->envname("LAMEM_EPISODE_IDLE_TIMEOUT_S")
+      ->check(CLI::Range(0, 1 << 30));
+}
+
 transport::Options CommonFlags::TransportOptions(const std::string& participant_name) const {
   transport::Options o;
   o.vendor = transport::ParseVendor(vendor);

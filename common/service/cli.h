@@ -1,6 +1,7 @@
 // Command-line options every lamem service shares (CLI11): transport
 // (--vendor, --domain, --shm, --any-network; env LAMEM_DDS_*), --checkpoint
-// (env LAMEM_CHECKPOINT) and --log-level (env LAMEM_LOG_LEVEL).
+// (env LAMEM_CHECKPOINT), --log-level (env LAMEM_LOG_LEVEL); for the four
+// pipeline services also --max-open-episodes and --episode-idle-timeout-s.
 // After parsing, Finish() turns them into transport::Options.
 #pragma once
 
@@ -19,8 +20,12 @@ struct CommonFlags {
   bool any_network = false;
   std::string checkpoint;
   std::string log_level;
+  size_t max_open_episodes = 256;  // per-episode state held at once
+  int episode_idle_timeout_s = 600;  // free an episode's state untouched this long; 0: never
 
   void Add(CLI::App& app, bool needs_checkpoint);
+  // The pipeline services' --max-open-episodes and --episode-idle-timeout-s.
+  void AddEpisodeBounds(CLI::App& app);
   // Throws transport::TransportError on an unknown vendor.
   transport::Options TransportOptions(const std::string& participant_name) const;
 };

@@ -1,5 +1,7 @@
 #include "common/service/work_queue.h"
 
+#include <optional>
+
 #include "common/log.h"
 
 namespace lamem::service {
@@ -18,19 +20,25 @@ void WorkQueue::Stop() {
   if (worker_.joinable()) worker_.join();
 }
 
-bool WorkQueue::Post(std::function<void()> task) {
-  bool dropped = false;
+bool WorkQueue::Post(std::function<void()> task, std::function<void()> on_drop) {
+  std::optional<Task> dropped;
+  uint64_t total = 0;
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (stop_) return false;
     if (tasks_.size() >= capacity_) {
+      dropped = std::move(tasks_.front());
       tasks_.pop_front();
-      dropped = true;
+      total = ++dropped_;
     }
-    tasks_.push_back(std::move(task));
+    tasks_.push_back({std::move(task), std::move(on_drop)});
   }
   cv_.notify_one();
-  if (dropped) log::Get()->warn("event=queue_overflow capacity={} dropped=oldest", capacity_);
+  if (dropped) {
+    log::Get()->warn("event=queue_overflow capacity={} dropped=oldest total_dropped={} answered={}", capacity_, total,
+                     dropped->on_drop ? "yes" : "no");
+    if (dropped->on_drop) dropped->on_drop();
+  }
   return !dropped;
 }
 
@@ -46,7 +54,7 @@ void WorkQueue::Run() {
       std::unique_lock<std::mutex> lock(mu_);
       cv_.wait(lock, [&] { return stop_ || !tasks_.empty(); });
       if (stop_) return;
-      task = std::move(tasks_.front());
+      task = std::move(tasks_.front().run);
       tasks_.pop_front();
     }
     try {

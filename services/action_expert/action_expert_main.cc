@@ -4,6 +4,7 @@
 #include "common/service/openmp_env.h"
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
+#include "common/service/episode_activity.h"
 #include "common/service/host.h"
 #include "services/action_expert/action_expert_stage.h"
 
@@ -13,6 +14,7 @@ int main(int argc, char** argv) {
   CLI::App app{"lamem-action-expert: diffusion action head as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);
+  flags.AddEpisodeBounds(app);
   CLI11_PARSE(app, argc, argv);
   log::Init("action_expert", flags.log_level);
 
@@ -26,14 +28,24 @@ int main(int argc, char** argv) {
     service::Runtime rt({"action_expert", ckpt->model_id(), flags.TransportOptions("lamem-action-expert")});
     auto out = rt.participant().CreateWriter<msg::ActionChunk>(topics::kActionChunk.name, topics::kActionChunk.qos);
     service::WorkQueue queue;
+    service::EpisodeActivity activity(flags.max_open_episodes, std::chrono::seconds(flags.episode_idle_timeout_s));
     auto in = service::Subscribe<msg::ActionTokens>(rt, queue, topics::kActionTokens, [&](msg::ActionTokens&& a) {
+      if (Status s = activity.Touch(a.episode_id); !s.ok()) return rt.ReportError(a.episode_id, a.step, s);
       msg::ActionChunk c;
       if (Status s = stage->Process(a, &c); !s.ok()) return rt.ReportError(a.episode_id, a.step, s);
       out->Write(c);
       rt.CountHandled();
     });
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
-      if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) stage->EndEpisode(c.episode_id);
+      if (c.command != static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) return;
+      stage->EndEpisode(c.episode_id);
+      activity.Forget(c.episode_id);
+    });
+    service::Ticker idle(queue, std::chrono::seconds(1), [&] {
+      for (int64_t id : activity.Expired()) {
+        stage->EndEpisode(id);
+        log::Event(spdlog::level::info, id, -1, "episode_idle_freed", "idle_s={}", flags.episode_idle_timeout_s);
+      }
     });
     rt.SetReady(true);
     rt.WaitForShutdown();

@@ -5,6 +5,7 @@
 #include "common/service/openmp_env.h"
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
+#include "common/service/episode_activity.h"
 #include "common/service/host.h"
 #include "services/encoder/encoder_stage.h"
 
@@ -14,6 +15,7 @@ int main(int argc, char** argv) {
   CLI::App app{"lamem-encoder: vision encoder + instruction tokenizer as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);
+  flags.AddEpisodeBounds(app);
   CLI11_PARSE(app, argc, argv);
   log::Init("encoder", flags.log_level);
 
@@ -28,14 +30,24 @@ int main(int argc, char** argv) {
     auto out = rt.participant().CreateWriter<msg::EncodedObservation>(topics::kEncodedObservation.name,
                                                                       topics::kEncodedObservation.qos);
     service::WorkQueue queue;
+    service::EpisodeActivity activity(flags.max_open_episodes, std::chrono::seconds(flags.episode_idle_timeout_s));
     auto obs = service::Subscribe<msg::Observation>(rt, queue, topics::kObservation, [&](msg::Observation&& o) {
+      if (Status s = activity.Touch(o.episode_id); !s.ok()) return rt.ReportError(o.episode_id, o.step, s);
       msg::EncodedObservation e;
       if (Status s = stage->Process(o, &e); !s.ok()) return rt.ReportError(o.episode_id, o.step, s);
       out->Write(e);
       rt.CountHandled();
     });
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
-      if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) stage->EndEpisode(c.episode_id);
+      if (c.command != static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) return;
+      stage->EndEpisode(c.episode_id);
+      activity.Forget(c.episode_id);
+    });
+    service::Ticker idle(queue, std::chrono::seconds(1), [&] {
+      for (int64_t id : activity.Expired()) {
+        stage->EndEpisode(id);
+        log::Event(spdlog::level::info, id, -1, "episode_idle_freed", "idle_s={}", flags.episode_idle_timeout_s);
+      }
     });
     rt.SetReady(true);
     rt.WaitForShutdown();

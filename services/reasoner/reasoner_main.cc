@@ -3,6 +3,7 @@
 #include "common/service/openmp_env.h"
 #include "common/weights/checkpoint.h"
 #include "common/service/cli.h"
+#include "common/service/episode_activity.h"
 #include "common/service/host.h"
 #include "services/reasoner/reasoner_stage.h"
 #include "services/reasoner/unacked_writes.h"
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   CLI::App app{"lamem-reasoner: the memory weaver + LLaMA reasoner as a service"};
   service::CommonFlags flags;
   flags.Add(app, true);
+  flags.AddEpisodeBounds(app);
   int join_timeout_ms = 3000;
   app.add_option("--join-timeout-ms", join_timeout_ms, "how long half of a step waits for the other half");
   CLI11_PARSE(app, argc, argv);
@@ -44,16 +46,24 @@ int main(int argc, char** argv) {
     // Warm up before any subscription exists: the stage is not thread-safe.
     if (Status w = stage->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
     service::WorkQueue queue;
+    service::EpisodeActivity activity(flags.max_open_episodes, std::chrono::seconds(flags.episode_idle_timeout_s));
     auto enc = service::Subscribe<msg::EncodedObservation>(rt, queue, topics::kEncodedObservation,
-                                                           [&](msg::EncodedObservation&& e) { stage->OnEncoded(std::move(e)); });
-    auto mem = service::Subscribe<msg::MemoryTokens>(rt, queue, topics::kMemoryTokens,
-                                                     [&](msg::MemoryTokens&& m) { stage->OnMemory(std::move(m)); });
+                                                           [&](msg::EncodedObservation&& e) {
+                                                             Status s = activity.Touch(e.episode_id);
+                                                             if (!s.ok()) return rt.ReportError(e.episode_id, e.step, s);
+                                                             stage->OnEncoded(std::move(e));
+                                                           });
+    auto mem = service::Subscribe<msg::MemoryTokens>(rt, queue, topics::kMemoryTokens, [&](msg::MemoryTokens&& m) {
+      if (Status s = activity.Touch(m.episode_id); !s.ok()) return rt.ReportError(m.episode_id, m.step, s);
+      stage->OnMemory(std::move(m));
+    });
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl, [&](msg::EpisodeControl&& c) {
       // After a reset the memory starts the episode over: a write held from before it must not be resent.
       if (c.command == static_cast<uint8_t>(msg::EpisodeCommand::kReset)) unacked.EndEpisode(c.episode_id);
       if (c.command != static_cast<uint8_t>(msg::EpisodeCommand::kEnd)) return;
       stage->EndEpisode(c.episode_id);
       unacked.EndEpisode(c.episode_id);
+      activity.Forget(c.episode_id);
     });
     auto vaults = service::Subscribe<msg::VaultState>(rt, queue, topics::kVaultState, [&](msg::VaultState&& v) {
       if (const msg::ActionTokens* again = unacked.OnVaultState(v, NowNs())) {
@@ -63,6 +73,13 @@ int main(int argc, char** argv) {
       }
     });
     service::Ticker ticker(queue, std::chrono::milliseconds(50), [&] { stage->Tick(); });
+    service::Ticker idle(queue, std::chrono::seconds(1), [&] {
+      for (int64_t id : activity.Expired()) {  // a robot that vanished without an end
+        stage->EndEpisode(id);
+        unacked.EndEpisode(id);
+        log::Event(spdlog::level::info, id, -1, "episode_idle_freed", "idle_s={}", flags.episode_idle_timeout_s);
+      }
+    });
     rt.SetReady(true);
     rt.WaitForShutdown();
     enc.reset();

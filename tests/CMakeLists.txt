@@ -28,4 +28,7 @@ function(lamem_add_integration_tests)
   lamem_add_test(bad_input_test SOURCES ${PROJECT_SOURCE_DIR}/tests/bad_input_test.cc
                  ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_pipeline TIMEOUT 600)
   add_dependencies(bad_input_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
+  lamem_add_test(durability_test SOURCES ${PROJECT_SOURCE_DIR}/tests/durability_test.cc
+                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_pipeline SQLite::SQLite3 TIMEOUT 600)
+  add_dependencies(durability_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem-inspect lamem_spm)
 endfunction()

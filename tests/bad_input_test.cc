@@ -141,6 +141,36 @@ TEST_F(BadInput, EveryServiceRejectsAndTheGoodEpisodeIsUnaffected) {
   o.state = {0.1f, std::numeric_limits<float>::quiet_NaN(), 0.2f, 0.056f};
   obs_->Write(o);
   EXPECT_TRUE(ExpectError(911, "encoder", ErrorCode::kNonFinite, "observation.state[1]"));
+  // A 40-byte PNG that claims 8192 x 8192 (192 MB decoded) is refused from its header, before any decoding.
+  o.episode_id = 921;
+  o.state.clear();
+  o.image_format = static_cast<uint8_t>(msg::ImageFormat::kPng);
+  o.image = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R',
+             0, 0, 0x20, 0, 0, 0, 0x20, 0, 8, 2, 0, 0, 0, 0x12, 0x34, 0x56, 0x78, 0, 0, 0, 0, 'I', 'E', 'N'};
+  obs_->Write(o);
+  EXPECT_TRUE(ExpectError(921, "encoder", ErrorCode::kOutOfRange, "PNG header's width/height: 8192x8192"));
+  // EpisodeControl strings are checked like instructions: invalid UTF-8, control bytes, over 1024 bytes.
+  {
+    msg::EpisodeControl c;
+    c.command = static_cast<uint8_t>(msg::EpisodeCommand::kStart);
+    c.episode_id = 922;
+    c.instruction = "stack \xc0\xaf the blocks";
+    ctl_->Write(c);
+    EXPECT_TRUE(ExpectError(922, "memory", ErrorCode::kInvalidArgument, "episode_control.instruction: invalid UTF-8"));
+    c.episode_id = 923;
+    c.instruction = "stack the blocks";
+    c.task = "stack\x1b[31m";
+    ctl_->Write(c);
+    EXPECT_TRUE(ExpectError(923, "memory", ErrorCode::kInvalidArgument, "episode_control.task"));
+    c.episode_id = 924;
+    c.task.clear();
+    c.instruction = std::string(100000, 'a');
+    ctl_->Write(c);
+    EXPECT_TRUE(ExpectError(924, "memory", ErrorCode::kOutOfRange, "episode_control.instruction"));
+    // None of them was opened: a later observation of one is not served.
+    enc_->Write(Encoded(922, 0));
+    EXPECT_TRUE(ExpectError(922, "memory", ErrorCode::kUnknownEpisode, "never started"));
+  }
 
   // Memory and reasoner: mis-shaped and NaN-laden visual tokens.
   Start(904);

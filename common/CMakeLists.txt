@@ -51,3 +51,4 @@ lamem_add_test(config_test SOURCES test/config_test.cc LIBS lamem_nn)
 add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc service/tensor_mat.cc
   service/cli.cc service/openmp_env.cc)
 target_link_libraries(lamem_service PUBLIC lamem_transport lamem_nn CLI11::CLI11)
+lamem_add_test(service_bounds_test SOURCES service/test/bounds_test.cc LIBS lamem_service)

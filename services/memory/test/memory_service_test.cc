@@ -5,6 +5,7 @@
 #include "services/memory/memory_service.h"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <vector>
 
@@ -31,35 +32,36 @@ class MemoryServiceRestart : public ::testing::Test, protected testing::Sequence
     ASSERT_GE(xs_.rows(), 4);
   }
 
-  std::unique_ptr<MemoryService> Open(const std::string& path, Recorder* out) {
+  std::unique_ptr<MemoryService> Open(const std::string& path, Recorder* out, MemoryServiceOptions o = {}) {
     std::unique_ptr<MemoryModel> model;
     EXPECT_TRUE(MemoryModel::Load(dims_, *st_, &model).ok());
     std::unique_ptr<VaultStore> store;
     EXPECT_TRUE(VaultStore::Open(path, false, &store).ok());
     std::unique_ptr<MemoryService> s;
-    Status st = MemoryService::Create(ModelConfig{}, std::move(model), std::move(store), {}, out, &s);
+    Status st = MemoryService::Create(ModelConfig{}, std::move(model), std::move(store), o, out, &s);
     EXPECT_TRUE(st.ok()) << st.ToString();
     return s;
   }
-  msg::EncodedObservation Encoded(int t) const {
+  msg::EncodedObservation Encoded(int t, int64_t episode = kEpisode) const {
     msg::EncodedObservation e;
-    e.episode_id = kEpisode;
+    e.episode_id = episode;
     e.step = t;
     e.visual_tokens = service::MatToTensor(X(t));
     e.instruction_tokens = service::MatToTensor(instr_);
     return e;
   }
-  msg::ActionTokens Tokens(int t) const {
+  msg::ActionTokens Tokens(int t, int64_t episode = kEpisode) const {
     msg::ActionTokens a;
-    a.episode_id = kEpisode;
+    a.episode_id = episode;
     a.step = t;
     a.action_tokens = service::MatToTensor(H(t));
     return a;
   }
-  static msg::EpisodeControl Start() {
+  static msg::EpisodeControl Start(int64_t episode = kEpisode,
+                                   msg::EpisodeCommand command = msg::EpisodeCommand::kStart) {
     msg::EpisodeControl c;
-    c.episode_id = kEpisode;
-    c.command = static_cast<uint8_t>(msg::EpisodeCommand::kStart);
+    c.episode_id = episode;
+    c.command = static_cast<uint8_t>(command);
     c.instruction = "stack the blocks";
     return c;
   }
@@ -134,6 +136,113 @@ TEST_F(MemoryServiceRestart, AnExpiredReadAsksAgainForTheWriteItWaitedFor) {
   EXPECT_EQ(out.errors[0].code(), ErrorCode::kOutOfOrder);
   ASSERT_EQ(out.states.size(), states + 1);
   EXPECT_EQ(out.states.back().last_step, -1);
+}
+
+// One damaged unit: its episode is quarantined with CORRUPT_DATA, the other
+// episode of the store serves on unchanged; a reset starts the damaged one afresh.
+TEST_F(MemoryServiceRestart, ADamagedEpisodeIsQuarantinedAndTheOthersServe) {
+  const std::string path = MakeTempDir("lamem-mem") + "/vaults.db";
+  Recorder ref;
+  {
+    auto s = Open(path, &ref);
+    for (int64_t ep : {kEpisode, kEpisode + 1}) {
+      s->OnControl(Start(ep));
+      for (int t = 0; t < 2; ++t) {
+        s->OnEncoded(Encoded(t, ep));
+        s->OnActionTokens(Tokens(t, ep));
+      }
+    }
+    ASSERT_TRUE(ref.errors.empty()) << ref.errors[0].ToString();
+  }
+  {
+    sqlite3* db;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    // A byte inside a value float (same length, still decodes): only the checksum sees it.
+    ASSERT_EQ(sqlite3_exec(db,
+                           "UPDATE units SET record = substr(record, 1, 40) || x'77' || substr(record, 42) "
+                           "WHERE episode_id = 42 AND vault = 1 AND unit_id = 0",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_changes(db), 1);
+    sqlite3_close(db);
+  }
+  Recorder out;
+  auto s = Open(path, &out);
+  ASSERT_EQ(s->quarantined().size(), 1u);
+  EXPECT_EQ(s->quarantined().at(kEpisode).code(), ErrorCode::kCorruptData);
+  EXPECT_EQ(s->open_episodes(), 1u);
+  s->OnEncoded(Encoded(2, kEpisode));
+  ASSERT_EQ(out.errors.size(), 1u);
+  EXPECT_EQ(out.errors[0].code(), ErrorCode::kCorruptData);
+  EXPECT_NE(out.errors[0].message().find("long unit 0: unit record fails its checksum"), std::string::npos)
+      << out.errors[0].message();
+  s->OnActionTokens(Tokens(2, kEpisode));
+  s->OnControl(Start(kEpisode));
+  EXPECT_EQ(out.errors.size(), 3u);
+  for (const auto& e : out.errors) EXPECT_EQ(e.code(), ErrorCode::kCorruptData);
+  EXPECT_TRUE(out.tokens.empty());
+  // The other episode carries on.
+  s->OnEncoded(Encoded(2, kEpisode + 1));
+  ASSERT_EQ(out.tokens.size(), 1u);
+  EXPECT_EQ(out.tokens[0].episode_id, kEpisode + 1);
+  EXPECT_EQ(out.errors.size(), 3u);
+  // A reset starts the damaged episode afresh, as a new one.
+  s->OnControl(Start(kEpisode, msg::EpisodeCommand::kReset));
+  EXPECT_TRUE(s->quarantined().empty());
+  s->OnEncoded(Encoded(0, kEpisode));
+  ASSERT_EQ(out.tokens.size(), 2u);
+  EXPECT_TRUE(out.tokens[1].memory_short == ref.tokens[0].memory_short);
+  EXPECT_EQ(out.errors.size(), 3u);
+}
+
+TEST_F(MemoryServiceRestart, StartsBeyondTheCapAreRefused) {
+  Recorder out;
+  MemoryServiceOptions o;
+  o.max_open_episodes = 2;
+  auto s = Open(MakeTempDir("lamem-mem") + "/vaults.db", &out, o);
+  for (int64_t ep = 1; ep <= 4; ++ep) s->OnControl(Start(ep));
+  EXPECT_EQ(s->open_episodes(), 2u);
+  ASSERT_EQ(out.errors.size(), 2u);
+  for (const auto& e : out.errors) {
+    EXPECT_EQ(e.code(), ErrorCode::kResourceExhausted);
+    EXPECT_NE(e.message().find("--max-open-episodes"), std::string::npos) << e.message();
+  }
+  // Ending one makes room.
+  s->OnControl(Start(1, msg::EpisodeCommand::kEnd));
+  s->OnControl(Start(3));
+  EXPECT_EQ(s->open_episodes(), 2u);
+  EXPECT_EQ(out.errors.size(), 2u);
+}
+
+TEST_F(MemoryServiceRestart, AnIdleEpisodeIsDroppedFromMemoryAndReloadedWhenAskedFor) {
+  Recorder ref;
+  auto uninterrupted = Open(MakeTempDir("lamem-mem") + "/vaults.db", &ref);
+  uninterrupted->OnControl(Start());
+  for (int t = 0; t < 3; ++t) {
+    uninterrupted->OnEncoded(Encoded(t));
+    uninterrupted->OnActionTokens(Tokens(t));
+  }
+  Recorder out;
+  MemoryServiceOptions o;
+  o.idle_timeout = std::chrono::seconds(10);
+  auto s = Open(MakeTempDir("lamem-mem") + "/vaults.db", &out, o);
+  const auto t0 = MemoryService::Clock::now();
+  s->OnControl(Start());
+  for (int t = 0; t < 2; ++t) {
+    s->OnEncoded(Encoded(t), t0);
+    s->OnActionTokens(Tokens(t), t0);
+  }
+  s->Tick(t0 + std::chrono::seconds(5));
+  EXPECT_EQ(s->open_episodes(), 1u);
+  s->Tick(t0 + std::chrono::seconds(11));
+  EXPECT_EQ(s->open_episodes(), 0u) << "an idle episode must be freed";
+  s->OnEncoded(Encoded(2), t0 + std::chrono::seconds(12));
+  s->OnActionTokens(Tokens(2), t0 + std::chrono::seconds(12));
+  ASSERT_TRUE(out.errors.empty()) << out.errors[0].ToString();
+  EXPECT_EQ(s->open_episodes(), 1u);
+  ASSERT_EQ(out.tokens.size(), 3u);
+  EXPECT_TRUE(out.tokens[2].memory_short == ref.tokens[2].memory_short);
+  EXPECT_TRUE(out.tokens[2].memory_long == ref.tokens[2].memory_long);
 }
 
 }  // namespace

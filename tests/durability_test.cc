@@ -115,6 +115,10 @@ class Durability : public ::testing::Test {
     store_ = dir_ + "/memory-data/vaults-shard0of1.db";
     procs_ = std::make_unique<testing::PipelineProcesses>(domain_, testing::TinyCheckpoint(), dir_);
   }
+  void TearDown() override {
+    procs_.reset();  // the services first
+    if (!HasFailure()) std::filesystem::remove_all(dir_);  // kept, with the logs and stores, on failure
+  }
   std::unique_ptr<robot::RobotClient> Client() {
     transport::Options o;
     o.domain_id = domain_;

@@ -49,6 +49,14 @@ Status EncoderStage::Process(const msg::Observation& obs, msg::EncodedObservatio
     cv::Mat buf(1, static_cast<int>(obs.image.size()), CV_8U, const_cast<uint8_t*>(obs.image.data()));
     cv::Mat bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
     if (bgr.empty()) return {ErrorCode::kInvalidArgument, "image: PNG/JPEG payload does not decode"};
+    // ValidateObservation bounded the header's dims before this decode; the
+    // decoded image must be what the header said (the same limit holds).
+    const ObservationLimits limits;
+    if (static_cast<uint32_t>(bgr.cols) > limits.max_width || static_cast<uint32_t>(bgr.rows) > limits.max_height) {
+      return {ErrorCode::kOutOfRange, "image: decoded " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
+                                          " outside 1.." + std::to_string(limits.max_width) + "x" +
+                                          std::to_string(limits.max_height)};
+    }
     cv::Mat img;
     cv::cvtColor(bgr, img, cv::COLOR_BGR2RGB);
     decoded_.assign(img.data, img.data + img.total() * 3);

@@ -4,7 +4,8 @@
 // Observation -> EncodedObservation (X_t, I, s_t): validates the message
 // (common/validate.h), checks the state against the checkpoint's (S values
 // when it declares a state, else ignored; state_projector.h), decodes
-// PNG/JPEG or takes raw RGB8, runs the Encoder and the StateProjector, and
+// PNG/JPEG (only after their header's dims passed the raw image's limit) or
+// takes raw RGB8, runs the Encoder and the StateProjector, and
 // caches the tokenised instruction per episode (re-tokenised only when the
 // instruction changes). A repeated (episode, step) is answered with the
 // first result. Thread-safety: none; one worker thread.

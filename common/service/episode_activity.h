@@ -34,6 +34,7 @@ class EpisodeActivity {
     last_[episode] = now;
     return Status::Ok();
   }
+  bool Holds(int64_t episode) const { return last_.count(episode) > 0; }
   void Forget(int64_t episode) { last_.erase(episode); }
   // Episodes untouched for idle_timeout (none when it is 0); forgotten here.
   std::vector<int64_t> Expired(Clock::time_point now = Clock::now()) {

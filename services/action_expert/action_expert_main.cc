@@ -30,9 +30,13 @@ int main(int argc, char** argv) {
     service::WorkQueue queue;
     service::EpisodeActivity activity(flags.max_open_episodes, std::chrono::seconds(flags.episode_idle_timeout_s));
     auto in = service::Subscribe<msg::ActionTokens>(rt, queue, topics::kActionTokens, [&](msg::ActionTokens&& a) {
+      const bool fresh = !activity.Holds(a.episode_id);
       if (Status s = activity.Touch(a.episode_id); !s.ok()) return rt.ReportError(a.episode_id, a.step, s);
       msg::ActionChunk c;
-      if (Status s = stage->Process(a, &c); !s.ok()) return rt.ReportError(a.episode_id, a.step, s);
+      if (Status s = stage->Process(a, &c); !s.ok()) {
+        if (fresh) activity.Forget(a.episode_id);  // a refused message holds no slot (the stage cached nothing)
+        return rt.ReportError(a.episode_id, a.step, s);
+      }
       out->Write(c);
       rt.CountHandled();
     });

@@ -32,9 +32,13 @@ int main(int argc, char** argv) {
     service::WorkQueue queue;
     service::EpisodeActivity activity(flags.max_open_episodes, std::chrono::seconds(flags.episode_idle_timeout_s));
     auto obs = service::Subscribe<msg::Observation>(rt, queue, topics::kObservation, [&](msg::Observation&& o) {
+      const bool fresh = !activity.Holds(o.episode_id);
       if (Status s = activity.Touch(o.episode_id); !s.ok()) return rt.ReportError(o.episode_id, o.step, s);
       msg::EncodedObservation e;
-      if (Status s = stage->Process(o, &e); !s.ok()) return rt.ReportError(o.episode_id, o.step, s);
+      if (Status s = stage->Process(o, &e); !s.ok()) {
+        if (fresh) activity.Forget(o.episode_id);  // a refused message holds no slot (the stage cached nothing)
+        return rt.ReportError(o.episode_id, o.step, s);
+      }
       out->Write(e);
       rt.CountHandled();
     });

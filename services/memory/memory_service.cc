@@ -33,7 +33,8 @@ int ShardOf(int64_t episode_id, int num_shards) {
 
 MemoryService::MemoryService(const ModelConfig& c, std::unique_ptr<MemoryModel> model,
                              std::unique_ptr<VaultStore> store, MemoryServiceOptions o, MemoryOutbox* outbox)
-    : config_(c), model_(std::move(model)), store_(std::move(store)), options_(o), outbox_(outbox) {
+    : config_(c), model_(std::move(model)), store_(std::move(store)), options_(o), outbox_(outbox),
+      started_ns_(NowNs()) {
   dims_ = model_->dims();
 }
 
@@ -178,7 +179,9 @@ void MemoryService::OnControl(const msg::EpisodeControl& c) {
   }
   const auto cmd = static_cast<msg::EpisodeCommand>(c.command);
   if (quarantined_.count(c.episode_id)) {
-    if (cmd != msg::EpisodeCommand::kReset) {
+    // Only a reset sent since this process found the damage counts: one
+    // replayed from the control topic's history predates it.
+    if (cmd != msg::EpisodeCommand::kReset || c.stamp_ns < started_ns_) {
       Refused(c.episode_id, -1);
       return;
     }
@@ -196,8 +199,11 @@ void MemoryService::OnControl(const msg::EpisodeControl& c) {
     log::Event(spdlog::level::warn, c.episode_id, 0, "quarantine_cleared_by_reset", "");
     return;
   }
+  // A start of an idle-evicted episode is a replay, like one of a held episode: nothing to reload.
+  if (cmd == msg::EpisodeCommand::kStart && evicted_.count(c.episode_id)) return;
+  const bool was_evicted = evicted_.count(c.episode_id) > 0;
   Episode* ep = FindOrReload(c.episode_id, -1, Clock::now());
-  if (!ep && evicted_.count(c.episode_id)) return;  // could not reload: reported
+  if (!ep && was_evicted) return;  // could not reload: reported (and quarantined if damaged)
   switch (cmd) {
     case msg::EpisodeCommand::kStart: {
       // A start for a known episode is a replay (transient-local control, or

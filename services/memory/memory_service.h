@@ -26,8 +26,9 @@
 // Quarantine: an episode the store cannot give back intact (kCorruptData: a
 // record fails its checksum; kDataLost: the store is behind its commit log)
 // is not loaded; every request for it is answered with that error, every
-// other episode is served. A reset of it starts it afresh (its rows are
-// erased: the caller keeps a copy of a damaged store first, memory_main.cc).
+// other episode is served. A reset of it sent after this service started
+// starts it afresh (its rows are erased: the caller keeps a copy of a
+// damaged store first, memory_main.cc); a replayed older reset does not.
 // Bounds: at most `max_open_episodes` episodes are held in memory (a start,
 // or a reload, beyond it is answered RESOURCE_EXHAUSTED), as many may wait
 // for their start; an open episode idle for `idle_timeout` is dropped from
@@ -143,6 +144,7 @@ class MemoryService {
   MemoryReadout readout_;
   nn::Mat x_, instr_, z_, unit_;
   uint64_t handled_ = 0;
+  int64_t started_ns_ = 0;  // a reset older than this is a replay (quarantine)
 };
 
 }  // namespace lamem::memory

@@ -62,6 +62,8 @@ class MemoryServiceRestart : public ::testing::Test, protected testing::Sequence
     msg::EpisodeControl c;
     c.episode_id = episode;
     c.command = static_cast<uint8_t>(command);
+    c.stamp_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                     std::chrono::system_clock::now().time_since_epoch()).count();
     c.instruction = "stack the blocks";
     return c;
   }
@@ -186,7 +188,14 @@ TEST_F(MemoryServiceRestart, ADamagedEpisodeIsQuarantinedAndTheOthersServe) {
   ASSERT_EQ(out.tokens.size(), 1u);
   EXPECT_EQ(out.tokens[0].episode_id, kEpisode + 1);
   EXPECT_EQ(out.errors.size(), 3u);
-  // A reset starts the damaged episode afresh, as a new one.
+  // A reset replayed from before this process (the control topic's history) changes nothing.
+  msg::EpisodeControl old_reset = Start(kEpisode, msg::EpisodeCommand::kReset);
+  old_reset.stamp_ns -= 3600'000'000'000;
+  s->OnControl(old_reset);
+  EXPECT_EQ(s->quarantined().size(), 1u);
+  ASSERT_EQ(out.errors.size(), 4u);
+  out.errors.pop_back();
+  // A reset sent now starts the damaged episode afresh, as a new one.
   s->OnControl(Start(kEpisode, msg::EpisodeCommand::kReset));
   EXPECT_TRUE(s->quarantined().empty());
   s->OnEncoded(Encoded(0, kEpisode));

@@ -9,7 +9,9 @@
 //    commits live only there): the loss is reported as DATA_LOST, not as a
 //    timeout or OUT_OF_ORDER;
 //  * a burst of episode starts beyond --max-open-episodes, or beyond the
-//    request queue: every start is served or answered, none disappears.
+//    request queue: every start is served or answered, none disappears;
+//  * a stage without a store (the encoder) refuses an episode beyond its cap
+//    and frees an idle one's caches after --episode-idle-timeout-s.
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
@@ -271,6 +273,58 @@ TEST_F(Durability, AQueueOverflowIsAnsweredNotDropped) {
   for (size_t at = 0; (at = log.find("answered=yes", at)) != std::string::npos; ++at) ++overflows;
   EXPECT_EQ(overflows, static_cast<size_t>(unavailable)) << log;
   std::printf("%d starts: %d served, %d answered UNAVAILABLE (queue of 2)\n", kStarts, served, unavailable);
+}
+
+TEST_F(Durability, TheEncoderCapsEpisodesAndFreesIdleOnes) {
+  procs_->Start(testing::ServiceSpec{"encoder", "cyclone", {"--max-open-episodes", "1", "--episode-idle-timeout-s", "2"}});
+  transport::Options o;
+  o.domain_id = domain_;
+  auto p = transport::Participant::Create(o);
+  testing::Collector<msg::ServiceError> errors;
+  testing::Collector<msg::EncodedObservation> encoded;
+  auto er = p->CreateReader<msg::ServiceError>(topics::kServiceError.name, topics::kServiceError.qos,
+                                               errors.Callback());
+  auto en = p->CreateReader<msg::EncodedObservation>(topics::kEncodedObservation.name,
+                                                     topics::kEncodedObservation.qos, encoded.Callback());
+  auto obs = p->CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos);
+  ASSERT_TRUE(transport::PollUntil([&] { return obs->MatchedReaders() > 0 && en->MatchedWriters() > 0; }, 60s))
+      << procs_->Logs();
+  auto observation = [](int64_t episode) {
+    msg::Observation m;
+    m.episode_id = episode;
+    m.step = 0;
+    m.instruction = "pick it up";
+    m.width = m.height = 112;
+    m.image.assign(112 * 112 * 3, 128);
+    return m;
+  };
+  // Sends until the encoder answers (the first samples after matching may be lost).
+  auto answered = [&](int64_t episode, const std::function<bool()>& got) {
+    for (int i = 0; i < 20 && !got(); ++i) {
+      obs->Write(observation(episode));
+      std::this_thread::sleep_for(300ms);
+    }
+    return got();
+  };
+  auto encoded_of = [&](int64_t ep) {
+    return [&, ep] { return encoded.WaitFor([ep](const msg::EncodedObservation& e) { return e.episode_id == ep; }, 0ms); };
+  };
+  auto refused = [&](int64_t ep) {
+    return [&, ep] {
+      return errors.WaitFor(
+          [ep](const msg::ServiceError& e) {
+            return e.episode_id == ep && e.stage == "encoder" &&
+                   e.code == static_cast<int32_t>(ErrorCode::kResourceExhausted);
+          },
+          0ms);
+    };
+  };
+  ASSERT_TRUE(answered(801, encoded_of(801))) << procs_->Logs();
+  EXPECT_TRUE(answered(802, refused(802))) << "a second episode beyond a cap of 1 must be refused\n" << procs_->Logs();
+  EXPECT_FALSE(encoded_of(802)());
+  // Idle for two seconds: 801's caches are freed, and 802 is served.
+  EXPECT_TRUE(procs_->Get("encoder")->WaitForLine("ep=801 step=-1 event=episode_idle_freed", 10s)) << procs_->Logs();
+  EXPECT_TRUE(answered(802, encoded_of(802))) << procs_->Logs();
 }
 
 }  // namespace

@@ -41,5 +41,15 @@ TEST(Crc32c, ContinuesAcrossPiecesAndSeesEveryBitFlip) {
   }
 }
 
+TEST(Crc32c, HardwareAndTableAgreeOnEveryLengthAndAlignment) {
+  std::string s(300, '\0');
+  for (size_t i = 0; i < s.size(); ++i) s[i] = static_cast<char>(i * 131 + 7);
+  for (size_t off = 0; off < 9; ++off)
+    for (size_t n = 0; off + n <= s.size(); n += 7)
+      ASSERT_EQ(Crc32c(s.data() + off, n, 0x1234u), Crc32cPortable(s.data() + off, n, 0x1234u)) << off << " " << n;
+  uint8_t zeros[32] = {};
+  EXPECT_EQ(Crc32cPortable(zeros, 32), 0x8A9136AAu);
+}
+
 }  // namespace
 }  // namespace lamem

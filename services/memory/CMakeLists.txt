@@ -48,3 +48,7 @@ add_executable(lamem-bench-memory memory_bench.cc)
 target_link_libraries(lamem-bench-memory PRIVATE lamem_memory CLI11::CLI11)
 lamem_add_test(memory_service_test SOURCES test/memory_service_test.cc
                LIBS lamem_memory_service nlohmann_json::nlohmann_json)
+
+# Benchmark (not a test): the store's per-step cost and what its checksums and commit log add.
+add_executable(lamem-bench-store store_bench.cc)
+target_link_libraries(lamem-bench-store PRIVATE lamem_vault_store CLI11::CLI11)

@@ -11,7 +11,9 @@
 // (a crash inside the append) is ignored; replay stops at the first record
 // whose checksum fails and says so. The file is not fsync'd unless the store
 // is (--full-sync): it is as durable as the commits it describes.
-// Rewrite() compacts it to one pair of records per episode (tmp + rename).
+// Rewrite() compacts it to one pair of records per episode (tmp + rename),
+// so one read-write opener at a time (the memory service; lamem-reshard with
+// the services stopped); readers (lamem-inspect) open it read-only.
 // Thread-safety: none; one owner (VaultStore).
 #pragma once
 

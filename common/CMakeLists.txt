@@ -7,6 +7,8 @@ add_library(lamem_common STATIC
   domain_lock.cc
   validate.cc
   subprocess.cc
+  crc32c.cc
+  image_header.cc
 )
 target_include_directories(lamem_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_common PUBLIC spdlog::spdlog Threads::Threads)
@@ -16,6 +18,7 @@ add_subdirectory(transport)
 lamem_add_test(common_validate_test SOURCES test/validate_test.cc LIBS lamem_common)
 lamem_add_test(subprocess_test SOURCES test/subprocess_test.cc LIBS lamem_common)
 lamem_add_test(message_fields_test SOURCES test/message_fields_test.cc LIBS lamem_common)
+lamem_add_test(crc32c_test SOURCES test/crc32c_test.cc LIBS lamem_common)
 
 # lamem_nn: the model engine: its numeric core and weight files (nn/: Mat,
 # GEMM, Linear, norms, attention, transformer block, safetensors) and what a
@@ -51,3 +54,4 @@ lamem_add_test(config_test SOURCES model/test/config_test.cc LIBS lamem_nn)
 add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc service/tensor_mat.cc
   service/cli.cc service/openmp_env.cc)
 target_link_libraries(lamem_service PUBLIC lamem_transport lamem_nn CLI11::CLI11)
+lamem_add_test(service_bounds_test SOURCES service/test/bounds_test.cc LIBS lamem_service)

@@ -36,7 +36,10 @@ function(lamem_add_integration_tests)
                  ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess TIMEOUT 600)
   add_dependencies(bad_input_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
   lamem_add_test(security_test SOURCES ${PROJECT_SOURCE_DIR}/tests/security_test.cc
-                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_pipeline TIMEOUT 600)
+                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess TIMEOUT 600)
   add_dependencies(security_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm
                    lamem-launch lamem-sim lamem-inspect)
+  lamem_add_test(durability_test SOURCES ${PROJECT_SOURCE_DIR}/tests/durability_test.cc
+                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess lamem_memory_service SQLite::SQLite3 TIMEOUT 600)
+  add_dependencies(durability_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem-inspect lamem_spm)
 endfunction()

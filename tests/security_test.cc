@@ -26,7 +26,7 @@
 #include "common/transport/discovery.h"
 #include "common/transport/topics.h"
 #include "common/transport/transport.h"
-#include "services/pipeline/inprocess_policy.h"
+#include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 #include "tests/support/collector.h"
 #include "tests/support/pipeline_fixture.h"
@@ -101,8 +101,8 @@ transport::Options Opts(Vendor v, uint32_t domain, const std::string& identity =
 EpisodeResult Reference(int64_t episode, int64_t seed) {
   static std::map<std::pair<int64_t, int64_t>, EpisodeResult> cache;
   if (auto it = cache.find({episode, seed}); it != cache.end()) return it->second;
-  std::unique_ptr<pipeline::InProcessPolicy> p;
-  Status s = pipeline::InProcessPolicy::Create(testing::TinyCheckpoint(), ":memory:", &p);
+  std::unique_ptr<robot::InProcessPolicy> p;
+  Status s = robot::InProcessPolicy::Create(testing::TinyCheckpoint(), &p);
   EXPECT_TRUE(s.ok()) << s.ToString();
   EpisodeResult r = robot::RunEpisode(*p, ClientConfig(), episode, static_cast<uint64_t>(seed), seed, kSteps);
   EXPECT_TRUE(r.completed);

@@ -31,7 +31,7 @@ endif()
 
 # lamem_vault_store: the memory service's durable vaults (SQLite WAL + protobuf).
 protobuf_generate_cpp(VAULT_STORE_PB_SRCS VAULT_STORE_PB_HDRS vault_store.proto)
-add_library(lamem_vault_store STATIC vault_store.cc ${VAULT_STORE_PB_SRCS})
+add_library(lamem_vault_store STATIC vault_store.cc commit_log.cc store_precheck.cc ${VAULT_STORE_PB_SRCS})
 target_include_directories(lamem_vault_store PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(lamem_vault_store PUBLIC lamem_memory protobuf::libprotobuf SQLite::SQLite3)
 lamem_add_test(memory_vault_store_test SOURCES test/vault_store_test.cc LIBS lamem_vault_store)
@@ -48,3 +48,7 @@ add_executable(lamem-bench-memory memory_bench.cc)
 target_link_libraries(lamem-bench-memory PRIVATE lamem_memory CLI11::CLI11)
 lamem_add_test(memory_service_test SOURCES test/memory_service_test.cc
                LIBS lamem_memory_service nlohmann_json::nlohmann_json)
+
+# Benchmark (not a test): the store's per-step cost and what its checksums and commit log add.
+add_executable(lamem-bench-store store_bench.cc)
+target_link_libraries(lamem-bench-store PRIVATE lamem_vault_store CLI11::CLI11)

@@ -76,7 +76,7 @@ struct EpisodeResult {
 int64_t StepSeed(int64_t policy_seed, int32_t step);
 
 // Where a robot's queries go: the distributed pipeline (RobotClient) or the
-// same stages in one process (InProcessPolicy, services/pipeline/).
+// same model in one process (InProcessPolicy over lamem/model.h).
 class Policy {
  public:
   virtual ~Policy() = default;

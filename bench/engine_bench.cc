@@ -16,6 +16,7 @@
 #include <omp.h>
 
 #include "common/model/config.h"
+#include "common/model/memory_consumption.h"
 #include "common/nn/gemm.h"
 #include "common/nn/safetensors.h"
 #include "services/action_expert/action_expert.h"
@@ -136,8 +137,9 @@ Status LoadEngine(const weights::SafeTensors& st, const ModelConfig& c, const st
 void BenchModel(const char* label, const ModelConfig& c, Engine* e, int iters) {
   std::vector<uint8_t> img(480 * 640 * 3);
   for (size_t i = 0; i < img.size(); ++i) img[i] = static_cast<uint8_t>((i * 2654435761u) >> 24);
-  // The memory rows the weaver takes when the vaults are full (every consumer).
-  Mat x_t, prompt, z, actions, ms(c.MemoryShortRows().max, c.llm.hidden), ml(c.MemoryLongRows().max, c.llm.hidden);
+  // The memory rows the weaver takes when the vaults are full (ReadRows).
+  const auto m = MemoryConsumption::Create(c);
+  Mat x_t, prompt, z, actions, ms(m->ReadRows(false).max, c.llm.hidden), ml(m->ReadRows(true).max, c.llm.hidden);
   FillRandom(&ms, 1, 1.f);
   FillRandom(&ml, 2, 1.f);
   std::vector<int> ids;
@@ -164,13 +166,13 @@ void BenchModel(const char* label, const ModelConfig& c, Engine* e, int iters) {
 }
 
 // The weaver of `tiny` fed the condensed memory (L_s + L_l tokens) against the
-// same weights fed raw retrieved units (memory.consumer weaver_raw: K units of
+// same weights fed raw retrieved units (WovenRawUnits, weaver_raw: K units of
 // N_s + N_a rows, the units config's memory), side by side in one run.
 void BenchWeaverRaw(const ModelConfig& tiny, const std::string& units_cfg, const weights::SafeTensors& st,
                     const std::string& tokenizer, int iters) {
   ModelConfig raw;
   Status s = LoadConfig(units_cfg, &raw);
-  if (s.ok() && (raw.llm.hidden != tiny.llm.hidden || raw.llm.layers != tiny.llm.layers || !raw.RawMemory())) {
+  if (s.ok() && (raw.llm.hidden != tiny.llm.hidden || raw.llm.layers != tiny.llm.layers || MemoryConsumption::Create(raw)->Condenses())) {
     s = Status(ErrorCode::kInvalidArgument, units_cfg + ": not a weaver_raw config with tiny's LLM");
   }
   encoder::Encoder enc;
@@ -193,7 +195,8 @@ void BenchWeaverRaw(const ModelConfig& tiny, const std::string& units_cfg, const
     return;
   }
   auto time_it = [&](reasoner::Weaver* w, const ModelConfig& c, int* tokens) {
-    Mat ms(c.MemoryShortRows().max, C), ml(c.MemoryLongRows().max, C);
+    const auto m = MemoryConsumption::Create(c);
+    Mat ms(m->ReadRows(false).max, C), ml(m->ReadRows(true).max, C);
     FillRandom(&ms, 1, 1.f);
     FillRandom(&ml, 2, 1.f);
     const double t = MedianMs(iters, [&] { s = w->Forward(prompt, x_t, nullptr, &ms, &ml, &z); });

@@ -19,7 +19,7 @@ lamem_add_test(subprocess_test SOURCES test/subprocess_test.cc LIBS lamem_common
 # lamem_nn: the model engine: its numeric core and weight files (nn/: Mat,
 # GEMM, Linear, norms, attention, transformer block, safetensors) and what a
 # checkpoint says (model/: config, checkpoint directory, dataset statistics,
-# memory conditioning rows). model/ uses nn/; nn/ knows no model.
+# memory consumption and its rows). model/ uses nn/; nn/ knows no model.
 add_library(lamem_nn STATIC
   nn/mat.cc
   nn/gemm.cc
@@ -34,6 +34,8 @@ add_library(lamem_nn STATIC
   model/dataset_statistics.cc
   model/config.cc
   model/memory_conditioning.cc
+  model/memory_consumption.cc
+  model/consumers/factory.cc
 )
 target_include_directories(lamem_nn PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lamem_nn PUBLIC lamem_common Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
@@ -45,6 +47,7 @@ endif()
 lamem_add_test(nn_core_test SOURCES nn/test/nn_core_test.cc LIBS lamem_nn)
 lamem_add_test(safetensors_test SOURCES nn/test/safetensors_test.cc LIBS lamem_nn)
 lamem_add_test(config_test SOURCES model/test/config_test.cc LIBS lamem_nn)
+lamem_add_test(memory_consumption_test SOURCES model/test/memory_consumption_test.cc LIBS lamem_nn)
 
 # lamem_service: what every service process shares (runtime, queue, step cache).
 add_library(lamem_service STATIC service/runtime.cc service/work_queue.cc service/tensor_mat.cc

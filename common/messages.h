@@ -64,9 +64,9 @@ struct ActionTokens {
   int64_t stamp_ns = 0;
   int64_t seed = 0;
   Tensor action_tokens;  // Z_action [N_a x C]
-  // Policy-side memory conditioning (memory.consumer != weaver, docs/MODEL.md):
-  // policy_side M_short [L_s x C] / M_long [L_l x C], raw_retrieval Z_v / Z_c;
-  // empty [0 x C] for the weaver.
+  // Memory conditioning of the action expert (MemoryConsumption::PolicyRows,
+  // common/model/memory_consumption.h): policy_side M_short [L_s x C] / M_long
+  // [L_l x C], raw_retrieval Z_v / Z_c; empty [0 x C] when the memory is woven.
   Tensor memory_short;
   Tensor memory_long;
 };

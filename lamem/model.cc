@@ -25,6 +25,7 @@ Status Model::Load(const std::string& checkpoint_dir, std::unique_ptr<Model>* ou
   LAMEM_RETURN_IF_ERROR(weights::OpenCheckpoint(checkpoint_dir, &p->ckpt));
   const ModelConfig& c = p->ckpt.config;
   p->summary = c.Summary();
+  p->consumption = MemoryConsumption::Create(c);
   LAMEM_RETURN_IF_ERROR(p->encoder.Load(p->ckpt));
   if (c.memory.use_short || c.memory.use_long) {
     memory::MemoryDims dims;
@@ -51,10 +52,11 @@ Status Model::Warmup() {
   LAMEM_RETURN_IF_ERROR(p.encoder.Warmup());
   const int h = c.llm.hidden;
   // The longest memory rows the checkpoint can weave or send, so scratch is sized once.
-  nn::Mat prompt(12, h), x(c.NumPatches(), h), st(c.NumStateTokens(), h), ms(c.MemoryShortRows().max, h),
-      ml(c.MemoryLongRows().max, h);
+  const MemoryConsumption& m = *p.consumption;
+  nn::Mat prompt(12, h), x(c.NumPatches(), h), st(c.NumStateTokens(), h), ms(m.ReadRows(false).max, h),
+      ml(m.ReadRows(true).max, h);
   LAMEM_RETURN_IF_ERROR(p.weaver.ForwardStep(prompt, x, st, ms, ml, &p.z));
-  nn::Mat z(c.llm.n_action_queries, h), ps(c.PolicyMemoryShortRows().max, h), pl(c.PolicyMemoryLongRows().max, h);
+  nn::Mat z(c.llm.n_action_queries, h), ps(m.PolicyRows(false).max, h), pl(m.PolicyRows(true).max, h);
   return p.expert.Sample(z, ps, pl, 0, &p.actions);
 }
 
@@ -130,9 +132,9 @@ Status Episode::Step(const Observation& obs, int64_t seed, ActionChunk* out) {
   LAMEM_RETURN_IF_ERROR(p.weaver.ForwardStep(*v.instruction, *v.visual, *v.state, *m_short, *m_long, &p.z));
   auto t3 = Clock::now();
 
-  // Action expert (eq. 10): the memory rows reach the DiT only under the
-  // Table-4 ablations that condition the policy on them.
-  const bool policy_side = c.MemoryToActionExpert();
+  // Action expert (eq. 10): the memory rows reach the DiT only where the
+  // memory consumption conditions the policy on them (the Table-4 ablations).
+  const bool policy_side = p.consumption->ToActionExpert();
   LAMEM_RETURN_IF_ERROR(p.expert.Sample(p.z, policy_side ? *m_short : p.no_rows, policy_side ? *m_long : p.no_rows,
                                         static_cast<uint64_t>(seed), &p.actions));
   LAMEM_RETURN_IF_ERROR(action_expert::Unnormalize(p.stats, &p.actions));

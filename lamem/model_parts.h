@@ -10,6 +10,7 @@
 #include <set>
 
 #include "common/model/checkpoint.h"
+#include "common/model/memory_consumption.h"
 #include "lamem/model.h"
 #include "services/action_expert/action_expert.h"
 #include "services/action_expert/action_stats.h"
@@ -22,6 +23,7 @@ namespace lamem {
 struct Model::Parts {
   weights::Checkpoint ckpt;
   std::string summary;
+  std::unique_ptr<const MemoryConsumption> consumption;  // who consumes the memory read
   encoder::ObservationEncoder encoder;
   std::unique_ptr<memory::MemoryModel> memory;  // null when both vaults are off
   reasoner::Weaver weaver;

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/model/memory_consumption.h"
 #include "common/nn/transformer_block.h"
 
 namespace lamem {
@@ -156,42 +157,20 @@ int ModelConfig::VisionFeatureDim() const {
   return f;
 }
 
-bool ModelConfig::WeavesMemory() const {
-  return memory.consumer == MemoryConsumer::kWeaver || memory.consumer == MemoryConsumer::kWeaverRaw;
-}
-
-bool ModelConfig::RawMemory() const {
-  return memory.consumer == MemoryConsumer::kRawRetrieval || memory.consumer == MemoryConsumer::kWeaverRaw;
-}
-
-int ModelConfig::NumMemoryTokens() const {
-  if (!WeavesMemory()) return 0;
-  return MemoryShortRows().max + MemoryLongRows().max;
-}
-
-bool ModelConfig::MemoryToActionExpert() const { return !WeavesMemory() && (memory.use_short || memory.use_long); }
-
-// weaver, policy_side: the condensers' L_s / L_l outputs (eq. 8);
-// raw_retrieval, weaver_raw: the top-k units of eq. 7, N_s rows per short
-// unit and N_a per long unit.
-ConditioningRows ModelConfig::MemoryShortRows() const {
-  if (!memory.use_short) return {};
-  if (!RawMemory()) return {memory.n_short_latents, memory.n_short_latents, 1};
-  return {0, memory.top_k * memory.n_short_tokens, memory.n_short_tokens};
-}
-
-ConditioningRows ModelConfig::MemoryLongRows() const {
-  if (!memory.use_long) return {};
-  if (!RawMemory()) return {memory.n_long_latents, memory.n_long_latents, 1};
-  return {0, memory.top_k * llm.n_action_queries, llm.n_action_queries};
-}
-
+// The memory-consumer questions are MemoryConsumption's (memory_consumption.h);
+// these are shorthands for one-off callers. The serving path creates its
+// MemoryConsumption once.
+bool ModelConfig::WeavesMemory() const { return MemoryConsumption::Create(*this)->Weaves(); }
+bool ModelConfig::RawMemory() const { return !MemoryConsumption::Create(*this)->Condenses(); }
+int ModelConfig::NumMemoryTokens() const { return MemoryConsumption::Create(*this)->NumWovenTokens(); }
+bool ModelConfig::MemoryToActionExpert() const { return MemoryConsumption::Create(*this)->ToActionExpert(); }
+ConditioningRows ModelConfig::MemoryShortRows() const { return MemoryConsumption::Create(*this)->ReadRows(false); }
+ConditioningRows ModelConfig::MemoryLongRows() const { return MemoryConsumption::Create(*this)->ReadRows(true); }
 ConditioningRows ModelConfig::PolicyMemoryShortRows() const {
-  return MemoryToActionExpert() ? MemoryShortRows() : ConditioningRows{};
+  return MemoryConsumption::Create(*this)->PolicyRows(false);
 }
-
 ConditioningRows ModelConfig::PolicyMemoryLongRows() const {
-  return MemoryToActionExpert() ? MemoryLongRows() : ConditioningRows{};
+  return MemoryConsumption::Create(*this)->PolicyRows(true);
 }
 
 int ModelConfig::SequenceLength(int n_prompt) const {
@@ -410,9 +389,10 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
   // condenser has its latent slots and an output Linear(C, C); the curator
   // C_s is an SE bottleneck C -> C/4 (squeeze C/16) -> C. raw_retrieval and
   // weaver_raw have no condensers (training/lamem_train/build_model.py).
+  const auto consumption = MemoryConsumption::Create(c);
   {
     const auto& m = c.memory;
-    const bool condensers = !c.RawMemory();
+    const bool condensers = consumption->Condenses();
     if (m.use_short || m.use_long) {
       nn::BlockOptions o;
       o.dim = static_cast<int>(C);
@@ -443,7 +423,7 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
     n += H * a.action_dim + a.action_dim;                    // final_layer.linear
     p.action_expert = n;
     // Table-4 ablations: policy_memory.embed Linear(C, H) and one position per slot.
-    if (!c.WeavesMemory()) p.policy_memory = C * H + H + c.PolicyMemorySlots() * H;
+    if (!consumption->Weaves()) p.policy_memory = C * H + H + consumption->PolicySlots() * H;
   }
   // state_projector: Linear(S, C) (the state token s_t).
   if (c.StateDim() > 0) p.state_projector = C * c.StateDim() + C;

@@ -47,7 +47,7 @@ struct LlmConfig {
   int max_instruction_tokens = 0;
 };
 
-// Who consumes the memory read (docs/MODEL.md "Memory consumers"):
+// Who consumes the memory read (docs/MODEL.md; each one MemoryConsumption, memory_consumption.h):
 //   kWeaver       M_short / M_long woven into the VLM sequence S_t (eq. 9; the paper's model)
 //   kPolicySide   Table 4 "Policy-side Memory": M_short / M_long go to the action expert as
 //                 extra DiT conditioning tokens; S_t holds no memory tokens
@@ -146,9 +146,9 @@ struct ModelConfig {
   int GridSize() const { return vision.empty() ? 0 : image_size / vision[0].patch; }
   int NumPatches() const { return GridSize() * GridSize(); }  // N_i
   int VisionFeatureDim() const;                               // F = sum of widths
-  // Most memory tokens the weaver places after BOS (0 for a vault switched
-  // off, and 0 when the memory goes to the action expert); under weaver_raw
-  // the count grows with the vaults, up to K (N_s + N_a).
+  // Shorthands of MemoryConsumption::Create(*this). Most memory tokens the
+  // weaver places after BOS (0 for a vault switched off, and 0 when the
+  // memory goes to the action expert); weaver_raw: up to K (N_s + N_a).
   int NumMemoryTokens() const;
   // The memory is woven into S_t (weaver or weaver_raw).
   bool WeavesMemory() const;
@@ -159,8 +159,8 @@ struct ModelConfig {
   // sends them, for every consumer.
   ConditioningRows MemoryShortRows() const;
   ConditioningRows MemoryLongRows() const;
-  // memory.consumer != weaver and a vault is on: the action expert takes
-  // extra conditioning tokens (training/lamem_ref/ablations.py).
+  // The memory is not woven and a vault is on: the action expert takes extra
+  // conditioning tokens (training/lamem_ref/ablations.py).
   bool MemoryToActionExpert() const;
   // Rows of ActionTokens.memory_short / memory_long (both max 0 when the
   // memory is woven).

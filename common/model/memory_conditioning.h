@@ -1,6 +1,7 @@
-// What the memory tensors must look like, per the checkpoint's
-// memory.consumer (common/model/config.h, docs/MODEL.md). As the memory service
-// sends them (MemoryTokens.memory_short / memory_long):
+// What the memory tensors must look like, per the checkpoint's memory
+// consumption (MemoryConsumption::ReadRows / PolicyRows, memory_consumption.h;
+// docs/MODEL.md). As the memory service sends them (MemoryTokens.memory_short /
+// memory_long):
 //   weaver, policy_side      M_short exactly [L_s x C], M_long exactly [L_l x C] (eq. 8)
 //   raw_retrieval, weaver_raw  Z_v [k N_s x C], Z_c [k N_a x C], 0 <= k <= K
 //                            (eq. 7; k grows while a vault fills up)
@@ -14,6 +15,7 @@
 #include <string>
 
 #include "common/model/config.h"
+#include "common/model/memory_consumption.h"
 #include "common/status.h"
 #include "common/tensor.h"
 
@@ -24,7 +26,12 @@ namespace lamem {
 // Under the weaver (or with the vault off) an empty tensor of any shape,
 // including a default-constructed one, is accepted.
 Status ValidateMemoryConditioning(const ModelConfig& c, const Tensor& t, bool long_term, const std::string& field);
-// The same for MemoryTokens (the memory service's rows, every consumer).
+// The same for MemoryTokens (the memory service's rows: ReadRows).
 Status ValidateMemoryTokens(const ModelConfig& c, const Tensor& t, bool long_term, const std::string& field);
+// The same two for a MemoryConsumption created once (the stages); `hidden` is C.
+Status ValidateMemoryConditioning(const MemoryConsumption& m, int hidden, const Tensor& t, bool long_term,
+                                  const std::string& field);
+Status ValidateMemoryTokens(const MemoryConsumption& m, int hidden, const Tensor& t, bool long_term,
+                            const std::string& field);
 
 }  // namespace lamem

@@ -8,8 +8,9 @@ namespace lamem::action_expert {
 
 nn::Status ActionExpert::Load(const weights::SafeTensors& st, const ModelConfig& c, nn::GemmPrecision precision) {
   cfg_ = c;
+  memory_ = MemoryConsumption::Create(c);
   LAMEM_RETURN_IF_ERROR(dit_.Load(st, "action_expert", c, precision));
-  if (c.MemoryToActionExpert()) LAMEM_RETURN_IF_ERROR(policy_memory_.Load(st, c, precision));
+  if (memory_->ToActionExpert()) LAMEM_RETURN_IF_ERROR(policy_memory_.Load(st, c, precision));
   no_rows_.Resize(0, c.llm.hidden);
   return ddim_.Init(c.action_expert.train_steps, c.action_expert.inference_steps);
 }
@@ -26,14 +27,13 @@ nn::Status ActionExpert::Sample(const nn::Mat& z, const nn::Mat& m_short, const 
   for (size_t i = 0; i < z.size(); ++i)
     if (!std::isfinite(z.data()[i])) return nn::Status(ErrorCode::kNonFinite, "action expert: Z_action not finite");
   const nn::Mat* extra = nullptr;
-  if (cfg_.MemoryToActionExpert()) {
+  if (memory_->ToActionExpert()) {
     // The extra tokens do not depend on the diffusion step: embedded once.
     LAMEM_RETURN_IF_ERROR(policy_memory_.Tokens(m_short, m_long, &extra_));
     extra = &extra_;
   } else if (m_short.rows() || m_long.rows()) {
     return nn::InvalidArgumentError(std::string("action expert: memory rows given but memory.consumer is ") +
-                                    MemoryConsumerName(cfg_.memory.consumer) +
-                                    (cfg_.memory.consumer != MemoryConsumer::kWeaver ? " with both vaults off" : ""));
+                                    memory_->name() + (memory_->Weaves() ? "" : " with both vaults off"));
   }
   const float s = cfg_scale < 0 ? cfg_.action_expert.cfg_scale : cfg_scale;
   dit_.EmbedCondition(z, &cond_);

@@ -20,6 +20,7 @@ void MemoryRows(const Tensor& t, nn::Mat* out) {
 Status ActionExpertStage::Create(const weights::Checkpoint& ckpt, std::unique_ptr<ActionExpertStage>* out) {
   auto s = std::unique_ptr<ActionExpertStage>(new ActionExpertStage());
   s->config_ = ckpt.config;
+  s->memory_ = MemoryConsumption::Create(ckpt.config);
   s->m_short_.Resize(0, ckpt.config.llm.hidden);
   s->m_long_.Resize(0, ckpt.config.llm.hidden);
   LAMEM_RETURN_IF_ERROR(s->expert_.Load(*ckpt.weights, ckpt.config));
@@ -32,8 +33,8 @@ Status ActionExpertStage::Create(const weights::Checkpoint& ckpt, std::unique_pt
 Status ActionExpertStage::Warmup() {
   nn::Mat z(config_.llm.n_action_queries, config_.llm.hidden);
   // The most memory rows the checkpoint can send (none under the weaver).
-  nn::Mat ms(config_.PolicyMemoryShortRows().max, config_.llm.hidden),
-      ml(config_.PolicyMemoryLongRows().max, config_.llm.hidden);
+  nn::Mat ms(memory_->PolicyRows(false).max, config_.llm.hidden),
+      ml(memory_->PolicyRows(true).max, config_.llm.hidden);
   return expert_.Sample(z, ms, ml, 0, &actions_);
 }
 
@@ -42,14 +43,16 @@ Status ActionExpertStage::Process(const msg::ActionTokens& t, msg::ActionChunk* 
   TensorSpec spec;
   spec.dims = {config_.llm.n_action_queries, config_.llm.hidden};
   LAMEM_RETURN_IF_ERROR(ValidateTensor(t.action_tokens, spec, "action_tokens"));
-  LAMEM_RETURN_IF_ERROR(ValidateMemoryConditioning(config_, t.memory_short, false, "memory_short"));
-  LAMEM_RETURN_IF_ERROR(ValidateMemoryConditioning(config_, t.memory_long, true, "memory_long"));
+  LAMEM_RETURN_IF_ERROR(
+      ValidateMemoryConditioning(*memory_, config_.llm.hidden, t.memory_short, false, "memory_short"));
+  LAMEM_RETURN_IF_ERROR(ValidateMemoryConditioning(*memory_, config_.llm.hidden, t.memory_long, true, "memory_long"));
   if (auto cached = replies_.Find(t.episode_id, t.step)) {
     *out = std::move(*cached);
     return Status::Ok();
   }
   service::TensorToMat(t.action_tokens, &z_);
-  // Policy-side memory rows (Table-4 ablations); [0 x C] under the weaver.
+  // The memory consumption's rows for the DiT (the Table-4 ablations); [0 x C]
+  // when the memory is woven into S_t.
   MemoryRows(t.memory_short, &m_short_);
   MemoryRows(t.memory_long, &m_long_);
   LAMEM_RETURN_IF_ERROR(expert_.Sample(z_, m_short_, m_long_, static_cast<uint64_t>(t.seed), &actions_));

@@ -1,10 +1,10 @@
 // ActionExpertStage: the lamem-action-expert service's logic over the same
 // ActionExpert the model library (lamem/model.h) runs.
 //
-// ActionTokens (Z_action, seed, and for memory.consumer policy_side /
-// raw_retrieval the memory rows memory_short / memory_long) -> ActionChunk
-// [H x 7]: validates the tokens (common/model/memory_conditioning.h for the memory
-// rows), DDIM-samples from noise seeded by the request's seed, un-normalises with
+// ActionTokens (Z_action, seed, and the memory rows memory_short / memory_long
+// when the checkpoint's MemoryConsumption conditions the action expert) ->
+// ActionChunk [H x 7]: validates the tokens (common/model/memory_conditioning.h
+// for the memory rows), DDIM-samples from noise seeded by the request's seed, un-normalises with
 // the checkpoint's dataset statistics, and marks the chunk's representation
 // (delta or absolute) from the checkpoint's action_space. Stateless apart from a cache that
 // answers a repeated (episode, step) with the first chunk.
@@ -15,6 +15,7 @@
 
 #include "common/messages.h"
 #include "common/model/checkpoint.h"
+#include "common/model/memory_consumption.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/action_expert/action_expert.h"
@@ -31,6 +32,7 @@ class ActionExpertStage {
 
  private:
   ModelConfig config_;
+  std::shared_ptr<const MemoryConsumption> memory_;  // from config_, at Create
   ActionExpert expert_;
   ActionStats stats_;
   service::StepCache<msg::ActionChunk> replies_{4};

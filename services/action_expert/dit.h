@@ -9,7 +9,7 @@
 // z_embedder.linear, z_embedder.uncondition [N_a, C] (the learned null
 // condition for classifier-free guidance), positional_embedding
 // [N_a + horizon, H], blocks.N.*, final_layer.linear.
-// Extra conditioning tokens (Table-4 ablations, memory.consumer != weaver;
+// Extra conditioning tokens (Table-4 ablations, MemoryConsumption::PolicyRows;
 // training/lamem_ref/ablations.py dit_forward): E rows [E x H] from
 // PolicyMemory, each + t_emb, placed BEFORE the Z_action tokens:
 //   S = [extra + t_emb ; (z_embedder.linear(Z_action) + t_emb ; x_embedder.linear(a_n)) + positional_embedding]

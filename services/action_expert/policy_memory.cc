@@ -12,10 +12,11 @@ using nn::Status;
 
 Status PolicyMemory::Load(const weights::SafeTensors& st, const ModelConfig& c, nn::GemmPrecision precision) {
   cfg_ = c;
-  short_slots_ = c.PolicyMemoryShortRows().max;
+  memory_ = MemoryConsumption::Create(c);
+  short_slots_ = memory_->PolicyRows(false).max;
   const int H = c.action_expert.hidden;
   LAMEM_RETURN_IF_ERROR(embed_.Load(st, "policy_memory.embed", c.llm.hidden, H, true, precision));
-  return st.ReadMat("policy_memory.pos", {c.PolicyMemorySlots(), H}, &pos_);
+  return st.ReadMat("policy_memory.pos", {memory_->PolicySlots(), H}, &pos_);
 }
 
 namespace {
@@ -34,8 +35,8 @@ Status CheckRows(const char* what, const Mat& m, const ConditioningRows& rows, i
 
 Status PolicyMemory::Tokens(const Mat& short_rows, const Mat& long_rows, Mat* tokens) {
   const int C = cfg_.llm.hidden, H = cfg_.action_expert.hidden;
-  LAMEM_RETURN_IF_ERROR(CheckRows("memory_short", short_rows, cfg_.PolicyMemoryShortRows(), C));
-  LAMEM_RETURN_IF_ERROR(CheckRows("memory_long", long_rows, cfg_.PolicyMemoryLongRows(), C));
+  LAMEM_RETURN_IF_ERROR(CheckRows("memory_short", short_rows, memory_->PolicyRows(false), C));
+  LAMEM_RETURN_IF_ERROR(CheckRows("memory_long", long_rows, memory_->PolicyRows(true), C));
   const int ns = short_rows.rows(), nl = long_rows.rows();
   tokens->Resize(ns + nl, H);
   if (ns + nl == 0) return Status::Ok();

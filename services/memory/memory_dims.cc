@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "common/model/memory_consumption.h"
+
 namespace lamem::memory {
 
 namespace {
@@ -44,6 +46,7 @@ Status MemoryDims::FromConfig(const ModelConfig& c, MemoryDims* out) {
 
 Status MemoryDims::Validate() const {
   if (!any()) return Status::Ok();  // memory off: nothing is computed
+  const bool condenses = MemoryConsumption::Create(m, n_action_tokens)->Condenses();  // L_s, L_l matter (eq. 8)
   if (hidden < 4 || hidden % 4) return Bad("llm.hidden must be a positive multiple of 4 (SE width C/4)");
   if (m.heads <= 0 || hidden % m.heads) return Bad("memory.heads must divide llm.hidden");
   if (m.blocks < 0) return Bad("memory.blocks must be >= 0");
@@ -61,11 +64,11 @@ Status MemoryDims::Validate() const {
     if (gs > gi)
       return Bad("memory.n_short_tokens grid (" + std::to_string(gs) + ") exceeds the patch grid (" +
                  std::to_string(gi) + ")");
-    if (m.n_short_latents < 1 && condenses()) return Bad("memory.n_short_latents must be >= 1");
+    if (m.n_short_latents < 1 && condenses) return Bad("memory.n_short_latents must be >= 1");
   }
   if (m.use_long) {
     if (n_action_tokens < 1) return Bad("llm.n_action_queries must be >= 1 for the long-term vault");
-    if (m.n_long_latents < 1 && condenses()) return Bad("memory.n_long_latents must be >= 1");
+    if (m.n_long_latents < 1 && condenses) return Bad("memory.n_long_latents must be >= 1");
   }
   return Status::Ok();
 }
@@ -76,8 +79,9 @@ long long MemoryParameterCount(const MemoryDims& d) {
   const long long per_stack = d.m.blocks * nn::BlockParameterCount(MemoryBlockOptions(d)) + 2 * C;  // + final LN
   long long n = per_stack + d.m.n_query_slots * C;                                   // seeker
   if (d.m.use_short) n += (C * R + R) + (R * S + S) + (S * R + R) + (R * C + C);     // curator
-  if (d.m.use_short && d.condenses()) n += per_stack + d.m.n_short_latents * C + C * C + C;  // condenser.short
-  if (d.m.use_long && d.condenses()) n += per_stack + d.m.n_long_latents * C + C * C + C;    // condenser.long
+  const bool condenses = MemoryConsumption::Create(d.m, d.n_action_tokens)->Condenses();
+  if (d.m.use_short && condenses) n += per_stack + d.m.n_short_latents * C + C * C + C;  // condenser.short
+  if (d.m.use_long && condenses) n += per_stack + d.m.n_long_latents * C + C * C + C;    // condenser.long
   return n;
 }
 

@@ -29,11 +29,6 @@ struct MemoryDims {
   int se_hidden() const { return hidden / 16 > 0 ? hidden / 16 : 1; }  // squeeze width
   int mlp_hidden() const { return static_cast<int>(hidden * m.mlp_ratio); }
   bool any() const { return m.use_short || m.use_long; }
-  // raw_retrieval (Table 4) and weaver_raw have no condenser: Read returns
-  // the retrieved values.
-  bool condenses() const {
-    return m.consumer != MemoryConsumer::kRawRetrieval && m.consumer != MemoryConsumer::kWeaverRaw;
-  }
 };
 
 // Options of every block in the seeker and the condensers: pre-LN, qkv with
@@ -41,8 +36,9 @@ struct MemoryDims {
 nn::BlockOptions MemoryBlockOptions(const MemoryDims& d);
 
 // Number of parameters under curator.*, seeker.*, condenser.short.* and
-// condenser.long.* (a vault switched off has none; raw_retrieval and weaver_raw have no condenser). Equals the numel of the
-// PyTorch reference's state_dict (checked by the parity test).
+// condenser.long.* (a vault switched off has none, and neither has a
+// consumption that does not condense). Equals the numel of the PyTorch
+// reference's state_dict (checked by the parity test).
 long long MemoryParameterCount(const MemoryDims& d);
 
 }  // namespace lamem::memory

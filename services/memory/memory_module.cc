@@ -27,12 +27,14 @@ Status MemoryModel::Load(const MemoryDims& d, const weights::SafeTensors& st,
   LAMEM_RETURN_IF_ERROR(d.Validate());
   std::unique_ptr<MemoryModel> m(new MemoryModel());
   m->dims_ = d;
+  m->consumption_ = MemoryConsumption::Create(d.m, d.n_action_tokens);
+  const bool condenses = m->consumption_->Condenses();
   if (d.m.use_short) LAMEM_RETURN_IF_ERROR(m->curator_.Load(st, d));
   if (d.any()) LAMEM_RETURN_IF_ERROR(m->seeker_.Load(st, d));
-  // raw_retrieval and weaver_raw export no condenser.* (build_model.py drops it).
-  if (d.m.use_short && d.condenses())
+  // A consumption of the raw units exports no condenser.* (build_model.py drops it).
+  if (d.m.use_short && condenses)
     LAMEM_RETURN_IF_ERROR(m->short_.Load(st, d, d.m.n_short_latents, "condenser.short"));
-  if (d.m.use_long && d.condenses())
+  if (d.m.use_long && condenses)
     LAMEM_RETURN_IF_ERROR(m->long_.Load(st, d, d.m.n_long_latents, "condenser.long"));
   *out = std::move(m);
   return Status::Ok();
@@ -107,7 +109,7 @@ Status MemoryModule::Read(int32_t step, const nn::Mat& x, const nn::Mat& instr, 
       scores->push_back(static_cast<float>(ret_.score[i]));
     }
     *size = static_cast<uint32_t>(vault.size());
-    if (!d_.condenses()) {  // raw_retrieval, weaver_raw: Z = the retrieved values, in temporal order (eq. 7)
+    if (!model_->consumption().Condenses()) {  // Z = the retrieved values, in temporal order (eq. 7)
       const int rows = static_cast<int>(vault.rows());
       m->Resize(rows * static_cast<int>(unit_ptrs_.size()), d_.hidden);
       for (size_t i = 0; i < unit_ptrs_.size(); ++i)

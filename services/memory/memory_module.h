@@ -2,8 +2,9 @@
 //
 // MemoryModel holds the loaded networks (curator.*, seeker.*,
 // condenser.short.*, condenser.long.* from one safetensors file; parts of a
-// vault switched off in the config are neither needed nor loaded, and
-// memory.consumers raw_retrieval and weaver_raw have no condenser).
+// vault switched off in the config are neither needed nor loaded, and a
+// memory consumption that does not condense has no condenser,
+// common/model/memory_consumption.h).
 // MemoryModule is one episode's state: the short- and long-term vaults and a
 // pointer to a MemoryModel (not owned; it must outlive the module). Several
 // episodes may share one model.
@@ -11,7 +12,8 @@
 // Per step t (docs/ARCHITECTURE.md "Dataflow"):
 //   Read(t, X_t, I)        -> M_short [L_s x C], M_long [L_l x C], trace,
 //                             from the vaults holding steps < t (eq. 6-8);
-//                             raw_retrieval, weaver_raw: instead the retrieved values
+//                             not condensing (MemoryConsumption::Condenses):
+//                             instead the retrieved values
 //                             Z_v [k_s N_s x C], Z_c [k_l N_a x C] (eq. 7,
 //                             temporal order, k = min(K, vault size));
 //   Write(t, X_t, H_action) after step t's action tokens exist: appends the
@@ -38,6 +40,7 @@
 #include <memory>
 
 #include "common/messages.h"
+#include "common/model/memory_consumption.h"
 #include "common/nn/mat.h"
 #include "common/status.h"
 #include "common/nn/safetensors.h"
@@ -54,6 +57,8 @@ class MemoryModel {
   // Validates `d` and loads the weights it needs from `st`.
   static Status Load(const MemoryDims& d, const weights::SafeTensors& st, std::unique_ptr<MemoryModel>* out);
   const MemoryDims& dims() const { return dims_; }
+  // Who consumes the read: does Read condense (eq. 8) or return Z (eq. 7)?
+  const MemoryConsumption& consumption() const { return *consumption_; }
 
   Curator& curator() { return curator_; }
   Seeker& seeker() { return seeker_; }
@@ -63,6 +68,7 @@ class MemoryModel {
  private:
   MemoryModel() = default;
   MemoryDims dims_;
+  std::unique_ptr<const MemoryConsumption> consumption_;
   Curator curator_;
   Seeker seeker_;
   Condenser short_, long_;

@@ -10,6 +10,7 @@ Status ReasonerStage::Create(const weights::Checkpoint& ckpt, std::chrono::milli
                              Fail fail, std::unique_ptr<ReasonerStage>* out) {
   auto s = std::unique_ptr<ReasonerStage>(new ReasonerStage());
   s->config_ = ckpt.config;
+  s->memory_ = MemoryConsumption::Create(ckpt.config);
   s->uses_memory_ = ckpt.config.memory.use_short || ckpt.config.memory.use_long;
   s->join_timeout_ = join_timeout;
   s->emit_ = std::move(emit);
@@ -44,8 +45,8 @@ Status ReasonerStage::ValidateEncoded(const msg::EncodedObservation& e) const {
 
 Status ReasonerStage::ValidateMemory(const msg::MemoryTokens& m) const {
   LAMEM_RETURN_IF_ERROR(ValidateEpisodeStep(m.episode_id, m.step));
-  LAMEM_RETURN_IF_ERROR(ValidateMemoryTokens(config_, m.memory_short, false, "memory_short"));
-  return ValidateMemoryTokens(config_, m.memory_long, true, "memory_long");
+  LAMEM_RETURN_IF_ERROR(ValidateMemoryTokens(*memory_, config_.llm.hidden, m.memory_short, false, "memory_short"));
+  return ValidateMemoryTokens(*memory_, config_.llm.hidden, m.memory_long, true, "memory_long");
 }
 
 void ReasonerStage::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now) {
@@ -77,21 +78,21 @@ void ReasonerStage::TryRun(const Key& key) {
   service::TensorToMat(p.encoded->instruction_tokens, &prompt_);
   service::TensorToMat(p.encoded->state_tokens, &state_);  // validated in OnEncoded
   // The memory tensors as received ([0 x C] when the stage is off); the
-  // weaver takes those its memory consumer weaves (eq. 9).
+  // weaver takes those the memory consumption weaves (eq. 9).
   m_short_.Resize(0, config_.llm.hidden);
   m_long_.Resize(0, config_.llm.hidden);
-  if (uses_memory_ && config_.WeavesMemory()) {
-    if (config_.memory.use_short) service::TensorToMat(p.memory->memory_short, &m_short_);
-    if (config_.memory.use_long) service::TensorToMat(p.memory->memory_long, &m_long_);
+  if (uses_memory_) {
+    if (memory_->WeavesVault(false)) service::TensorToMat(p.memory->memory_short, &m_short_);
+    if (memory_->WeavesVault(true)) service::TensorToMat(p.memory->memory_long, &m_long_);
   }
   msg::ActionTokens out;
   out.episode_id = key.first;
   out.step = key.second;
   out.stamp_ns = p.encoded->stamp_ns;
   out.seed = p.encoded->seed;
-  if (config_.MemoryToActionExpert()) {
-    // Table-4 ablations: S_t holds no memory; the memory service's rows go on
-    // to the action expert unchanged (validated in OnMemory).
+  if (memory_->ToActionExpert()) {
+    // The Table-4 ablations: S_t holds no memory; the memory service's rows
+    // go on to the action expert unchanged (validated in OnMemory).
     out.memory_short = std::move(p.memory->memory_short);
     out.memory_long = std::move(p.memory->memory_long);
   } else {
@@ -125,7 +126,7 @@ Status ReasonerStage::Warmup() {
   const int c = config_.llm.hidden;
   // The longest memory rows (weaver_raw: K units each), so scratch is sized once.
   nn::Mat prompt(12, c), x(config_.NumPatches(), c), st(config_.NumStateTokens(), c),
-      ms(config_.MemoryShortRows().max, c), ml(config_.MemoryLongRows().max, c);
+      ms(memory_->ReadRows(false).max, c), ml(memory_->ReadRows(true).max, c);
   return weaver_.ForwardStep(prompt, x, st, ms, ml, &z_);
 }
 

@@ -10,12 +10,12 @@
 // than `join_timeout` for its partner is dropped with DEADLINE_EXCEEDED
 // naming what is missing. When the checkpoint switches both vaults off, no
 // MemoryTokens are awaited. A repeated (e, t) is answered from a cache.
-// memory.consumer policy_side / raw_retrieval (Table 4): S_t is woven without
-// memory tokens and the received MemoryTokens' tensors (validated:
-// common/model/memory_conditioning.h) travel on in ActionTokens.memory_short /
-// memory_long to the action expert; under the weaver those are [0 x C].
-// weaver_raw: the received Z_v / Z_c rows (k units each) are woven in place
-// of M_short / M_long.
+// Where the received MemoryTokens go is the checkpoint's MemoryConsumption
+// (common/model/memory_consumption.h), validated against its ReadRows
+// (common/model/memory_conditioning.h): the vaults it weaves go into S_t
+// (eq. 9); when it conditions the action expert (the Table-4 ablations) the
+// tensors travel on unchanged in ActionTokens.memory_short / memory_long,
+// which are [0 x C] otherwise.
 // Thread-safety: none; one worker thread.
 #pragma once
 
@@ -27,6 +27,7 @@
 
 #include "common/messages.h"
 #include "common/model/checkpoint.h"
+#include "common/model/memory_consumption.h"
 #include "common/service/step_cache.h"
 #include "common/status.h"
 #include "services/reasoner/weaver.h"
@@ -61,6 +62,7 @@ class ReasonerStage {
   void TryRun(const Key& key);
 
   ModelConfig config_;
+  std::shared_ptr<const MemoryConsumption> memory_;  // from config_, at Create
   Weaver weaver_;
   bool uses_memory_ = true;
   std::chrono::milliseconds join_timeout_{3000};

@@ -11,6 +11,7 @@ using nn::Status;
 
 Status Weaver::Load(const weights::SafeTensors& st, const ModelConfig& c, nn::GemmPrecision precision) {
   cfg_ = c;
+  memory_ = MemoryConsumption::Create(c);
   const int C = c.llm.hidden;
   LAMEM_RETURN_IF_ERROR(st.ReadMat("weaver.b_s", {C}, &b_s_));
   LAMEM_RETURN_IF_ERROR(st.ReadMat("weaver.b_l", {C}, &b_l_));
@@ -53,11 +54,11 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* state, cons
   if (state) LAMEM_RETURN_IF_ERROR(CheckInput("s_t", *state, Exactly(1), C));
   if ((m_short && !cfg_.memory.use_short) || (m_long && !cfg_.memory.use_long))
     return nn::InvalidArgumentError("weaver: memory tokens given for a vault the config switches off");
-  if ((m_short || m_long) && !cfg_.WeavesMemory())
+  if ((m_short || m_long) && !memory_->Weaves())
     return nn::InvalidArgumentError(std::string("weaver: memory tokens given, but memory.consumer ") +
-                                    MemoryConsumerName(cfg_.memory.consumer) + " hands them to the action expert");
-  if (m_short) LAMEM_RETURN_IF_ERROR(CheckInput("M_short", *m_short, cfg_.MemoryShortRows(), C));
-  if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, cfg_.MemoryLongRows(), C));
+                                    memory_->name() + " hands them to the action expert");
+  if (m_short) LAMEM_RETURN_IF_ERROR(CheckInput("M_short", *m_short, memory_->WovenRows(false), C));
+  if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, memory_->WovenRows(true), C));
   const int ns = m_short ? m_short->rows() : 0, nl = m_long ? m_long->rows() : 0;
   const int nst = state ? 1 : 0;
   const int T = prompt.rows() + ns + nl + x_t.rows() + nst + Na;
@@ -83,10 +84,9 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* state, cons
 
 Status Weaver::ForwardStep(const Mat& prompt, const Mat& x_t, const Mat& state, const Mat& m_short,
                            const Mat& m_long, Mat* z_action) {
-  const bool woven = cfg_.WeavesMemory();
   return Forward(prompt, x_t, cfg_.NumStateTokens() == 1 ? &state : nullptr,
-                 woven && cfg_.memory.use_short ? &m_short : nullptr,
-                 woven && cfg_.memory.use_long ? &m_long : nullptr, z_action);
+                 memory_->WeavesVault(false) ? &m_short : nullptr, memory_->WeavesVault(true) ? &m_long : nullptr,
+                 z_action);
 }
 
 }  // namespace lamem::reasoner

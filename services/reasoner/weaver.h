@@ -9,12 +9,17 @@
 // vault switched off (null pointer) leaves its tokens out; tokens for a vault
 // the config switches off (memory.use_short/use_long false) are an error, and
 // so is a state token the config does not declare or a missing one it does.
+// Which memory rows are woven, and how many, is the checkpoint's
+// MemoryConsumption's answer (common/model/memory_consumption.h: WovenRows).
 // Keys: weaver.b_s, weaver.b_l, weaver.action_queries [N_a x C], plus the
 // llm.* decoder.
 // Not thread-safe (owns scratch); one instance per serving thread.
 #pragma once
 
+#include <memory>
+
 #include "common/model/config.h"
+#include "common/model/memory_consumption.h"
 #include "services/reasoner/llama.h"
 
 namespace lamem::reasoner {
@@ -25,16 +30,16 @@ class Weaver {
                   nn::GemmPrecision precision = nn::GemmPrecision::kF32);
   // prompt [n x C] (BOS first), x_t [N_i x C], state s_t [1 x C] or null
   // (null iff the config declares no state), m_short [L_s x C] or null,
-  // m_long [L_l x C] or null -> z_action [N_a x C]. Under memory.consumer
-  // weaver_raw m_short / m_long are the retrieved units Z_v [k N_s x C] /
-  // Z_c [k N_a x C], 0 <= k <= K (ModelConfig::MemoryShortRows).
+  // m_long [L_l x C] or null -> z_action [N_a x C]. Rows as the memory
+  // consumption weaves them (WovenRows): for weaver_raw the retrieved units
+  // Z_v [k N_s x C] / Z_c [k N_a x C], 0 <= k <= K.
   nn::Status Forward(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat* state, const nn::Mat* m_short,
                      const nn::Mat* m_long, nn::Mat* z_action);
-  // One step as the checkpoint's memory consumer reads it: `state` is s_t
+  // One step as the checkpoint's memory consumption reads it: `state` is s_t
   // ([0 x C] without a declared state); m_short / m_long are the memory
-  // stage's output (MemoryReadout), woven only where the config weaves memory
-  // and that vault is on (eq. 9), left out otherwise (the Table-4 ablations
-  // give them to the action expert instead). The reasoner service and the
+  // stage's output (MemoryReadout), woven only where the memory consumption
+  // weaves that vault (WeavesVault, eq. 9), left out otherwise (the Table-4
+  // ablations give them to the action expert instead). The reasoner service and the
   // model library both call this.
   nn::Status ForwardStep(const nn::Mat& prompt, const nn::Mat& x_t, const nn::Mat& state, const nn::Mat& m_short,
                          const nn::Mat& m_long, nn::Mat* z_action);
@@ -44,6 +49,7 @@ class Weaver {
 
  private:
   ModelConfig cfg_;
+  std::shared_ptr<const MemoryConsumption> memory_;  // from cfg_, at Load
   Llama llm_;
   nn::Mat b_s_, b_l_, queries_, s_, s_in_;
 };

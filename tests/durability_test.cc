@@ -206,6 +206,20 @@ TEST_F(Durability, TruncatedWalIsReportedAsDataLost) {
   });
 }
 
+// An outside DDS client on `domain` (not one of the pipeline's processes)
+// that collects every ServiceError.
+struct OutsideClient {
+  explicit OutsideClient(uint32_t domain) {
+    transport::Options o;
+    o.domain_id = domain;
+    p = transport::Participant::Create(o);
+    er = p->CreateReader<msg::ServiceError>(topics::kServiceError.name, topics::kServiceError.qos, errors.Callback());
+  }
+  std::unique_ptr<transport::Participant> p;
+  testing::Collector<msg::ServiceError> errors;
+  std::unique_ptr<transport::Reader<msg::ServiceError>> er;
+};
+
 // Starts `n` episodes at once from an outside client against a memory service
 // started with `args`; returns, per episode id, what answered it: "served"
 // (a VaultState) or the ServiceError's code name.
@@ -213,13 +227,10 @@ std::map<int64_t, std::string> BurstOfStarts(testing::PipelineProcesses& procs, 
                                              const std::vector<std::string>& args, int64_t first, int n) {
   procs.Start(testing::ServiceSpec{"memory", "cyclone", args});
   EXPECT_TRUE(procs.Get("memory")->WaitForLine("event=ready", 60s)) << procs.Logs();
-  transport::Options o;
-  o.domain_id = domain;
-  auto p = transport::Participant::Create(o);
-  testing::Collector<msg::ServiceError> errors;
+  OutsideClient client(domain);
+  auto& p = client.p;
+  auto& errors = client.errors;
   testing::Collector<msg::VaultState> states;
-  auto er = p->CreateReader<msg::ServiceError>(topics::kServiceError.name, topics::kServiceError.qos,
-                                               errors.Callback());
   auto sr = p->CreateReader<msg::VaultState>(topics::kVaultState.name, topics::kVaultState.qos, states.Callback());
   auto ctl = p->CreateWriter<msg::EpisodeControl>(topics::kEpisodeControl.name, topics::kEpisodeControl.qos);
   EXPECT_TRUE(transport::PollUntil([&] { return ctl->MatchedReaders() > 0; }, 20s));
@@ -277,13 +288,10 @@ TEST_F(Durability, AQueueOverflowIsAnsweredNotDropped) {
 
 TEST_F(Durability, TheEncoderCapsEpisodesAndFreesIdleOnes) {
   procs_->Start(testing::ServiceSpec{"encoder", "cyclone", {"--max-open-episodes", "1", "--episode-idle-timeout-s", "2"}});
-  transport::Options o;
-  o.domain_id = domain_;
-  auto p = transport::Participant::Create(o);
-  testing::Collector<msg::ServiceError> errors;
+  OutsideClient client(domain_);
+  auto& p = client.p;
+  auto& errors = client.errors;
   testing::Collector<msg::EncodedObservation> encoded;
-  auto er = p->CreateReader<msg::ServiceError>(topics::kServiceError.name, topics::kServiceError.qos,
-                                               errors.Callback());
   auto en = p->CreateReader<msg::EncodedObservation>(topics::kEncodedObservation.name,
                                                      topics::kEncodedObservation.qos, encoded.Callback());
   auto obs = p->CreateWriter<msg::Observation>(topics::kObservation.name, topics::kObservation.qos);

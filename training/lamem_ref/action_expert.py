@@ -74,16 +74,17 @@ def ddim_timesteps(train_steps, inference_steps):
 
 
 @torch.no_grad()
-def ddim_sample(dit, z, seed, cfg_scale=1.0):
+def ddim_sample(dit, z, seed, cfg_scale=1.0, eps_fn=None):
     """Deterministic DDIM (eta = 0) from seeded noise. With cfg_scale != 1 the
     noise estimate is uncond + s * (cond - uncond), uncond using the learned
-    null condition."""
+    null condition. eps_fn(x, t) replaces the conditional estimate dit(x, t, z)
+    (the Table-4 ablations' extra DiT tokens, lamem_train/sampling.py)."""
     ac = dit.ac
     ab = alphas_cumprod(ac.train_steps)
     steps = ddim_timesteps(ac.train_steps, ac.inference_steps)
     x = gaussian_tensor(seed, (ac.horizon, ac.action_dim))
     for i, t in enumerate(steps):
-        eps = dit(x, t, z)
+        eps = dit(x, t, z) if eps_fn is None else eps_fn(x, t)
         if cfg_scale != 1.0:
             eps_u = dit(x, t, dit.z_embedder.uncondition)
             eps = eps_u + cfg_scale * (eps - eps_u)

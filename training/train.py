@@ -53,11 +53,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond", "seed", "lr", "warmup",
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
-         "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all")
+         "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all", "llm_lr_scale",
+         "gate_lr_scale")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
             "decision_only": False, "decision_steps": 3, "rehearse": 0,
-            "prefix_weight": 0.0, "rehearse_all": False}  # absent from states of older runs
+            "prefix_weight": 0.0, "rehearse_all": False, "llm_lr_scale": 1.0, "gate_lr_scale": 10.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -99,7 +100,7 @@ def parse_args(argv=None):
                     help="with --dense-weight: weight of the relational terms (lamem_train/relational.py: where "
                          "the goal is relative to the fingertip, from Z_action; 0 = off)")
     ap.add_argument("--memory-pointer-weight", type=float, default=0.0,
-                    help="with --dense-weight: weight of a training-only goal pointer read from the condensed "
+                    help="weight of a training-only goal pointer read from the condensed "
                          "memory tokens [M_short; M_long] (perception.GoalPointer, always trained): a direct signal "
                          "for the memory path to carry where the goal is (training/notebook/training-recipes-1-19.md; 0 = off)")
     ap.add_argument("--train-only", default="",
@@ -128,6 +129,11 @@ def parse_args(argv=None):
                     help="with --decision-only: take the loss at the prefix's other steps after the intro too (the "
                          "approach and grasp before cue's decision), scaled by this; they are then trained with the "
                          "episode's own memory in the vaults (0 = off: they only build the vaults)")
+    ap.add_argument("--llm-lr-scale", type=float, default=1.0,
+                    help="the LLM's learning rate as a fraction of --lr (a memory stage that trains the LLM gently)")
+    ap.add_argument("--gate-lr-scale", type=float, default=10.0,
+                    help="memory.gate tanh: the gates' learning rate as a multiple of --lr, without weight decay "
+                         "(they start at 0 and the memory path learns only once they open)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -147,8 +153,6 @@ def parse_args(argv=None):
         ap.error("give a budget: --steps and/or --minutes")
     if args.relational_weight > 0 and (args.dense_weight <= 0 or args.state_weight <= 0):
         ap.error("--relational-weight needs --state-weight and --dense-weight")
-    if args.memory_pointer_weight > 0 and (args.dense_weight <= 0 or args.state_weight <= 0):
-        ap.error("--memory-pointer-weight needs --state-weight and --dense-weight")
     if args.memory_pointer_weight > 0 and args.variant == "no_memory":
         ap.error("--memory-pointer-weight needs a variant with memory")
     if args.decision_weight < 0 or args.decision_steps < 1:
@@ -192,6 +196,19 @@ def freeze_except(model, prefixes):
     if not kept:
         raise ValueError(f"--train-only {','.join(prefixes)}: matches no parameter of this variant")
     return kept
+
+
+def param_groups(model, params, args):
+    """AdamW groups: the memory gates (llm.layers.*.self_attn.memory_gate) at gate_lr_scale x lr without weight
+    decay (decay would pull them shut), the rest of the LLM at llm_lr_scale x lr, everything else at lr."""
+    names = {id(p): n for n, p in model.named_parameters()}
+    gates, llm, rest = [], [], []
+    for p in params:
+        n = names.get(id(p), "")
+        (gates if n.endswith(".memory_gate") else llm if n.startswith("llm.") else rest).append(p)
+    groups = [dict(params=rest, lr_scale=1.0), dict(params=llm, lr_scale=args.llm_lr_scale),
+              dict(params=gates, lr_scale=args.gate_lr_scale, weight_decay=0.0)]
+    return [g for g in groups if g["params"]]
 
 
 def learning_rate(args, it):
@@ -309,6 +326,15 @@ def main(argv=None):
                 raise ValueError(f"--init {args.init}: no {missing[0]} (not a training/lab/pretrain.py state?)")
             model.load_state_dict(init["model"], strict=False)
             init_parts = export_init_parts(init["model"])
+        if args.memory_pointer_weight > 0 and args.state_weight <= 0:  # the memory pointer alone
+            if any(e.objects is None for e in episodes):
+                raise ValueError(f"--memory-pointer-weight needs demos recorded with Step.objects; {args.data} has none")
+            heads = torch.nn.ModuleDict({"memory_pointer": perception.GoalPointer(cfg.llm.hidden)})
+            if args.init and not state and init_head(init, "memory_pointer") is not None:
+                heads["memory_pointer"].load_state_dict(init_head(init, "memory_pointer"))
+            grid = cfg.image_size // cfg.vision[0].patch
+            dense_targets = [perception.patch_targets(e.objects, e.pixels, cfg.image_size, grid, e.states)
+                             for e in episodes]
         if args.state_weight > 0:
             if any(e.states is None for e in episodes):
                 raise ValueError(f"--state-weight needs demos recorded with Step.state; {args.data} has none")
@@ -365,7 +391,7 @@ def main(argv=None):
                 params += list(heads["memory_pointer"].parameters())
     except ValueError as e:
         sys.exit(f"train.py: {e}")
-    opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
+    opt = torch.optim.AdamW(param_groups(model, params, args), lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows = 0, 0.0, []
     if state:
         model.load_state_dict(state["model"])
@@ -398,7 +424,7 @@ def main(argv=None):
             break
         lr = learning_rate(args, it)
         for g in opt.param_groups:
-            g["lr"] = lr
+            g["lr"] = lr * g["lr_scale"]
         opt.zero_grad(set_to_none=True)
         loss, n = trainer.iteration(it)
         if not math.isfinite(loss):

@@ -227,6 +227,11 @@ Status ParseConfig(const std::string& text, ModelConfig* out) {
   LAMEM_RETURN_IF_ERROR(ParseConsumer(m, &c.memory.consumer));
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "time_code", &c.memory.time_code, true));
   LAMEM_RETURN_IF_ERROR(Get(m, "memory", "curator_residual", &c.memory.curator_residual, true));
+  std::string gate = "none";
+  LAMEM_RETURN_IF_ERROR(Get(m, "memory", "gate", &gate, true));
+  if (gate != "none" && gate != "tanh")
+    return InvalidArgumentError("config: memory.gate must be \"none\" or \"tanh\", got \"" + gate + "\"");
+  c.memory.gated = gate == "tanh";
   const json& a = j["action_expert"];
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "hidden", &c.action_expert.hidden));
   LAMEM_RETURN_IF_ERROR(Get(a, "action_expert", "depth", &c.action_expert.depth));
@@ -292,6 +297,9 @@ Status ValidateConfig(const ModelConfig& c) {
     return InvalidArgumentError("config: memory sizes must be >= 0");
   if ((m.use_short || m.use_long) && (m.heads <= 0 || l.hidden % m.heads))
     return InvalidArgumentError("config: memory.heads must divide llm.hidden");
+  if (m.gated && m.consumer != MemoryConsumer::kWeaver && m.consumer != MemoryConsumer::kWeaverRaw)
+    return InvalidArgumentError(std::string("config: memory.gate \"tanh\" gates the woven memory, but memory.consumer ") +
+                                MemoryConsumerName(m.consumer) + " weaves none");
   if (!(m.time_code >= 0) || !std::isfinite(m.time_code))
     return InvalidArgumentError("config: memory.time_code must be a finite number >= 0, got " +
                                 std::to_string(m.time_code));
@@ -347,6 +355,7 @@ std::string ConfigToJson(const ModelConfig& c) {
                  {"consumer", MemoryConsumerName(m.consumer)}};
   if (m.time_code != 0) j["memory"]["time_code"] = m.time_code;
   if (m.curator_residual) j["memory"]["curator_residual"] = true;
+  if (m.gated) j["memory"]["gate"] = "tanh";
   const auto& a = c.action_expert;
   j["action_expert"] = {{"hidden", a.hidden}, {"depth", a.depth}, {"heads", a.heads}, {"horizon", a.horizon},
                         {"action_dim", a.action_dim}, {"train_steps", a.train_steps},
@@ -380,7 +389,7 @@ ParameterBreakdown ParameterCount(const ModelConfig& c) {
   const long long F = c.VisionFeatureDim(), C = c.llm.hidden;
   p.projector = (F * 4 * F + 4 * F) + (4 * F * C + C) + (C * C + C);
   const long long ffn = c.llm.ffn;
-  p.llm = c.llm.vocab * C + c.llm.layers * (4 * C * C + 3 * C * ffn + 2 * C) + C;
+  p.llm = c.llm.vocab * C + c.llm.layers * (4 * C * C + 3 * C * ffn + 2 * C + (c.memory.gated ? c.llm.heads : 0)) + C;
   p.weaver = 2 * C + static_cast<long long>(c.llm.n_action_queries) * C;
   // Memory modules, the layout of training/lamem_ref/memory.py and
   // services/memory/memory_dims.cc (MemoryParameterCount; its test checks

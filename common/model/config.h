@@ -6,7 +6,7 @@
 //  "vision": [{patch, width, depth, heads, mlp, class_token, registers, layerscale, mean[3], std[3]}],
 //  "llm": {vocab, hidden, layers, heads, ffn, rope_theta, rms_eps, n_action_queries, max_instruction_tokens},
 //  "memory": {n_short_tokens, capacity, top_k, n_query_slots, n_short_latents, n_long_latents,
-//             heads, mlp_ratio, blocks, use_short, use_long, consumer?, time_code?, curator_residual?},
+//             heads, mlp_ratio, blocks, use_short, use_long, consumer?, time_code?, curator_residual?, gate?},
 //   (consumer: weaver | policy_side | raw_retrieval | weaver_raw)
 //  "action_expert": {hidden, depth, heads, horizon, action_dim, train_steps, inference_steps, cfg_scale},
 //  "state"?: {names: [S strings], units: [S strings]},
@@ -87,6 +87,11 @@ struct MemoryConfig {
   // C_s with a skip path, v_s = P + SE(P) (services/memory/curator.h); false
   // (the default when absent): v_s = SE(P).
   bool curator_residual = false;
+  // JSON "gate": "tanh" puts the woven memory into the LLM through a
+  // zero-initialised tanh gate per layer and head (services/reasoner/llama.h,
+  // docs/MODEL.md "Memory gate") instead of as rows of S_t; "none" (the
+  // default when absent): rows of S_t, eq. 9 as written.
+  bool gated = false;
 };
 
 struct ActionExpertConfig {

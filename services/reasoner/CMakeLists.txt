@@ -11,4 +11,5 @@ add_executable(lamem-reasoner reasoner_main.cc)
 target_link_libraries(lamem-reasoner PRIVATE lamem_reasoner_stage)
 # Table-4 ablations: S_t without memory, the memory rows forwarded to the action expert.
 lamem_add_test(reasoner_ablation_test SOURCES test/reasoner_ablation_test.cc LIBS lamem_reasoner_stage)
+lamem_add_test(memory_gate_test SOURCES test/memory_gate_test.cc LIBS lamem_reasoner_stage)
 lamem_add_test(unacked_writes_test SOURCES test/unacked_writes_test.cc LIBS lamem_reasoner_stage)

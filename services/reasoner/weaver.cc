@@ -17,7 +17,7 @@ Status Weaver::Load(const weights::SafeTensors& st, const ModelConfig& c, nn::Ge
   LAMEM_RETURN_IF_ERROR(st.ReadMat("weaver.b_l", {C}, &b_l_));
   LAMEM_RETURN_IF_ERROR(st.ReadMat("weaver.action_queries", {c.llm.n_action_queries, C}, &queries_));
   const int max_pos = c.SequenceLength(c.llm.max_instruction_tokens);
-  return llm_.Load(st, "llm", c.llm, max_pos, precision);
+  return llm_.Load(st, "llm", c.llm, max_pos, precision, c.memory.gated);
 }
 
 namespace {
@@ -61,14 +61,20 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* state, cons
   if (m_long) LAMEM_RETURN_IF_ERROR(CheckInput("M_long", *m_long, memory_->WovenRows(true), C));
   const int ns = m_short ? m_short->rows() : 0, nl = m_long ? m_long->rows() : 0;
   const int nst = state ? 1 : 0;
-  const int T = prompt.rows() + ns + nl + x_t.rows() + nst + Na;
+  // Gated (memory.gate tanh): the memory rows go to the decoder beside S_t, not into it.
+  const bool gated = cfg_.memory.gated;
+  const int T = prompt.rows() + (gated ? 0 : ns + nl) + x_t.rows() + nst + Na;
   s_.Resize(T, C);
+  mem_.Resize(gated ? ns + nl : 0, C);
+  Mat& m = gated ? mem_ : s_;
   int r = 0;
   s_.CopyRowsFrom(prompt, 0, 1, r++);  // BOS
-  for (int i = 0; i < ns; ++i, ++r)
-    for (int k = 0; k < C; ++k) s_.at(r, k) = m_short->at(i, k) + b_s_.data()[k];
-  for (int i = 0; i < nl; ++i, ++r)
-    for (int k = 0; k < C; ++k) s_.at(r, k) = m_long->at(i, k) + b_l_.data()[k];
+  int mr = gated ? 0 : r;
+  for (int i = 0; i < ns; ++i, ++mr)
+    for (int k = 0; k < C; ++k) m.at(mr, k) = m_short->at(i, k) + b_s_.data()[k];
+  for (int i = 0; i < nl; ++i, ++mr)
+    for (int k = 0; k < C; ++k) m.at(mr, k) = m_long->at(i, k) + b_l_.data()[k];
+  if (!gated) r = mr;
   s_.CopyRowsFrom(x_t, 0, x_t.rows(), r);
   r += x_t.rows();
   if (state) s_.CopyRowsFrom(*state, 0, 1, r++);  // s_t right after X_t
@@ -76,7 +82,7 @@ Status Weaver::Forward(const Mat& prompt, const Mat& x_t, const Mat* state, cons
   r += prompt.rows() - 1;
   s_.CopyRowsFrom(queries_, 0, Na, r);
   s_in_ = s_;
-  LAMEM_RETURN_IF_ERROR(llm_.Forward(&s_));
+  LAMEM_RETURN_IF_ERROR(llm_.Forward(&s_, gated && mem_.rows() > 0 ? &mem_ : nullptr));
   z->Resize(Na, C);
   z->CopyRowsFrom(s_, T - Na, Na, 0);
   return Status::Ok();

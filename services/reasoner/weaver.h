@@ -9,6 +9,8 @@
 // vault switched off (null pointer) leaves its tokens out; tokens for a vault
 // the config switches off (memory.use_short/use_long false) are an error, and
 // so is a state token the config does not declare or a missing one it does.
+// With memory.gate "tanh" the same memory rows (with b_s / b_l) go to the
+// decoder's gated memory attention instead of into S_t (llama.h).
 // Which memory rows are woven, and how many, is the checkpoint's
 // MemoryConsumption's answer (common/model/memory_consumption.h: WovenRows).
 // Keys: weaver.b_s, weaver.b_l, weaver.action_queries [N_a x C], plus the
@@ -51,7 +53,7 @@ class Weaver {
   ModelConfig cfg_;
   std::shared_ptr<const MemoryConsumption> memory_;  // from cfg_, at Load
   Llama llm_;
-  nn::Mat b_s_, b_l_, queries_, s_, s_in_;
+  nn::Mat b_s_, b_l_, queries_, s_, s_in_, mem_;
 };
 
 }  // namespace lamem::reasoner

@@ -29,6 +29,15 @@ def num_memory_tokens(cfg):
     return (m.n_short_latents if m.use_short else 0) + (m.n_long_latents if m.use_long else 0)
 
 
+def memory_gated(cfg):
+    """memory.gate "tanh": the memory enters the LLM through zero-initialised
+    per-head gates (llm.py) instead of as rows of S_t; "none" (the default)."""
+    g = getattr(cfg.memory, "gate", "none")
+    if g not in ("none", "tanh"):
+        raise ValueError(f'memory.gate must be "none" or "tanh", not {g!r}')
+    return g == "tanh"
+
+
 DELTA_NAMES = ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"]
 
 

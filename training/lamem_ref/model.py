@@ -7,7 +7,7 @@ import torch
 import torch.nn as nn
 
 from .action_expert import DiT
-from .config import state_dim
+from .config import memory_gated, state_dim
 from .llm import Llama
 from .vision import Projector, ViT
 from .weaver import Weaver
@@ -24,8 +24,9 @@ class LaMemVLA(nn.Module):
         # (services/encoder/state_projector.h).
         if state_dim(cfg) > 0:
             self.state_projector = nn.Linear(state_dim(cfg), cfg.llm.hidden)
-        self.llm = Llama(cfg.llm)
-        self.weaver = Weaver(cfg.llm)
+        gated = with_memory and memory_gated(cfg)
+        self.llm = Llama(cfg.llm, gated)
+        self.weaver = Weaver(cfg.llm, gated)
         self.action_expert = DiT(cfg.action_expert, cfg.llm.hidden, cfg.llm.n_action_queries)
         if with_memory:
             from . import memory as mem

@@ -4,20 +4,27 @@ Z_action = VLM(S_t)[-N_a:]. The BOS token of the tokenized prompt goes
 first, the rest of the prompt after X_t and the state token s_t (the
 encoder's state projector over the normalised proprioceptive vector; absent
 for a checkpoint that declares no state). A switched-off vault (None) leaves
-its tokens out. Mirrors services/reasoner/weaver.h."""
+its tokens out. Mirrors services/reasoner/weaver.h.
+
+With memory.gate "tanh" the memory tokens are not rows of S_t: S_t is the
+sequence without memory, and [M_short + b_s; M_long + b_l] enter the LLM
+through its gated memory attention (llm.py; docs/MODEL.md "Memory gate")."""
 
 import torch
 import torch.nn as nn
 
 
 class Weaver(nn.Module):
-    def __init__(self, lc):
+    def __init__(self, lc, gated=False):
         super().__init__()
+        self.gated = gated
         self.b_s = nn.Parameter(torch.zeros(lc.hidden))
         self.b_l = nn.Parameter(torch.zeros(lc.hidden))
         self.action_queries = nn.Parameter(torch.zeros(lc.n_action_queries, lc.hidden))
 
     def sequence(self, llm, prompt_ids, x_t, m_short=None, m_long=None, s_t=None):
+        if self.gated:
+            m_short = m_long = None
         emb = llm.embed_tokens(torch.as_tensor(prompt_ids, dtype=torch.long))
         parts = [emb[:1]]
         if m_short is not None:
@@ -33,5 +40,10 @@ class Weaver(nn.Module):
     def forward(self, llm, prompt_ids, x_t, m_short=None, m_long=None, probs=None, s_t=None):
         """probs: see Llama.forward (training-only); s_t: the state token [1, C] or None."""
         s = self.sequence(llm, prompt_ids, x_t, m_short, m_long, s_t)
-        h = llm(s, probs)
+        memory = None
+        if self.gated:
+            rows = ([m_short + self.b_s] if m_short is not None else []) + \
+                   ([m_long + self.b_l] if m_long is not None else [])
+            memory = torch.cat(rows, 0) if rows else None
+        h = llm(s, probs, memory)
         return h[-self.action_queries.shape[0]:]

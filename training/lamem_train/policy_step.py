@@ -65,7 +65,7 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None, state=None):
     if mode is None:
         z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs, s_t=s_t)
         extra = None
-        n_mem = sum(len(outs[k]) for k in ("short", "long") if outs[k] is not None)
+        n_mem = 0 if model.weaver.gated else sum(len(outs[k]) for k in ("short", "long") if outs[k] is not None)
     else:
         z_action = model.weaver(model.llm, ids, x, None, None, probs=probs, s_t=s_t)
         extra = model.policy_memory.tokens(outs["short"], outs["long"])

@@ -164,11 +164,13 @@ class Trainer:
                 tgt = self.state_targets[s.episode][s.t]
                 loss_t = loss_t + self.state_weight * (self.perception_heads["x_t"].loss(trace["x_t"], tgt) +
                                                        self.perception_heads["z_action"].loss(z, tgt))
-            if self.dense_targets is not None and self.dense_weight > 0:
+            if self.dense_targets is not None:
                 tg = {k: v[s.t:s.t + 1] for k, v in self.dense_targets[s.episode].items()}
                 x = trace["x_t"][None]
-                loss_t = loss_t + self.dense_weight * (self.perception_heads["patches"].loss(x, tg) +
-                                                       self.perception_heads["pointer"].loss(z[None], x, tg["goal"]))
+                if self.dense_weight > 0:
+                    loss_t = loss_t + self.dense_weight * (
+                        self.perception_heads["patches"].loss(x, tg) +
+                        self.perception_heads["pointer"].loss(z[None], x, tg["goal"]))
                 if self.memory_pointer_weight > 0 and trace["memory"] is not None:
                     loss_t = loss_t + self.memory_pointer_weight * self.perception_heads["memory_pointer"].loss(
                         trace["memory"][None], x, tg["goal"])

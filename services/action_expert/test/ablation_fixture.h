@@ -4,6 +4,9 @@
 // engine fixture's config with memory.consumer = mode, its model plus the
 // mode's policy_memory.* weights, tokenizer and statistics; so the stage
 // classes (ActionExpertStage, ReasonerStage) can open it like a real export.
+// LoadGated(gate_scale) does the same for weaver_gated.safetensors
+// (memory.gate tanh, consumer weaver): its memory gates, times gate_scale
+// (0: closed gates), join the model.
 // Not thread-safe.
 #pragma once
 
@@ -38,10 +41,12 @@ struct AblationFixture {
   uint64_t sample_seed = 0;
   long long tiny_parameters = 0;
 
-  void Load(MemoryConsumer mode) {
+  void Load(MemoryConsumer mode) { Load(mode, MemoryConsumerName(mode), false, 1.0f); }
+  void LoadGated(float gate_scale) { Load(MemoryConsumer::kWeaver, "weaver_gated", true, gate_scale); }
+
+  void Load(MemoryConsumer mode, const std::string& name, bool gated, float gate_scale) {
     engine.Load();
     if (::testing::Test::HasFatalFailure()) return;
-    const std::string name = MemoryConsumerName(mode);
     Status s = weights::SafeTensors::Open(AblationFixtureDir() + "/" + name + ".safetensors", &golden);
     ASSERT_TRUE(s.ok()) << s.ToString();
     cases = nlohmann::json::parse(golden->metadata().at("cases"));
@@ -49,6 +54,7 @@ struct AblationFixture {
     tiny_parameters = std::stoll(golden->metadata().at("tiny_parameters"));
     cfg = engine.cfg;
     cfg.memory.consumer = mode;
+    cfg.memory.gated = gated;
     namespace fs = std::filesystem;
     const fs::path dir = fs::path(::testing::TempDir()) / ("lamem-ablation-" + name + "-" + std::to_string(getpid()));
     fs::create_directories(dir);
@@ -60,8 +66,12 @@ struct AblationFixture {
       ts.push_back(std::move(t));
     };
     for (const auto& n : engine.model->Names()) add(*engine.model, n);
-    for (const auto& n : golden->Names())
-      if (n.rfind("policy_memory.", 0) == 0) add(*golden, n);
+    for (const auto& n : golden->Names()) {
+      const bool gate = n.size() > 12 && n.compare(n.size() - 12, 12, ".memory_gate") == 0;
+      if (n.rfind("policy_memory.", 0) == 0 || gate) add(*golden, n);
+      if (gate)
+        for (float& v : ts.back().values) v *= gate_scale;
+    }
     ASSERT_TRUE(weights::WriteSafeTensors((dir / "model.safetensors").string(), ts).ok());
     std::ofstream(dir / "config.json") << ConfigToJson(cfg) << "\n";
     for (const char* f : {"tokenizer.model", "dataset_statistics.json"})

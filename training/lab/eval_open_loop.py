@@ -55,6 +55,8 @@ def load_checkpoint(d):
     consumer = raw["memory"].get("consumer", "weaver")  # as the C++ loader reads it (common/model/config.h)
     mode = None if consumer in WOVEN else consumer
     variant = raw.get("training_variant", "full" if mode is None else mode)
+    if variant == "policy":  # train_policy.py's per-frame policy: the full model, its memory as the config says
+        variant = "full"
     if variant not in VARIANTS:
         raise ValueError(f"{p}: unknown training_variant {variant!r}")
     if VARIANTS[variant][2] != mode:

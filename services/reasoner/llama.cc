@@ -69,6 +69,18 @@ Status Llama::Embed(const std::vector<int>& ids, Mat* out, int row0) const {
   return Status::Ok();
 }
 
+void Llama::SelfAttention(Layer& L, const Mat& x, Mat* qkv, Mat* attn) {
+  const int T = x.rows(), C = cfg_.hidden, H = cfg_.heads;
+  L.in_norm.Forward(x, &h_);
+  L.qkv.Forward(h_, qkv);
+  float* q = qkv->data();
+  rope_.Apply(q, T, 3 * C, H, 0);
+  rope_.Apply(q + C, T, 3 * C, H, 0);
+  attn->Resize(T, C);
+  nn::Attend(q, 3 * C, q + C, 3 * C, q + 2 * C, 3 * C, T, T, H, C / H, nn::AttnMask::Causal(), attn->data(), C,
+             &scratch_);
+}
+
 void Llama::Residual(Layer& L, const Mat& attn, Mat* x) {
   L.o.Forward(attn, &proj_);
   for (size_t k = 0; k < x->size(); ++k) x->data()[k] += proj_.data()[k];
@@ -104,25 +116,13 @@ Status Llama::Forward(Mat* x, Mat* memory) {
                                     std::to_string(rope_.max_pos()) + " positions");
   for (Layer& L : layers_) {
     // x = x + o(attn(rope(q), rope(k), v)), causal.
-    L.in_norm.Forward(*x, &h_);
-    L.qkv.Forward(h_, &qkv_);
-    float* q = qkv_.data();
-    rope_.Apply(q, T, 3 * C, H, 0);
-    rope_.Apply(q + C, T, 3 * C, H, 0);
-    attn_.Resize(T, C);
-    nn::Attend(q, 3 * C, q + C, 3 * C, q + 2 * C, 3 * C, T, T, H, dh, nn::AttnMask::Causal(), attn_.data(), C,
-               &scratch_);
+    SelfAttention(L, *x, &qkv_, &attn_);
     if (P > 0) {
       // The memory's own rows (causal among themselves), then x's gated
       // attention over them: attn_x += tanh(g_h) attn(q_x, k_M, v_M).
-      L.in_norm.Forward(*memory, &h_);
-      L.qkv.Forward(h_, &mqkv_);
-      float* mq = mqkv_.data();
-      rope_.Apply(mq, P, 3 * C, H, 0);
-      rope_.Apply(mq + C, P, 3 * C, H, 0);
-      mattn_.Resize(P, C);
-      nn::Attend(mq, 3 * C, mq + C, 3 * C, mq + 2 * C, 3 * C, P, P, H, dh, nn::AttnMask::Causal(), mattn_.data(), C,
-                 &scratch_);
+      SelfAttention(L, *memory, &mqkv_, &mattn_);
+      const float* q = qkv_.data();
+      const float* mq = mqkv_.data();
       cross_.Resize(T, C);
       nn::Attend(q, 3 * C, mq + C, 3 * C, mq + 2 * C, 3 * C, T, P, H, dh, nn::AttnMask::None(), cross_.data(), C,
                  &scratch_);

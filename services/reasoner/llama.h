@@ -45,7 +45,9 @@ class Llama {
     nn::Linear qkv, o, gate_up, down;
     std::vector<float> memory_gate;  // tanh(g_h), gated only
   };
-  // x += o(attention) for the rows of one stream (qkv_ holds its q, k, v).
+  // One stream's causal self-attention: qkv = rope'd q, k, v of norm(x).
+  void SelfAttention(Layer& L, const nn::Mat& x, nn::Mat* qkv, nn::Mat* attn);
+  // x += o(attn).
   void Residual(Layer& L, const nn::Mat& attn, nn::Mat* x);
   void Mlp(Layer& L, nn::Mat* x);
   LlmConfig cfg_;

@@ -23,10 +23,12 @@
   X(episode_id) X(last_step) X(stamp_ns) X(capacity) X(short_merges) X(long_merges) X(short_units) X(long_units) X(open)
 #define LAMEM_FIELDS_Heartbeat(X) \
   X(instance_id) X(stamp_ns) X(service) X(version) X(model_id) X(vendor) X(ready) X(load) X(handled) X(errors)
+#define LAMEM_FIELDS_MemorySync(X) \
+  X(episode_id) X(stamp_ns) X(requester) X(shard) X(num_shards) X(replica) X(last_step) X(found) X(snapshot)
 
 // The messages that travel on a topic of their own, and with the structs they
 // nest (RetrievalTrace, VaultUnitInfo) every message of the IDL.
 #define LAMEM_TOPIC_MESSAGES(M)                                                                               \
   M(Observation) M(EncodedObservation) M(MemoryTokens) M(ActionTokens) M(ActionChunk) M(EpisodeControl) \
-      M(ServiceError) M(VaultState) M(Heartbeat)
+      M(ServiceError) M(VaultState) M(Heartbeat) M(MemorySync)
 #define LAMEM_WIRE_MESSAGES(M) M(RetrievalTrace) M(VaultUnitInfo) LAMEM_TOPIC_MESSAGES(M)

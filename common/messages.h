@@ -139,6 +139,19 @@ struct Heartbeat {
   uint64_t errors = 0;
 };
 
+// State transfer between memory replicas (idl/lamem.idl MemorySync).
+struct MemorySync {
+  int64_t episode_id = 0;  // -1: every open episode (request), the end of a reply to that
+  int64_t stamp_ns = 0;
+  int64_t requester = 0;
+  int32_t shard = 0;
+  int32_t num_shards = 1;
+  int32_t replica = 0;
+  int32_t last_step = -1;
+  bool found = false;
+  std::vector<uint8_t> snapshot;
+};
+
 // Field-wise equality, used by tests and by idempotent-replay checks.
 bool operator==(const RetrievalTrace& a, const RetrievalTrace& b);
 bool operator==(const VaultUnitInfo& a, const VaultUnitInfo& b);
@@ -152,6 +165,7 @@ LAMEM_MSG_EQ(EpisodeControl)
 LAMEM_MSG_EQ(ServiceError)
 LAMEM_MSG_EQ(VaultState)
 LAMEM_MSG_EQ(Heartbeat)
+LAMEM_MSG_EQ(MemorySync)
 #undef LAMEM_MSG_EQ
 
 }  // namespace lamem::msg

@@ -302,6 +302,13 @@ std::string FormatLine(const msg::Heartbeat& m) {
          " errors=" + std::to_string(m.errors);
 }
 
+std::string FormatLine(const msg::MemorySync& m) {
+  return "MemorySync ep=" + std::to_string(m.episode_id) + " shard=" + std::to_string(m.shard) + "/" +
+         std::to_string(m.num_shards) + " replica=" + std::to_string(m.replica) + " requester=" +
+         std::to_string(m.requester) + (m.found ? " found" : " not-found") + " last_step=" +
+         std::to_string(m.last_step) + " snapshot_bytes=" + std::to_string(m.snapshot.size());
+}
+
 Json ToJson(const msg::RetrievalTrace& t) {
   Json s = Json::array(), l = Json::array();
   for (float v : t.short_scores) s.push_back(FloatJson(v));
@@ -369,6 +376,14 @@ Json ToJson(const msg::Heartbeat& m, bool) {
           {"ready", m.ready}, {"load", FloatJson(m.load)}, {"handled", m.handled}, {"errors", m.errors}};
 }
 
+Json ToJson(const msg::MemorySync& m, bool full) {
+  Json j = {{"type", "MemorySync"}, {"episode_id", m.episode_id}, {"stamp_ns", m.stamp_ns},
+            {"requester", m.requester}, {"shard", m.shard}, {"num_shards", m.num_shards}, {"replica", m.replica},
+            {"last_step", m.last_step}, {"found", m.found}, {"snapshot_bytes", m.snapshot.size()}};
+  if (full) j["snapshot_base64"] = Base64(m.snapshot);
+  return j;
+}
+
 bool KindOfTopic(const std::string& topic, transport::MsgKind* kind, transport::Qos* qos) {
   using transport::MsgKind;
   struct Row {
@@ -386,6 +401,8 @@ bool KindOfTopic(const std::string& topic, transport::MsgKind* kind, transport::
       {topics::kServiceError, MsgKind::kServiceError},
       {topics::kVaultState, MsgKind::kVaultState},
       {topics::kHeartbeat, MsgKind::kHeartbeat},
+      {topics::kMemorySyncRequest, MsgKind::kMemorySync},
+      {topics::kMemorySync, MsgKind::kMemorySync},
   };
   for (const Row& r : kRows) {
     if (topic != r.spec.name) continue;

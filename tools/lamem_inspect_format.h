@@ -49,6 +49,7 @@ std::string FormatLine(const msg::EpisodeControl& m);
 std::string FormatLine(const msg::ServiceError& m);
 std::string FormatLine(const msg::VaultState& m);
 std::string FormatLine(const msg::Heartbeat& m);
+std::string FormatLine(const msg::MemorySync& m);
 
 // Every field; tensors via TensorJson(full), the image as its size (or
 // base64 when full).
@@ -61,6 +62,7 @@ Json ToJson(const msg::EpisodeControl& m, bool full);
 Json ToJson(const msg::ServiceError& m, bool full);
 Json ToJson(const msg::VaultState& m, bool full);
 Json ToJson(const msg::Heartbeat& m, bool full);
+Json ToJson(const msg::MemorySync& m, bool full);
 Json ToJson(const msg::RetrievalTrace& t);
 
 // The message kind of a lamem topic of common/transport/topics.h, or false

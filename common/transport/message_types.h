@@ -22,6 +22,7 @@ void ForEachMessageType(F&& f) {
   f(TypeTag<msg::ServiceError>{});
   f(TypeTag<msg::VaultState>{});
   f(TypeTag<msg::Heartbeat>{});
+  f(TypeTag<msg::MemorySync>{});
 }
 
 // "Observation", "EncodedObservation", ...: WireTypeName without the module.

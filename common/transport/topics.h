@@ -27,6 +27,10 @@ inline constexpr TopicSpec kEpisodeControl{"lamem/episode_control", transport::Q
 inline constexpr TopicSpec kServiceError{"lamem/service_error", transport::Qos::kStream};
 // memory -> operators (lamem-inspect)
 inline constexpr TopicSpec kVaultState{"lamem/vault_state", transport::Qos::kState};
+// memory replica -> its peers (same shard): a state transfer request
+inline constexpr TopicSpec kMemorySyncRequest{"lamem/memory_sync_request", transport::Qos::kStream};
+// memory replica -> the peer that asked: per-episode snapshots
+inline constexpr TopicSpec kMemorySync{"lamem/memory_sync", transport::Qos::kStream};
 // every stage -> operators, robot readiness checks
 inline constexpr TopicSpec kHeartbeat{"lamem/heartbeat", transport::Qos::kState};
 

@@ -47,6 +47,7 @@ const char* WireTypeName(MsgKind kind) {
     case MsgKind::kServiceError: return "lamem::wire::ServiceError";
     case MsgKind::kVaultState: return "lamem::wire::VaultState";
     case MsgKind::kHeartbeat: return "lamem::wire::Heartbeat";
+    case MsgKind::kMemorySync: return "lamem::wire::MemorySync";
   }
   return "?";
 }

@@ -74,13 +74,13 @@ class TransportError : public std::runtime_error {
 // One entry per message type of idl/lamem.idl.
 enum class MsgKind {
   kObservation, kEncodedObservation, kMemoryTokens, kActionTokens, kActionChunk,
-  kEpisodeControl, kServiceError, kVaultState, kHeartbeat,
+  kEpisodeControl, kServiceError, kVaultState, kHeartbeat, kMemorySync,
 };
 template <class T> struct KindOf;
 #define LAMEM_KIND(T) template <> struct KindOf<msg::T> { static constexpr MsgKind value = MsgKind::k##T; };
 LAMEM_KIND(Observation) LAMEM_KIND(EncodedObservation) LAMEM_KIND(MemoryTokens) LAMEM_KIND(ActionTokens)
 LAMEM_KIND(ActionChunk) LAMEM_KIND(EpisodeControl) LAMEM_KIND(ServiceError) LAMEM_KIND(VaultState)
-LAMEM_KIND(Heartbeat)
+LAMEM_KIND(Heartbeat) LAMEM_KIND(MemorySync)
 #undef LAMEM_KIND
 const char* WireTypeName(MsgKind kind);  // "lamem::wire::Observation", ...
 

@@ -37,7 +37,7 @@ target_link_libraries(lamem_vault_store PUBLIC lamem_memory protobuf::libprotobu
 lamem_add_test(memory_vault_store_test SOURCES test/vault_store_test.cc LIBS lamem_vault_store)
 
 # lamem_memory_service: the memory stage's logic (ordering, persistence, shards).
-add_library(lamem_memory_service STATIC memory_service.cc)
+add_library(lamem_memory_service STATIC memory_service.cc memory_service_sync.cc)
 target_link_libraries(lamem_memory_service PUBLIC lamem_vault_store lamem_service)
 
 add_executable(lamem-memory memory_main.cc)
@@ -52,3 +52,5 @@ lamem_add_test(memory_service_test SOURCES test/memory_service_test.cc
 # Benchmark (not a test): the store's per-step cost and what its checksums and commit log add.
 add_executable(lamem-bench-store store_bench.cc)
 target_link_libraries(lamem-bench-store PRIVATE lamem_vault_store CLI11::CLI11)
+lamem_add_test(memory_replica_sync_test SOURCES test/replica_sync_test.cc
+               LIBS lamem_memory_service nlohmann_json::nlohmann_json)

@@ -1,12 +1,19 @@
 // lamem-memory: the memory service executable. Wires MemoryService to the
 // transport: EncodedObservation, ActionTokens and EpisodeControl in;
-// MemoryTokens, VaultState, ServiceError and Heartbeat out. All model and
-// store work runs on one worker thread (WorkQueue); DDS callbacks only post.
+// MemoryTokens, VaultState, ServiceError and Heartbeat out; with --replica
+// j/R (R > 1) also MemorySync requests and answers between the replicas of
+// its shard. All model and store work runs on one worker thread
+// (WorkQueue); DDS callbacks only post.
 //
-//   lamem-memory --checkpoint DIR --data-dir DIR [--shard i/N] [--vendor ...]
+//   lamem-memory --checkpoint DIR --data-dir DIR [--shard i/N] [--replica j/R] [--vendor ...]
+//
+// Store file: <data-dir>/vaults-shard<i>of<N>.db for replica 0 (so adding
+// replicas keeps a running shard's store), vaults-shard<i>of<N>-replica<j>.db
+// for replica j > 0; replicas on one host may share a data dir.
 #include <sys/stat.h>
 
 #include <atomic>
+#include <random>
 #include <thread>
 
 #include "common/service/openmp_env.h"
@@ -27,10 +34,21 @@ using namespace lamem;
 
 class TransportOutbox : public memory::MemoryOutbox {
  public:
-  TransportOutbox(service::Runtime& rt)
+  TransportOutbox(service::Runtime& rt, bool replicated)
       : rt_(rt),
         tokens_(rt.participant().CreateWriter<msg::MemoryTokens>(topics::kMemoryTokens.name, topics::kMemoryTokens.qos)),
-        state_(rt.participant().CreateWriter<msg::VaultState>(topics::kVaultState.name, topics::kVaultState.qos)) {}
+        state_(rt.participant().CreateWriter<msg::VaultState>(topics::kVaultState.name, topics::kVaultState.qos)) {
+    if (!replicated) return;
+    ask_ = rt.participant().CreateWriter<msg::MemorySync>(topics::kMemorySyncRequest.name,
+                                                          topics::kMemorySyncRequest.qos);
+    answer_ = rt.participant().CreateWriter<msg::MemorySync>(topics::kMemorySync.name, topics::kMemorySync.qos);
+  }
+  void PublishSyncRequest(const msg::MemorySync& r) override {
+    if (ask_) ask_->Write(r);
+  }
+  void PublishSync(const msg::MemorySync& s) override {
+    if (answer_) answer_->Write(s);
+  }
   void PublishTokens(const msg::MemoryTokens& m) override {
     tokens_->Write(m);
     rt_.CountHandled();
@@ -42,6 +60,7 @@ class TransportOutbox : public memory::MemoryOutbox {
   service::Runtime& rt_;
   std::unique_ptr<transport::Writer<msg::MemoryTokens>> tokens_;
   std::unique_ptr<transport::Writer<msg::VaultState>> state_;
+  std::unique_ptr<transport::Writer<msg::MemorySync>> ask_, answer_;
 };
 
 bool ParseShard(const std::string& s, int* i, int* n) {
@@ -64,12 +83,14 @@ int main(int argc, char** argv) {
   service::CommonFlags flags;
   flags.Add(app, true);
   flags.AddEpisodeBounds(app);
-  std::string data_dir = "var/memory", shard = "0/1";
+  std::string data_dir = "var/memory", shard = "0/1", replica = "0/1";
   int order_timeout_ms = 3000;
   bool full_sync = false;
   size_t queue_capacity = 1024;
   app.add_option("--data-dir", data_dir, "directory of the vault store")->envname("LAMEM_MEMORY_DATA");
   app.add_option("--shard", shard, "serve shard i of N: episodes whose id hashes to i")->envname("LAMEM_MEMORY_SHARD");
+  app.add_option("--replica", replica, "replica j of R of this shard: R processes serve it from the same inputs")
+      ->envname("LAMEM_MEMORY_REPLICA");
   app.add_option("--order-timeout-ms", order_timeout_ms, "how long step t waits for step t-1's vault writes");
   app.add_flag("--full-sync", full_sync, "fsync every commit (survives power loss, slower)");
   app.add_option("--queue-capacity", queue_capacity, "requests waiting for the worker; an overflow drops the oldest and answers it UNAVAILABLE")
@@ -81,10 +102,18 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "--shard: expected i/N with 0 <= i < N, got '%s'\n", shard.c_str());
     return 2;
   }
+  if (!ParseShard(replica, &options.replica, &options.num_replicas)) {
+    std::fprintf(stderr, "--replica: expected j/R with 0 <= j < R, got '%s'\n", replica.c_str());
+    return 2;
+  }
+  std::random_device rd;  // names this process's sync requests: a restart is a new asker
+  options.instance_id = static_cast<int64_t>((uint64_t{rd()} << 31) ^ rd());
   options.order_timeout = std::chrono::milliseconds(order_timeout_ms);
   options.max_open_episodes = flags.max_open_episodes;  // a start beyond: RESOURCE_EXHAUSTED
   options.idle_timeout = std::chrono::seconds(flags.episode_idle_timeout_s);  // the store keeps it
-  log::Init("memory" + (options.num_shards > 1 ? "-" + std::to_string(options.shard) : std::string()), flags.log_level);
+  log::Init("memory" + (options.num_shards > 1 ? "-" + std::to_string(options.shard) : std::string()) +
+                (options.num_replicas > 1 ? "-r" + std::to_string(options.replica) : std::string()),
+            flags.log_level);
 
   auto ckpt = std::make_unique<weights::Checkpoint>();
   if (Status s = weights::OpenCheckpoint(flags.checkpoint, ckpt.get()); !s.ok()) {
@@ -103,7 +132,9 @@ int main(int argc, char** argv) {
   }
   ::mkdir(data_dir.c_str(), 0755);
   const std::string store_path = data_dir + "/vaults-shard" + std::to_string(options.shard) + "of" +
-                                 std::to_string(options.num_shards) + ".db";
+                                 std::to_string(options.num_shards) +
+                                 (options.replica > 0 ? "-replica" + std::to_string(options.replica) : std::string()) +
+                                 ".db";
   // Read-only first: a damaged or rolled-back store is copied aside before
   // SQLite, opened for writing, may recover or checkpoint its -wal.
   memory::PrecheckResult pre;
@@ -123,7 +154,7 @@ int main(int argc, char** argv) {
 
   try {
     service::Runtime rt({"memory", ckpt->model_id(), flags.TransportOptions("lamem-memory", "memory")});
-    TransportOutbox outbox(rt);
+    TransportOutbox outbox(rt, options.num_replicas > 1);
     std::unique_ptr<memory::MemoryService> svc;
     if (Status s = memory::MemoryService::Create(ckpt->config, std::move(model), std::move(store), options, &outbox,
                                                  &svc);
@@ -133,6 +164,9 @@ int main(int argc, char** argv) {
     }
     // Warm up before any subscription exists: the service is not thread-safe.
     if (Status w = svc->Warmup(); !w.ok()) return service::StartupFailed("warm-up: " + w.ToString());
+    // Replicas: inputs are buffered until a live peer has handed over its
+    // state (set before any subscription exists; the Ticker asks).
+    svc->BeginCatchUp();
     service::WorkQueue queue(queue_capacity);
     memory::MemoryService* m = svc.get();
     auto control = service::Subscribe<msg::EpisodeControl>(rt, queue, topics::kEpisodeControl,
@@ -141,17 +175,27 @@ int main(int argc, char** argv) {
         rt, queue, topics::kEncodedObservation, [m](msg::EncodedObservation&& e) { m->OnEncoded(std::move(e)); });
     auto tokens = service::Subscribe<msg::ActionTokens>(rt, queue, topics::kActionTokens,
                                                         [m](msg::ActionTokens&& a) { m->OnActionTokens(std::move(a)); });
+    std::unique_ptr<transport::Reader<msg::MemorySync>> asks, answers;
+    if (svc->replicated()) {
+      asks = service::Subscribe<msg::MemorySync>(rt, queue, topics::kMemorySyncRequest,
+                                                 [m](msg::MemorySync&& r) { m->OnSyncRequest(r); });
+      answers = service::Subscribe<msg::MemorySync>(rt, queue, topics::kMemorySync,
+                                                    [m](msg::MemorySync&& s) { m->OnSync(std::move(s)); });
+    }
     service::Ticker ticker(queue, std::chrono::milliseconds(50), [m, &rt, &queue] {
       m->Tick();
       rt.SetLoad(static_cast<float>(queue.Pending()));
     });
-    log::Get()->info("event=ready store={} shard={}/{} open_episodes={} quarantined={}", store_path, options.shard,
-                     options.num_shards, svc->open_episodes(), svc->quarantined().size());
+    log::Get()->info("event=ready store={} shard={}/{} replica={}/{} open_episodes={} quarantined={}", store_path,
+                     options.shard, options.num_shards, options.replica, options.num_replicas, svc->open_episodes(),
+                     svc->quarantined().size());
     rt.SetReady(true);
     rt.WaitForShutdown();
     control.reset();
     encoded.reset();
     tokens.reset();
+    asks.reset();
+    answers.reset();
     queue.Stop();
   } catch (const std::exception& e) {
     log::Get()->critical("event=fatal what=\"{}\"", e.what());

@@ -45,6 +45,10 @@ Status MemoryService::Create(const ModelConfig& config, std::unique_ptr<MemoryMo
     return {ErrorCode::kInvalidArgument, "shard " + std::to_string(options.shard) + "/" +
                                              std::to_string(options.num_shards) + " is not a valid shard"};
   }
+  if (options.num_replicas < 1 || options.replica < 0 || options.replica >= options.num_replicas) {
+    return {ErrorCode::kInvalidArgument, "replica " + std::to_string(options.replica) + "/" +
+                                             std::to_string(options.num_replicas) + " is not a valid replica"};
+  }
   std::unique_ptr<MemoryService> s(
       new MemoryService(config, std::move(model), std::move(store), options, outbox));
   std::vector<int64_t> ids;
@@ -97,6 +101,16 @@ Status MemoryService::Reload(const StoredEpisode& e) {
 bool MemoryService::Refused(int64_t id, int32_t step) {
   auto q = quarantined_.find(id);
   if (q == quarantined_.end()) return false;
+  if (replicated()) {
+    // A peer may hold the episode intact: ask it, and let it answer meanwhile.
+    const auto now = Clock::now();
+    AskPeers(id, now);
+    if (Asking(id, now)) {
+      log::Event(spdlog::level::warn, id, step, "quarantined_request_left_to_peer", "code={}",
+                 ErrorCodeName(q->second.code()));
+      return true;
+    }
+  }
   outbox_->ReportError(id, step, q->second);
   return true;
 }
@@ -169,6 +183,7 @@ Status MemoryService::OpenEpisode(int64_t id, int64_t seed, const std::string& i
 
 void MemoryService::OnControl(const msg::EpisodeControl& c) {
   if (!Owns(c.episode_id)) return;
+  if (Buffer(c)) return;
   if (Status s = ValidateEpisodeStep(c.episode_id, 0); !s.ok()) {
     outbox_->ReportError(c.episode_id, -1, s);
     return;
@@ -278,6 +293,7 @@ Status MemoryService::ValidateTokens(const msg::ActionTokens& a) const {
 
 void MemoryService::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now) {
   if (!Owns(e.episode_id)) return;
+  if (Buffer(e)) return;
   if (Status s = Validate(e); !s.ok()) {
     outbox_->ReportError(e.episode_id, e.step, s);
     return;
@@ -320,6 +336,12 @@ void MemoryService::Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_
     if (s.ok() && found) {
       ep.last_reply = replay;
       outbox_->PublishTokens(replay);
+      return;
+    }
+    if (s.ok() && replicated()) {
+      // A replica that caught up past this step (or replays inputs it
+      // buffered meanwhile): the peer that served it is ahead of this read.
+      log::Event(spdlog::level::info, id, t, "stale_read_ignored", "last_written_step={}", last);
       return;
     }
     outbox_->ReportError(id, t, s.ok() ? Status(ErrorCode::kDuplicate, "step " + std::to_string(t) +
@@ -376,6 +398,7 @@ void MemoryService::Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_
 
 void MemoryService::OnActionTokens(msg::ActionTokens&& a, Clock::time_point now) {
   if (!Owns(a.episode_id)) return;
+  if (Buffer(a)) return;
   if (Status s = ValidateTokens(a); !s.ok()) {
     outbox_->ReportError(a.episode_id, a.step, s);
     return;
@@ -399,25 +422,30 @@ void MemoryService::OnActionTokens(msg::ActionTokens&& a, Clock::time_point now)
   if (t == ep->module->last_written_step() + 1 && !ep->unit_by_step.count(t)) {
     // A resent write after a restart: its read was served by the previous
     // process, which stored the unit with the reply.
-    msg::MemoryTokens reply;
-    Tensor unit;
-    bool found = false;
-    if (Status s = store_->LoadReply(a.episode_id, t, &reply, &found, &unit); !s.ok()) {
+    if (Status s = RecoverUnit(*ep, a.episode_id, t); !s.ok()) {
       outbox_->ReportError(a.episode_id, t, s);
       return;
-    }
-    if (found && (unit.shape.size() == 2 || !dims_.m.use_short)) {
-      nn::Mat& u = ep->unit_by_step[t];
-      if (unit.shape.size() == 2) {
-        service::TensorToMat(unit, &u);
-      } else {
-        u.Resize(0, dims_.hidden);
-      }
-      log::Event(spdlog::level::info, a.episode_id, t, "write_recovered", "unit of X_t from the stored reply");
     }
   }
   ep->parked_writes.emplace(t, std::make_pair(std::move(a), now + options_.order_timeout));
   Drain(*ep, now);
+}
+
+Status MemoryService::RecoverUnit(Episode& ep, int64_t id, int32_t t) {
+  msg::MemoryTokens reply;
+  Tensor unit;
+  bool found = false;
+  LAMEM_RETURN_IF_ERROR(store_->LoadReply(id, t, &reply, &found, &unit));
+  if (!found || (unit.shape.size() != 2 && dims_.m.use_short)) return Status::Ok();
+  nn::Mat& u = ep.unit_by_step[t];
+  if (unit.shape.size() == 2) {
+    service::TensorToMat(unit, &u);
+  } else {
+    u.Resize(0, dims_.hidden);
+  }
+  ep.last_reply = std::move(reply);
+  log::Event(spdlog::level::info, id, t, "write_recovered", "unit of X_t from the stored reply");
+  return Status::Ok();
 }
 
 void MemoryService::ApplyWrite(Episode& ep, msg::ActionTokens&& a, Clock::time_point now) {
@@ -473,7 +501,15 @@ Status MemoryService::Warmup() {
 }
 
 void MemoryService::Tick(Clock::time_point now) {
+  if (replicated()) {
+    TickReplica(now);  // asks the peers about gaps before anything below expires
+    if (catch_up_) return;
+  }
   for (auto it = unstarted_.begin(); it != unstarted_.end();) {
+    if (Asking(it->first, now)) {  // a peer may know its start: wait for the answer
+      ++it;
+      continue;
+    }
     auto& steps = it->second;
     for (auto s = steps.begin(); s != steps.end();) {
       if (s->second.second <= now) {
@@ -486,6 +522,7 @@ void MemoryService::Tick(Clock::time_point now) {
     it = steps.empty() ? unstarted_.erase(it) : std::next(it);
   }
   for (auto& [id, ep] : episodes_) {
+    if (Asking(id, now)) continue;  // a peer's state may fill the gap: wait for its answer
     bool nack = false;
     for (auto r = ep.parked_reads.begin(); r != ep.parked_reads.end();) {
       if (r->second.second <= now) {

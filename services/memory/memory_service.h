@@ -34,6 +34,25 @@
 // for their start; an open episode idle for `idle_timeout` is dropped from
 // memory (not ended: the store keeps it, the next request reloads it).
 //
+// Replicas (num_replicas > 1, memory_service_sync.cc): R processes serve
+// the same shard from the same inputs and, the memory being deterministic,
+// publish identical answers; the reasoner takes the first. A replica catches
+// up by state transfer (MemorySync, idl/lamem.idl):
+//  * at start (BeginCatchUp) it asks its peers for every open episode and
+//    only buffers inputs until one peer has answered (or catch_up_timeout
+//    passed: no peer lives, it serves from its own store as R=1 does); it
+//    installs every snapshot that is ahead of its own state, then replays
+//    the buffer;
+//  * a gap (a read or write parked for gap_after, an observation of an
+//    episode it never saw start, a quarantined episode) asks the peers for
+//    that one episode; an answer ahead of it is checked, committed to its
+//    store and installed, and what was parked is served from there;
+//  * while such a question is open (sync_timeout) the replica says nothing
+//    for that episode: no OUT_OF_ORDER, DEADLINE_EXCEEDED, UNKNOWN_EPISODE,
+//    CORRUPT_DATA or DATA_LOST that its peer would not also give. A read of
+//    a step before the one it last served is ignored (logged), not answered
+//    DUPLICATE: the peer that served it is ahead. Unanswered (no peer, or
+//    none ahead), it behaves exactly as a single memory service.
 // Outputs go through MemoryOutbox. Thread-safety: none; the memory service
 // executable calls every method from its one worker thread.
 #pragma once
@@ -45,6 +64,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "common/model/config.h"
 #include "common/messages.h"
@@ -60,6 +80,9 @@ class MemoryOutbox {
   virtual void PublishTokens(const msg::MemoryTokens& m) = 0;
   virtual void PublishVaultState(const msg::VaultState& v) = 0;
   virtual void ReportError(int64_t episode, int32_t step, const Status& s) = 0;
+  // Replicas only: lamem/memory_sync_request and lamem/memory_sync.
+  virtual void PublishSyncRequest(const msg::MemorySync&) {}
+  virtual void PublishSync(const msg::MemorySync&) {}
 };
 
 struct MemoryServiceOptions {
@@ -68,6 +91,13 @@ struct MemoryServiceOptions {
   int num_shards = 1;
   size_t max_open_episodes = 256;          // ~355 KB each at the tiny checkpoint's sizes
   std::chrono::milliseconds idle_timeout{0};  // 0: never evicted for idleness
+  // Replica `replica` of `num_replicas` of this shard (1: not replicated).
+  int replica = 0;
+  int num_replicas = 1;
+  int64_t instance_id = 1;  // names this process's sync requests (unique per process)
+  std::chrono::milliseconds gap_after{400};          // a parked request this old asks a peer
+  std::chrono::milliseconds sync_timeout{1500};      // how long a peer has to answer one episode
+  std::chrono::milliseconds catch_up_timeout{4000};  // at start: how long to wait for any peer
 };
 
 // The shard that serves an episode (a fixed hash, stable across versions).
@@ -89,6 +119,13 @@ class MemoryService {
   void Tick(Clock::time_point now = Clock::now());
   // Reads and writes a scratch MemoryModule once (nothing is stored).
   Status Warmup();
+  // Replicas: asks the peers for every open episode and buffers inputs until
+  // one answers or catch_up_timeout passes. A no-op with one replica.
+  void BeginCatchUp(Clock::time_point now = Clock::now());
+  void OnSyncRequest(const msg::MemorySync& r);
+  void OnSync(msg::MemorySync&& s, Clock::time_point now = Clock::now());
+  bool replicated() const { return options_.num_replicas > 1; }
+  bool catching_up() const { return catch_up_; }
 
   bool Owns(int64_t episode_id) const { return ShardOf(episode_id, options_.num_shards) == options_.shard; }
   size_t open_episodes() const { return episodes_.size(); }
@@ -127,6 +164,20 @@ class MemoryService {
   void Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_point now);
   void ApplyWrite(Episode& ep, msg::ActionTokens&& a, Clock::time_point now);
   void Drain(Episode& ep, Clock::time_point now);  // serves whatever became possible
+  // Puts the unit of X_t kept with the stored reply of step t (a restart or
+  // a state transfer between the read and the write) into unit_by_step, if
+  // the store has it.
+  Status RecoverUnit(Episode& ep, int64_t id, int32_t t);
+  // Replicas (memory_service_sync.cc).
+  // While catching up: keeps the input for later (true) or not (false).
+  bool Buffer(const msg::EpisodeControl& c);
+  bool Buffer(msg::EncodedObservation& e);
+  bool Buffer(msg::ActionTokens& a);
+  void FinishCatchUp(Clock::time_point now, const char* why);
+  void AskPeers(int64_t id, Clock::time_point now);  // rate-limited per episode
+  bool Asking(int64_t id, Clock::time_point now) const;
+  void Install(msg::MemorySync&& s, Clock::time_point now);
+  void TickReplica(Clock::time_point now);
   Status Persist(int64_t id, const Episode& ep, bool open);
   void PublishState(int64_t id, const Episode& ep, bool open);
 
@@ -145,6 +196,18 @@ class MemoryService {
   nn::Mat x_, instr_, z_, unit_;
   uint64_t handled_ = 0;
   int64_t started_ns_ = 0;  // a reset older than this is a replay (quarantine)
+  // Replicas: the start-up catch-up and the open questions to the peers.
+  struct BufferedInput {
+    int kind;  // 0 control, 1 encoded, 2 tokens
+    msg::EpisodeControl control;
+    msg::EncodedObservation encoded;
+    msg::ActionTokens tokens;
+  };
+  bool catch_up_ = false;
+  Clock::time_point catch_up_deadline_, catch_up_next_ask_;
+  std::vector<BufferedInput> buffered_;
+  std::map<int64_t, Clock::time_point> asked_until_;  // episode -> when its peers' answer is overdue
+  std::map<int64_t, Clock::time_point> last_ask_;
 };
 
 }  // namespace lamem::memory

@@ -509,4 +509,144 @@ Status VaultStore::LoadReply(int64_t episode_id, int32_t step, msg::MemoryTokens
   return Status::Ok();
 }
 
+Status VaultStore::ExportEpisode(int64_t episode_id, std::string* snapshot, int32_t* last_written_step) {
+  StoredEpisode check;
+  LAMEM_RETURN_IF_ERROR(LoadEpisode(episode_id, &check));  // never hand a damaged episode on
+  store::EpisodeSnapshot snap;
+  snap.set_episode_id(episode_id);
+  {
+    Stmt q(db_, "SELECT record, crc FROM episodes WHERE episode_id=?");
+    LAMEM_RETURN_IF_ERROR(Check(q.rc(), "export episode"));
+    q.Int64(1, episode_id);
+    if (sqlite3_step(q.get()) != SQLITE_ROW) return {ErrorCode::kUnknownEpisode, "vault store: no episode"};
+    snap.mutable_episode()->set_record(q.ColumnBlob(0));
+    snap.mutable_episode()->set_crc(q.ColumnCrc(1));
+  }
+  for (int v = 0; v < 2; ++v) {
+    const VaultSnapshot& vault = v == 0 ? check.short_vault : check.long_vault;
+    for (const auto& u : vault.units) {  // the units the header names (LoadEpisode found each)
+      Stmt q(db_, "SELECT record, crc FROM units WHERE episode_id=? AND vault=? AND unit_id=?");
+      q.Int64(1, episode_id);
+      q.Int64(2, v);
+      q.Int64(3, u.unit_id);
+      if (sqlite3_step(q.get()) != SQLITE_ROW) return {ErrorCode::kCorruptData, "vault store: unit vanished"};
+      store::StoredRow* r = snap.add_units();
+      r->set_record(q.ColumnBlob(0));
+      r->set_crc(q.ColumnCrc(1));
+      r->set_vault(v);
+      r->set_unit_id(u.unit_id);
+    }
+  }
+  {
+    Stmt q(db_, "SELECT step, record, crc FROM replies WHERE episode_id=?");
+    LAMEM_RETURN_IF_ERROR(Check(q.rc(), "export reply"));
+    q.Int64(1, episode_id);
+    if (sqlite3_step(q.get()) == SQLITE_ROW) {
+      const int32_t step = sqlite3_column_int(q.get(), 0);
+      const std::string blob = q.ColumnBlob(1);
+      const uint32_t crc = q.ColumnCrc(2);
+      if (crc != RowCrc(episode_id, blob, {step})) {
+        return {ErrorCode::kCorruptData, "vault store: reply of episode " + std::to_string(episode_id) +
+                                             " fails its checksum"};
+      }
+      snap.mutable_reply()->set_record(blob);
+      snap.mutable_reply()->set_crc(crc);
+      snap.mutable_reply()->set_step(step);
+    }
+  }
+  *snapshot = snap.SerializeAsString();
+  *last_written_step = check.last_written_step;
+  return Status::Ok();
+}
+
+namespace {
+
+Status CheckRows(const store::EpisodeSnapshot& snap, store::EpisodeRecord* rec) {
+  const int64_t id = snap.episode_id();
+  const std::string where = "episode snapshot of " + std::to_string(id);
+  if (snap.episode().crc() != RowCrc(id, snap.episode().record())) {
+    return {ErrorCode::kCorruptData, where + ": episode record fails its checksum"};
+  }
+  if (!rec->ParseFromString(snap.episode().record()) || rec->episode_id() != id) {
+    return {ErrorCode::kCorruptData, where + ": episode record does not decode"};
+  }
+  for (const auto& u : snap.units()) {
+    if (u.crc() != RowCrc(id, u.record(), {u.vault(), u.unit_id()})) {
+      return {ErrorCode::kCorruptData, where + ": unit " + std::to_string(u.unit_id()) + " fails its checksum"};
+    }
+  }
+  if (snap.has_reply() && snap.reply().crc() != RowCrc(id, snap.reply().record(), {snap.reply().step()})) {
+    return {ErrorCode::kCorruptData, where + ": reply fails its checksum"};
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status VaultStore::CheckSnapshot(const std::string& snapshot, SnapshotInfo* info) {
+  store::EpisodeSnapshot snap;
+  if (!snap.ParseFromString(snapshot) || !snap.has_episode()) {
+    return {ErrorCode::kCorruptData, "episode snapshot does not decode"};
+  }
+  store::EpisodeRecord rec;
+  LAMEM_RETURN_IF_ERROR(CheckRows(snap, &rec));
+  info->episode_id = snap.episode_id();
+  info->last_written_step = rec.last_written_step();
+  info->reply_step = snap.has_reply() ? snap.reply().step() : -1;
+  info->open = rec.open();
+  return Status::Ok();
+}
+
+Status VaultStore::ImportEpisode(const std::string& snapshot, int64_t* episode_id) {
+  store::EpisodeSnapshot snap;
+  if (!snap.ParseFromString(snapshot) || !snap.has_episode()) {
+    return {ErrorCode::kCorruptData, "episode snapshot does not decode"};
+  }
+  const int64_t id = snap.episode_id();
+  store::EpisodeRecord rec;
+  LAMEM_RETURN_IF_ERROR(CheckRows(snap, &rec));  // every row checked before anything is written
+  LAMEM_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE"));
+  stored_ids_.erase({id, 0});
+  stored_ids_.erase({id, 1});
+  auto fail = [&](Status s) {
+    Exec("ROLLBACK");
+    return s;
+  };
+  for (const char* sql : {"DELETE FROM units WHERE episode_id=?", "DELETE FROM replies WHERE episode_id=?"}) {
+    Stmt d(db_, sql);
+    d.Int64(1, id);
+    if (Status s = Check(sqlite3_step(d.get()), "import: clear"); !s.ok()) return fail(s);
+  }
+  for (const auto& u : snap.units()) {
+    Stmt ins(db_, "INSERT OR REPLACE INTO units VALUES(?,?,?,?,?)");
+    ins.Int64(1, id);
+    ins.Int64(2, u.vault());
+    ins.Int64(3, u.unit_id());
+    ins.Blob(4, u.record());
+    ins.Int64(5, u.crc());
+    if (Status s = Check(sqlite3_step(ins.get()), "import unit"); !s.ok()) return fail(s);
+  }
+  if (snap.has_reply()) {
+    Stmt ins(db_, "INSERT OR REPLACE INTO replies VALUES(?,?,?,?)");
+    ins.Int64(1, id);
+    ins.Int64(2, snap.reply().step());
+    ins.Blob(3, snap.reply().record());
+    ins.Int64(4, snap.reply().crc());
+    if (Status s = Check(sqlite3_step(ins.get()), "import reply"); !s.ok()) return fail(s);
+  }
+  Stmt up(db_, "INSERT OR REPLACE INTO episodes VALUES(?,?,?)");
+  up.Int64(1, id);
+  up.Blob(2, snap.episode().record());
+  up.Int64(3, snap.episode().crc());
+  if (Status s = Check(sqlite3_step(up.get()), "import episode"); !s.ok()) return fail(s);
+  if (Status s = Exec("COMMIT"); !s.ok()) return fail(s);
+  *episode_id = id;
+  if (!has_log_) return Status::Ok();
+  // The installed state is now what this store committed (it may be lower
+  // than a rolled-back expectation: the peer's state replaces it).
+  LAMEM_RETURN_IF_ERROR(log_.RecordErase(id));
+  LAMEM_RETURN_IF_ERROR(log_.RecordSave(id, rec.last_written_step(), rec.open()));
+  return snap.has_reply() ? log_.RecordReply(id, snap.reply().step()) : Status::Ok();
+}
+
 }  // namespace lamem::memory

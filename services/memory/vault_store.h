@@ -78,6 +78,24 @@ class VaultStore {
   const std::string& commit_log_note() const { return log_note_; }
   const std::string& path() const { return path_; }
 
+  // State transfer between replicas (lamem/memory_sync). ExportEpisode
+  // checks the episode as LoadEpisode does, then encodes its rows as stored,
+  // each with its CRC32C (an EpisodeSnapshot, vault_store.proto).
+  // ImportEpisode checks every row's CRC32C against its key first
+  // (kCorruptData, nothing written), then replaces the episode's rows with
+  // them in one transaction and records the new state in the commit log;
+  // LoadEpisode then reads it back like any other.
+  // CheckSnapshot verifies a snapshot without a store and says what it holds.
+  struct SnapshotInfo {
+    int64_t episode_id = 0;
+    int32_t last_written_step = -1;
+    int32_t reply_step = -1;  // -1: no stored reply
+    bool open = false;
+  };
+  Status ExportEpisode(int64_t episode_id, std::string* snapshot, int32_t* last_written_step);
+  static Status CheckSnapshot(const std::string& snapshot, SnapshotInfo* info);
+  Status ImportEpisode(const std::string& snapshot, int64_t* episode_id);
+
   // Idempotent replay: the MemoryTokens last sent for an episode.
   // `short_unit` is the curator's unit of the step's X_t (see ReplyRecord).
   Status SaveReply(const msg::MemoryTokens& m, const Tensor& short_unit);

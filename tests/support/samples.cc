@@ -176,4 +176,20 @@ msg::Heartbeat MakeSample(uint64_t seed, size_t n) {
   return h;
 }
 
+template <>
+msg::MemorySync MakeSample(uint64_t seed, size_t n) {
+  msg::MemorySync m;
+  m.episode_id = static_cast<int64_t>(seed % 1000) + 1;
+  m.stamp_ns = static_cast<int64_t>(Mix(seed) >> 11);
+  m.requester = static_cast<int64_t>(Mix(seed + 1) >> 1);
+  m.shard = static_cast<int32_t>(seed % 3);
+  m.num_shards = 3;
+  m.replica = static_cast<int32_t>(seed % 2);
+  m.last_step = static_cast<int32_t>(seed % 59);
+  m.found = seed % 2 == 1;
+  m.snapshot.resize(n);
+  for (size_t i = 0; i < n; ++i) m.snapshot[i] = static_cast<uint8_t>(Mix(seed + i) >> 56);
+  return m;
+}
+
 }  // namespace lamem::testing

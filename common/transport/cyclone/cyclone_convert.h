@@ -30,6 +30,7 @@ void ToWire(const msg::EpisodeControl& m, lamem_wire_EpisodeControl* w);
 void ToWire(const msg::ServiceError& m, lamem_wire_ServiceError* w);
 void ToWire(const msg::VaultState& m, lamem_wire_VaultState* w);
 void ToWire(const msg::Heartbeat& m, lamem_wire_Heartbeat* w);
+void ToWire(const msg::MemorySync& m, lamem_wire_MemorySync* w);
 
 void FromWire(const lamem_wire_Observation& w, msg::Observation* m);
 void FromWire(const lamem_wire_EncodedObservation& w, msg::EncodedObservation* m);
@@ -40,6 +41,7 @@ void FromWire(const lamem_wire_EpisodeControl& w, msg::EpisodeControl* m);
 void FromWire(const lamem_wire_ServiceError& w, msg::ServiceError* m);
 void FromWire(const lamem_wire_VaultState& w, msg::VaultState* m);
 void FromWire(const lamem_wire_Heartbeat& w, msg::Heartbeat* m);
+void FromWire(const lamem_wire_MemorySync& w, msg::MemorySync* m);
 
 // An upper bound on the XCDR1 size of the message (payload bytes, string
 // lengths, per-field overhead). Used to keep samples out of iceoryx chunks
@@ -53,6 +55,7 @@ size_t SerializedSizeBound(const msg::EpisodeControl& m);
 size_t SerializedSizeBound(const msg::ServiceError& m);
 size_t SerializedSizeBound(const msg::VaultState& m);
 size_t SerializedSizeBound(const msg::Heartbeat& m);
+size_t SerializedSizeBound(const msg::MemorySync& m);
 
 template <class M> struct WireOf;
 #define LAMEM_CYCLONE_WIRE(T)                                                 \
@@ -69,6 +72,7 @@ LAMEM_CYCLONE_WIRE(EpisodeControl)
 LAMEM_CYCLONE_WIRE(ServiceError)
 LAMEM_CYCLONE_WIRE(VaultState)
 LAMEM_CYCLONE_WIRE(Heartbeat)
+LAMEM_CYCLONE_WIRE(MemorySync)
 #undef LAMEM_CYCLONE_WIRE
 
 }  // namespace lamem::transport::cyclone

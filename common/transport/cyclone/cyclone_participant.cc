@@ -314,6 +314,7 @@ class CycloneParticipant final : public Participant {
       case MsgKind::kServiceError: return MakeWriter<msg::ServiceError>(topic, qos);
       case MsgKind::kVaultState: return MakeWriter<msg::VaultState>(topic, qos);
       case MsgKind::kHeartbeat: return MakeWriter<msg::Heartbeat>(topic, qos);
+      case MsgKind::kMemorySync: return MakeWriter<msg::MemorySync>(topic, qos);
     }
     throw TransportError("cyclone: unknown message kind " + std::to_string(static_cast<int>(kind)));
   }
@@ -331,6 +332,7 @@ class CycloneParticipant final : public Participant {
       case MsgKind::kServiceError: return MakeReader<msg::ServiceError>(topic, qos, std::move(deliver));
       case MsgKind::kVaultState: return MakeReader<msg::VaultState>(topic, qos, std::move(deliver));
       case MsgKind::kHeartbeat: return MakeReader<msg::Heartbeat>(topic, qos, std::move(deliver));
+      case MsgKind::kMemorySync: return MakeReader<msg::MemorySync>(topic, qos, std::move(deliver));
     }
     throw TransportError("cyclone: unknown message kind " + std::to_string(static_cast<int>(kind)));
   }

@@ -30,6 +30,7 @@ LAMEM_FASTDDS_CONVERT(ServiceError)
 LAMEM_FASTDDS_CONVERT(VaultUnitInfo)
 LAMEM_FASTDDS_CONVERT(VaultState)
 LAMEM_FASTDDS_CONVERT(Heartbeat)
+LAMEM_FASTDDS_CONVERT(MemorySync)
 #undef LAMEM_FASTDDS_CONVERT
 
 }  // namespace lamem::transport::fastdds

@@ -55,6 +55,7 @@ auto DispatchKind(MsgKind kind, F&& f) {
     LAMEM_KIND_CASE(ServiceError)
     LAMEM_KIND_CASE(VaultState)
     LAMEM_KIND_CASE(Heartbeat)
+    LAMEM_KIND_CASE(MemorySync)
   }
 #undef LAMEM_KIND_CASE
   throw TransportError("fastdds: unknown MsgKind " + std::to_string(static_cast<int>(kind)));
@@ -64,6 +65,7 @@ inline constexpr MsgKind kAllKinds[] = {
     MsgKind::kObservation,    MsgKind::kEncodedObservation, MsgKind::kMemoryTokens,
     MsgKind::kActionTokens,   MsgKind::kActionChunk,        MsgKind::kEpisodeControl,
     MsgKind::kServiceError,   MsgKind::kVaultState,         MsgKind::kHeartbeat,
+    MsgKind::kMemorySync,
 };
 
 }  // namespace lamem::transport::fastdds

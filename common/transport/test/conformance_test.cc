@@ -113,7 +113,7 @@ TEST_P(Conformance, EveryTypeRoundTripsEveryField) {
     // Two different samples compare unequal (guards against a vacuous ==).
     EXPECT_FALSE(MakeSample<T>(1, 64) == MakeSample<T>(2, 64)) << topic;
   });
-  EXPECT_EQ(n, 9 * 4);
+  EXPECT_EQ(n, 10 * 4);  // one per message type of idl/lamem.idl
 }
 
 // The robot's state, the state token and every ActionChunk.representation

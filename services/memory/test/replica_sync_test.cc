@@ -1,0 +1,219 @@
+// MemoryService replicas: state transfer between two services of one shard,
+// wired through an in-test bus instead of DDS (memory_service.h "Replicas").
+//  * a replica started on an empty store buffers its inputs, installs the
+//    live peer's snapshots, then answers exactly as the peer does;
+//  * a gap (inputs the replica never received) is filled from the peer
+//    without an error;
+//  * a damaged snapshot is refused before anything is installed;
+//  * with no peer answering it behaves as a single memory service.
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "common/service/tensor_mat.h"
+#include "common/subprocess.h"
+#include "services/memory/memory_service.h"
+#include "services/memory/test/fixture_util.h"
+
+namespace lamem::memory {
+namespace {
+
+using Clock = MemoryService::Clock;
+using namespace std::chrono_literals;
+
+struct Bus : MemoryOutbox {
+  std::vector<msg::MemoryTokens> tokens;
+  std::vector<msg::VaultState> states;
+  std::vector<Status> errors;
+  std::vector<msg::MemorySync> asks, answers;
+  void PublishTokens(const msg::MemoryTokens& m) override { tokens.push_back(m); }
+  void PublishVaultState(const msg::VaultState& v) override { states.push_back(v); }
+  void ReportError(int64_t, int32_t, const Status& s) override { errors.push_back(s); }
+  void PublishSyncRequest(const msg::MemorySync& r) override { asks.push_back(r); }
+  void PublishSync(const msg::MemorySync& s) override { answers.push_back(s); }
+};
+
+// Delivers everything `from` asked to `to`, and `to`'s answers back to `from`.
+void Pump(MemoryService& from, Bus& from_out, MemoryService& to, Bus& to_out, Clock::time_point now) {
+  for (auto& r : from_out.asks) to.OnSyncRequest(r);
+  from_out.asks.clear();
+  for (auto& s : to_out.answers) from.OnSync(std::move(s), now);
+  to_out.answers.clear();
+}
+
+bool SameTokens(const msg::MemoryTokens& a, const msg::MemoryTokens& b) {
+  return a.episode_id == b.episode_id && a.step == b.step && a.memory_short == b.memory_short &&
+         a.memory_long == b.memory_long && a.trace == b.trace;
+}
+
+class ReplicaSync : public ::testing::Test, protected testing::SequenceFixture {
+ protected:
+  void SetUp() override {
+    LoadSequence();
+    ASSERT_GE(xs_.rows(), 8);
+  }
+  std::unique_ptr<MemoryService> Open(int replica, Bus* out, std::string path = "") {
+    std::unique_ptr<MemoryModel> model;
+    EXPECT_TRUE(MemoryModel::Load(dims_, *st_, &model).ok());
+    std::unique_ptr<VaultStore> store;
+    if (path.empty()) path = MakeTempDir("lamem-replica") + "/vaults.db";
+    EXPECT_TRUE(VaultStore::Open(path, false, &store).ok());
+    MemoryServiceOptions o;
+    o.replica = replica;
+    o.num_replicas = 2;
+    o.instance_id = 100 + replica;
+    std::unique_ptr<MemoryService> s;
+    Status st = MemoryService::Create(ModelConfig{}, std::move(model), std::move(store), o, out, &s);
+    EXPECT_TRUE(st.ok()) << st.ToString();
+    return s;
+  }
+  msg::EncodedObservation Encoded(int t) const {
+    msg::EncodedObservation e;
+    e.episode_id = kEpisode;
+    e.step = t;
+    e.visual_tokens = service::MatToTensor(X(t));
+    e.instruction_tokens = service::MatToTensor(instr_);
+    return e;
+  }
+  msg::ActionTokens Tokens(int t) const {
+    msg::ActionTokens a;
+    a.episode_id = kEpisode;
+    a.step = t;
+    a.action_tokens = service::MatToTensor(H(t));
+    return a;
+  }
+  static msg::EpisodeControl Start() {
+    msg::EpisodeControl c;
+    c.episode_id = kEpisode;
+    c.command = static_cast<uint8_t>(msg::EpisodeCommand::kStart);
+    c.instruction = "stack the blocks";
+    return c;
+  }
+  static constexpr int64_t kEpisode = 77;
+};
+
+TEST_F(ReplicaSync, AReplicaOnAnEmptyStoreCatchesUpAndAnswersAsItsPeer) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  a->OnControl(Start());
+  for (int t = 0; t < 4; ++t) {
+    a->OnEncoded(Encoded(t));
+    a->OnActionTokens(Tokens(t));
+  }
+  a->OnEncoded(Encoded(4));  // read served, write still to come
+  ASSERT_TRUE(a_out.errors.empty()) << a_out.errors[0].ToString();
+
+  auto b = Open(1, &b_out);
+  const auto t0 = Clock::now();
+  b->BeginCatchUp(t0);
+  EXPECT_TRUE(b->catching_up());
+  b->OnControl(Start());          // the robot's control history, replayed to the new reader
+  b->OnActionTokens(Tokens(4));   // live inputs meanwhile: buffered
+  a->OnActionTokens(Tokens(4));
+  b->Tick(t0);                    // asks for every open episode
+  ASSERT_EQ(b_out.asks.size(), 1u);
+  EXPECT_EQ(b_out.asks[0].episode_id, -1);
+  Pump(*b, b_out, *a, a_out, t0);
+  EXPECT_FALSE(b->catching_up());
+  ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  ASSERT_EQ(b->open_episodes(), 1u);
+  // From here both get the same inputs and give the same answers.
+  const size_t a0 = a_out.tokens.size(), b0 = b_out.tokens.size();
+  for (int t = 5; t < 8; ++t) {
+    a->OnEncoded(Encoded(t));
+    b->OnEncoded(Encoded(t));
+    a->OnActionTokens(Tokens(t));
+    b->OnActionTokens(Tokens(t));
+  }
+  ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  ASSERT_EQ(a_out.tokens.size(), a0 + 3);
+  ASSERT_EQ(b_out.tokens.size(), b0 + 3);
+  for (size_t i = 0; i < 3; ++i) EXPECT_TRUE(SameTokens(a_out.tokens[a0 + i], b_out.tokens[b0 + i])) << i;
+  EXPECT_EQ(b_out.states.back().last_step, 7);
+}
+
+TEST_F(ReplicaSync, AGapIsFilledFromThePeerWithoutAnError) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  auto b = Open(1, &b_out);
+  a->OnControl(Start());
+  b->OnControl(Start());
+  for (int t = 0; t < 3; ++t) {
+    for (auto* s : {a.get(), b.get()}) {
+      s->OnEncoded(Encoded(t));
+      s->OnActionTokens(Tokens(t));
+    }
+  }
+  // B misses step 3 entirely (it was not matched yet, or its write was
+  // acknowledged by A before B's restart): only A serves it.
+  a->OnEncoded(Encoded(3));
+  a->OnActionTokens(Tokens(3));
+  const auto t0 = Clock::now();
+  a->OnEncoded(Encoded(4), t0);
+  b->OnEncoded(Encoded(4), t0);  // parked: step 3's write never comes to B
+  b->Tick(t0 + 100ms);
+  EXPECT_TRUE(b_out.asks.empty());  // not yet a gap
+  b->Tick(t0 + 500ms);
+  ASSERT_EQ(b_out.asks.size(), 1u);
+  EXPECT_EQ(b_out.asks[0].episode_id, kEpisode);
+  Pump(*b, b_out, *a, a_out, t0 + 500ms);
+  // B now holds A's state; its parked read 4 is A's read 4, answered the same.
+  ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  ASSERT_FALSE(b_out.tokens.empty());
+  EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
+  a->OnActionTokens(Tokens(4));
+  b->OnActionTokens(Tokens(4));
+  a->OnEncoded(Encoded(5));
+  b->OnEncoded(Encoded(5));
+  EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
+  b->Tick(t0 + 10s);
+  EXPECT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+}
+
+TEST_F(ReplicaSync, ADamagedSnapshotIsRefusedBeforeAnythingIsInstalled) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  a->OnControl(Start());
+  a->OnEncoded(Encoded(0));
+  a->OnActionTokens(Tokens(0));
+  auto b = Open(1, &b_out);
+  const auto t0 = Clock::now();
+  b->BeginCatchUp(t0);
+  b->Tick(t0);
+  for (auto& r : b_out.asks) a->OnSyncRequest(r);
+  ASSERT_EQ(a_out.answers.size(), 2u);  // the episode, then the end of the answer
+  auto& snap = a_out.answers[0].snapshot;
+  ASSERT_GT(snap.size(), 64u);
+  snap[snap.size() / 2] ^= 0x5a;
+  VaultStore::SnapshotInfo info;
+  const std::string blob(snap.begin(), snap.end());
+  EXPECT_EQ(VaultStore::CheckSnapshot(blob, &info).code(), ErrorCode::kCorruptData);
+  for (auto& s : a_out.answers) b->OnSync(std::move(s), t0);
+  EXPECT_FALSE(b->catching_up());
+  EXPECT_EQ(b->open_episodes(), 0u);  // nothing installed
+}
+
+TEST_F(ReplicaSync, WithNoPeerAnsweringItServesAsASingleService) {
+  Bus out;
+  auto b = Open(1, &out);
+  const auto t0 = Clock::now();
+  b->BeginCatchUp(t0);
+  b->OnControl(Start());
+  b->OnEncoded(Encoded(0), t0);
+  b->Tick(t0);
+  EXPECT_TRUE(out.tokens.empty());  // buffered
+  b->Tick(t0 + 5s);                 // catch_up_timeout passed: serves from its own store
+  EXPECT_FALSE(b->catching_up());
+  ASSERT_EQ(out.tokens.size(), 1u);
+  const auto t1 = t0 + 5s;
+  b->OnEncoded(Encoded(2), t1);  // step 1 never comes: a gap nobody can fill
+  b->Tick(t1 + 500ms);           // asks; nobody answers
+  EXPECT_TRUE(out.errors.empty());
+  b->Tick(t1 + 2500ms);  // the question has timed out
+  b->Tick(t1 + 3100ms);  // the ordinary order timeout: the single service's error
+  ASSERT_EQ(out.errors.size(), 1u);
+  EXPECT_EQ(out.errors[0].code(), ErrorCode::kOutOfOrder);
+}
+
+}  // namespace
+}  // namespace lamem::memory

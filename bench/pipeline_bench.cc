@@ -9,9 +9,12 @@
 // end-to-end p50/p99 of both paths, the pipeline's overhead and steps/s.
 //
 // With --security KEYSTORE a second, secure pipeline runs next to the plain
-// one (domain + 1), and episodes alternate between the three paths.
+// one (domain + 1), and episodes alternate between the three paths. With
+// --memory-replicas R (R > 1) a pipeline whose memory runs as R replicas
+// (domain + 2) does likewise: the cost of replication, side by side.
 //
 //   lamem-bench-pipeline --checkpoint DIR [--episodes 4] [--steps 20] [--vendor cyclone] [--security KEYSTORE]
+//                        [--memory-replicas R]
 #include <algorithm>
 #include <cstdio>
 #include <numeric>
@@ -40,7 +43,7 @@ int main(int argc, char** argv) {
   lamem::service::EnsurePassiveOpenMP(argv);
   CLI::App app{"lamem pipeline benchmark: distributed vs in-process step latency"};
   std::string checkpoint = "checkpoints/tiny-untrained", vendor = "cyclone";
-  int episodes = 4, steps = 20, warmup = 3;
+  int episodes = 4, steps = 20, warmup = 3, replicas = 1;
   uint32_t domain = 92;
   app.add_option("--checkpoint", checkpoint, "checkpoint directory");
   app.add_option("--episodes", episodes, "episodes per path");
@@ -50,6 +53,8 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain id (the secure pipeline uses the next one)");
   std::string keystore;
   app.add_option("--security", keystore, "also run a secure pipeline (lamem-keys keystore), episodes alternating");
+  app.add_option("--memory-replicas", replicas, "also run a pipeline with R memory replicas (domain + 2)")
+      ->check(CLI::Range(1, 4));
   CLI11_PARSE(app, argc, argv);
   log::Init("bench", "warn");
 
@@ -63,15 +68,19 @@ int main(int argc, char** argv) {
     std::unique_ptr<transport::Participant> participant;
     std::unique_ptr<robot::RobotClient> client;
   };
-  auto start = [&](uint32_t dom, const std::string& ks, const std::string& name) {
+  auto start = [&](uint32_t dom, const std::string& ks, const std::string& name, int memories = 1) {
     auto p = std::make_unique<Pipe>();
     for (std::string s : {"encoder", "memory", "reasoner", "action-expert"}) {
-      std::vector<std::string> a = {bin + "/lamem-" + s, "--checkpoint", checkpoint, "--vendor", vendor,
-                                    "--domain", std::to_string(dom), "--log-level", "warn"};
-      if (s == "memory") a.insert(a.end(), {"--data-dir", dir + "/" + name + "-memory"});
-      if (!ks.empty()) a.insert(a.end(), {"--security", ks});
-      p->services.push_back(std::make_unique<ChildProcess>(a, dir + "/" + name + "-" + s + ".log",
-                                                           std::vector<std::string>{"OMP_WAIT_POLICY=passive"}));
+      for (int j = 0; j < (s == "memory" ? memories : 1); ++j) {
+        std::vector<std::string> a = {bin + "/lamem-" + s, "--checkpoint", checkpoint, "--vendor", vendor,
+                                      "--domain", std::to_string(dom), "--log-level", "warn"};
+        if (s == "memory") a.insert(a.end(), {"--data-dir", dir + "/" + name + "-memory"});
+        if (memories > 1) a.insert(a.end(), {"--replica", std::to_string(j) + "/" + std::to_string(memories)});
+        if (!ks.empty()) a.insert(a.end(), {"--security", ks});
+        p->services.push_back(std::make_unique<ChildProcess>(
+            a, dir + "/" + name + "-" + s + std::to_string(j) + ".log",
+            std::vector<std::string>{"OMP_WAIT_POLICY=passive"}));
+      }
     }
     transport::Options o;
     o.vendor = transport::ParseVendor(vendor);
@@ -87,7 +96,9 @@ int main(int argc, char** argv) {
   auto plain = start(domain, "", "plain");
   std::unique_ptr<Pipe> secure;
   if (!keystore.empty()) secure = start(domain + 1, keystore, "secure");
-  for (Pipe* p : {plain.get(), secure.get()}) {
+  std::unique_ptr<Pipe> replicated;
+  if (replicas > 1) replicated = start(domain + 2, "", "replicated", replicas);
+  for (Pipe* p : {plain.get(), secure.get(), replicated.get()}) {
     if (p && !p->client->WaitForPipeline(std::chrono::seconds(300))) {
       std::fprintf(stderr, "pipeline did not come up; logs in %s\n", dir.c_str());
       return 1;
@@ -102,9 +113,10 @@ int main(int argc, char** argv) {
   // Warm both paths (oneDNN primitive creation, first-touch page faults).
   robot::RunEpisode(client, cfg, 9000, 1, 1, warmup);
   if (secure) robot::RunEpisode(*secure->client, cfg, 9000, 1, 1, warmup);
+  if (replicated) robot::RunEpisode(*replicated->client, cfg, 9000, 1, 1, warmup);
   robot::RunEpisode(*local, cfg, 9000, 1, 1, warmup);
 
-  std::vector<double> dist, dist_sec, inproc, enc, mread, reas, mwrite, expert;
+  std::vector<double> dist, dist_sec, dist_rep, inproc, enc, mread, reas, mwrite, expert;
   for (int e = 0; e < episodes; ++e) {
     const int64_t id = 1 + e;
     auto d = robot::RunEpisode(client, cfg, id, static_cast<uint64_t>(id), id, steps);
@@ -113,6 +125,11 @@ int main(int argc, char** argv) {
       auto ds = robot::RunEpisode(*secure->client, cfg, id, static_cast<uint64_t>(id), id, steps);
       for (const auto& s : ds.steps) dist_sec.push_back(s.latency_ms);
       if (!ds.completed) std::fprintf(stderr, "secure episode %lld incomplete\n", static_cast<long long>(id));
+    }
+    if (replicated) {
+      auto dr = robot::RunEpisode(*replicated->client, cfg, id, static_cast<uint64_t>(id), id, steps);
+      for (const auto& s : dr.steps) dist_rep.push_back(s.latency_ms);
+      if (!dr.completed) std::fprintf(stderr, "replicated episode %lld incomplete\n", static_cast<long long>(id));
     }
     robot::RunEpisode(*local, cfg, id, static_cast<uint64_t>(id), id, steps, nullptr);
     // Per-stage times of the in-process run, one step at a time.
@@ -140,6 +157,7 @@ int main(int argc, char** argv) {
   row("in-process step", inproc);
   row("distributed step", dist);
   if (secure) row("distributed step (security)", dist_sec);
+  if (replicated) row("distributed step (replicas)", dist_rep);
   const double p50d = Pct(dist, .5), p50i = Pct(inproc, .5);
   auto mean = [](const std::vector<double>& v) { return v.empty() ? 0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size(); };
   const double mean_d = mean(dist);
@@ -150,6 +168,12 @@ int main(int argc, char** argv) {
     std::printf("security cost (p50): %+.1f%%   secure distributed %.1f steps/s (mean %.2f ms)\n",
                 p50d > 0 ? 100.0 * (Pct(dist_sec, .5) - p50d) / p50d : 0.0, mean_s > 0 ? 1000.0 / mean_s : 0.0,
                 mean_s);
+  }
+  if (replicated) {
+    const double mean_r = mean(dist_rep);
+    const double sps_1 = mean_d > 0 ? 1000.0 / mean_d : 0.0, sps_r = mean_r > 0 ? 1000.0 / mean_r : 0.0;
+    std::printf("memory replicas: 1 replica %.1f steps/s, %d replicas %.1f steps/s (mean %.2f ms), ratio %.3f\n",
+                sps_1, replicas, sps_r, mean_r, sps_1 > 0 ? sps_r / sps_1 : 0.0);
   }
   return 0;
 }

@@ -1,6 +1,7 @@
 // lamem-launch: runs the whole pipeline on this host without containers.
 //
-// Starts lamem-encoder, N lamem-memory shards, lamem-reasoner and
+// Starts lamem-encoder, N lamem-memory shards (each as R replicas),
+// lamem-reasoner and
 // lamem-action-expert as supervised child processes (restarted with backoff
 // when they die, see launch/supervisor.h), all on one DDS domain, each
 // logging to <run-dir>/<service>.log. Then runs the client, streams its
@@ -15,7 +16,7 @@
 //
 //   lamem-launch [--checkpoint checkpoints/tiny-tabletop] [--episodes 3 --steps 20 --seed 1]
 //                [--client sim|tabletop] [--tasks pick_place,cue]
-//                [--memory-shards N] [--vendor cyclone] [--vendor-of encoder=fastdds ...]
+//                [--memory-shards N] [--memory-replicas R] [--vendor cyclone] [--vendor-of encoder=fastdds ...]
 //                [--domain N] [--security KEYSTORE] [--run-dir DIR] [--data-dir DIR] [--bin-dir DIR]
 //                [-- <extra lamem-sim args>]
 // --security (LAMEM_DDS_SECURITY) passes a lamem-keys keystore to every
@@ -124,7 +125,7 @@ int main(int argc, char** argv) {
   std::string checkpoint = "checkpoints/tiny-tabletop", run_dir, data_dir, bin_dir = ExeDir();
   std::string vendor = "cyclone", log_level, client = "sim", tasks, security;
   std::vector<std::string> vendor_of, sim_args;
-  int episodes = 3, steps = 20, shards = 1, domain = -1, grace_s = 10;
+  int episodes = 3, steps = 20, shards = 1, replicas = 1, domain = -1, grace_s = 10;
   launch::RestartPolicy policy;
   int64_t seed = 1;
   app.add_option("--checkpoint", checkpoint, "checkpoint directory")->envname("LAMEM_CHECKPOINT");
@@ -135,6 +136,8 @@ int main(int argc, char** argv) {
                                      "--episodes per task, success rates)");
   app.add_option("--tasks", tasks, "tabletop tasks (comma separated; default all)");
   app.add_option("--memory-shards", shards, "memory service processes (--shard i/N)")->check(CLI::Range(1, 8));
+  app.add_option("--memory-replicas", replicas, "replicas of each memory shard (--replica j/R): N x R processes")
+      ->check(CLI::Range(1, 4));
   app.add_option("--vendor", vendor, "DDS vendor of every process: fastdds | cyclone")->envname("LAMEM_DDS_VENDOR");
   app.add_option("--vendor-of", vendor_of, "per-process vendor, e.g. encoder=fastdds (encoder, memory, reasoner, "
                                            "action-expert, sim)");
@@ -213,7 +216,7 @@ int main(int argc, char** argv) {
     }
   }
 
-  // The topology: one process per stage, `shards` memory processes.
+  // The topology: one process per stage, `shards` x `replicas` memory processes.
   auto common = [&](const std::string& proc) {
     std::vector<std::string> a = {"--vendor", vendors[proc], "--domain", std::to_string(domain)};
     if (!log_level.empty()) a.insert(a.end(), {"--log-level", log_level});
@@ -239,8 +242,14 @@ int main(int argc, char** argv) {
   };
   add("encoder", "lamem-encoder", "encoder", {});
   for (int i = 0; i < shards; ++i) {
-    add(shards == 1 ? "memory" : "memory-" + std::to_string(i), "lamem-memory", "memory",
-        {"--data-dir", data_dir, "--shard", std::to_string(i) + "/" + std::to_string(shards)});
+    for (int j = 0; j < replicas; ++j) {
+      // Replicas share the data dir: each has its own store file (memory_main.cc).
+      std::string name = shards == 1 ? "memory" : "memory-" + std::to_string(i);
+      if (replicas > 1) name += "-r" + std::to_string(j);
+      add(name, "lamem-memory", "memory",
+          {"--data-dir", data_dir, "--shard", std::to_string(i) + "/" + std::to_string(shards), "--replica",
+           std::to_string(j) + "/" + std::to_string(replicas)});
+    }
   }
   add("reasoner", "lamem-reasoner", "reasoner", {});
   add("action-expert", "lamem-action-expert", "action-expert", {});

@@ -1,5 +1,6 @@
 #include "tests/support/pipeline_fixture.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -145,7 +146,8 @@ void PipelineProcesses::Start(const ServiceSpec& s) {
   std::string exe = base == "action_expert" ? "lamem-action-expert" : "lamem-" + base;
   std::vector<std::string> argv = {exe, "--checkpoint", checkpoint_, "--vendor", s.vendor, "--domain",
                                    std::to_string(domain_)};
-  if (exe == "lamem-memory") {
+  const bool own_data_dir = std::find(s.extra_args.begin(), s.extra_args.end(), "--data-dir") != s.extra_args.end();
+  if (exe == "lamem-memory" && !own_data_dir) {  // a replica may name its own
     argv.push_back("--data-dir");
     argv.push_back(dir_ + "/memory-data");
   }

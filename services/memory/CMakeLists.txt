@@ -53,4 +53,4 @@ lamem_add_test(memory_service_test SOURCES test/memory_service_test.cc
 add_executable(lamem-bench-store store_bench.cc)
 target_link_libraries(lamem-bench-store PRIVATE lamem_vault_store CLI11::CLI11)
 lamem_add_test(memory_replica_sync_test SOURCES test/replica_sync_test.cc
-               LIBS lamem_memory_service nlohmann_json::nlohmann_json)
+               LIBS lamem_memory_service nlohmann_json::nlohmann_json SQLite::SQLite3)

@@ -5,8 +5,11 @@
 //  * a gap (inputs the replica never received) is filled from the peer
 //    without an error;
 //  * a damaged snapshot is refused before anything is installed;
+//  * an episode damaged in the replica's own store (quarantined) is
+//    replaced by the peer's intact copy, without an error;
 //  * with no peer answering it behaves as a single memory service.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <vector>
 
@@ -191,6 +194,46 @@ TEST_F(ReplicaSync, ADamagedSnapshotIsRefusedBeforeAnythingIsInstalled) {
   for (auto& s : a_out.answers) b->OnSync(std::move(s), t0);
   EXPECT_FALSE(b->catching_up());
   EXPECT_EQ(b->open_episodes(), 0u);  // nothing installed
+}
+
+TEST_F(ReplicaSync, AnEpisodeDamagedInTheOwnStoreIsReplacedByThePeersCopy) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  const std::string b_path = MakeTempDir("lamem-replica") + "/vaults.db";
+  {
+    auto b = Open(1, &b_out, b_path);
+    for (auto* s : {a.get(), b.get()}) {
+      s->OnControl(Start());
+      for (int t = 0; t < 3; ++t) {
+        s->OnEncoded(Encoded(t));
+        s->OnActionTokens(Tokens(t));
+      }
+    }
+  }
+  {  // one unit of B's copy rots on disk
+    sqlite3* db;
+    ASSERT_EQ(sqlite3_open(b_path.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE units SET crc = crc + 1 WHERE rowid = (SELECT MIN(rowid) FROM units)", nullptr,
+                           nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  b_out = Bus{};
+  auto b = Open(1, &b_out, b_path);
+  ASSERT_EQ(b->quarantined().size(), 1u);
+  const auto t0 = Clock::now();
+  b->OnEncoded(Encoded(3), t0);  // asks the peer instead of answering CORRUPT_DATA
+  EXPECT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  ASSERT_EQ(b_out.asks.size(), 1u);
+  a->OnEncoded(Encoded(3), t0);
+  Pump(*b, b_out, *a, a_out, t0);
+  EXPECT_TRUE(b->quarantined().empty());
+  ASSERT_EQ(b->open_episodes(), 1u);
+  // The robot's retry of step 3 is answered as the peer answered it.
+  b->OnEncoded(Encoded(3), t0);
+  ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  ASSERT_FALSE(b_out.tokens.empty());
+  EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
 }
 
 TEST_F(ReplicaSync, WithNoPeerAnsweringItServesAsASingleService) {

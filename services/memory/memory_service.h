@@ -169,7 +169,9 @@ class MemoryService {
   // the store has it.
   Status RecoverUnit(Episode& ep, int64_t id, int32_t t);
   // Replicas (memory_service_sync.cc).
-  // While catching up: keeps the input for later (true) or not (false).
+  // While catching up: keeps the input for later (true) or not (false);
+  // a full buffer ends the catch-up (MayBuffer).
+  bool MayBuffer();
   bool Buffer(const msg::EpisodeControl& c);
   bool Buffer(msg::EncodedObservation& e);
   bool Buffer(msg::ActionTokens& a);

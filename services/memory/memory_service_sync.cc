@@ -39,32 +39,27 @@ void MemoryService::BeginCatchUp(Clock::time_point now) {
                    options_.catch_up_timeout.count());
 }
 
-bool MemoryService::Buffer(const msg::EpisodeControl& c) {
+bool MemoryService::MayBuffer() {
   if (!catch_up_) return false;
-  if (buffered_.size() >= kMaxBuffered) {
-    FinishCatchUp(Clock::now(), "input buffer full");
-    return false;
-  }
+  if (buffered_.size() < kMaxBuffered) return true;
+  FinishCatchUp(Clock::now(), "input buffer full");
+  return false;
+}
+
+bool MemoryService::Buffer(const msg::EpisodeControl& c) {
+  if (!MayBuffer()) return false;
   buffered_.push_back({0, c, {}, {}});
   return true;
 }
 
 bool MemoryService::Buffer(msg::EncodedObservation& e) {
-  if (!catch_up_) return false;
-  if (buffered_.size() >= kMaxBuffered) {
-    FinishCatchUp(Clock::now(), "input buffer full");
-    return false;
-  }
+  if (!MayBuffer()) return false;
   buffered_.push_back({1, {}, std::move(e), {}});
   return true;
 }
 
 bool MemoryService::Buffer(msg::ActionTokens& a) {
-  if (!catch_up_) return false;
-  if (buffered_.size() >= kMaxBuffered) {
-    FinishCatchUp(Clock::now(), "input buffer full");
-    return false;
-  }
+  if (!MayBuffer()) return false;
   buffered_.push_back({2, {}, {}, std::move(a)});
   return true;
 }

@@ -11,7 +11,7 @@
 
 #include "common/service/tensor_mat.h"
 #include "common/subprocess.h"
-#include "services/memory/test/fixture_util.h"
+#include "services/memory/test/service_inputs.h"
 
 namespace lamem::memory {
 namespace {
@@ -25,7 +25,7 @@ struct Recorder : MemoryOutbox {
   void ReportError(int64_t, int32_t, const Status& s) override { errors.push_back(s); }
 };
 
-class MemoryServiceRestart : public ::testing::Test, protected testing::SequenceFixture {
+class MemoryServiceRestart : public ::testing::Test, protected testing::ServiceInputs {
  protected:
   void SetUp() override {
     LoadSequence();
@@ -42,21 +42,8 @@ class MemoryServiceRestart : public ::testing::Test, protected testing::Sequence
     EXPECT_TRUE(st.ok()) << st.ToString();
     return s;
   }
-  msg::EncodedObservation Encoded(int t, int64_t episode = kEpisode) const {
-    msg::EncodedObservation e;
-    e.episode_id = episode;
-    e.step = t;
-    e.visual_tokens = service::MatToTensor(X(t));
-    e.instruction_tokens = service::MatToTensor(instr_);
-    return e;
-  }
-  msg::ActionTokens Tokens(int t, int64_t episode = kEpisode) const {
-    msg::ActionTokens a;
-    a.episode_id = episode;
-    a.step = t;
-    a.action_tokens = service::MatToTensor(H(t));
-    return a;
-  }
+  msg::EncodedObservation Encoded(int t, int64_t episode = kEpisode) const { return EncodedOf(episode, t); }
+  msg::ActionTokens Tokens(int t, int64_t episode = kEpisode) const { return TokensOf(episode, t); }
   static msg::EpisodeControl Start(int64_t episode = kEpisode,
                                    msg::EpisodeCommand command = msg::EpisodeCommand::kStart) {
     msg::EpisodeControl c;

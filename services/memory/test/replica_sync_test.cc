@@ -13,10 +13,9 @@
 
 #include <vector>
 
-#include "common/service/tensor_mat.h"
 #include "common/subprocess.h"
 #include "services/memory/memory_service.h"
-#include "services/memory/test/fixture_util.h"
+#include "services/memory/test/service_inputs.h"
 
 namespace lamem::memory {
 namespace {
@@ -49,7 +48,7 @@ bool SameTokens(const msg::MemoryTokens& a, const msg::MemoryTokens& b) {
          a.memory_long == b.memory_long && a.trace == b.trace;
 }
 
-class ReplicaSync : public ::testing::Test, protected testing::SequenceFixture {
+class ReplicaSync : public ::testing::Test, protected testing::ServiceInputs {
  protected:
   void SetUp() override {
     LoadSequence();
@@ -70,21 +69,8 @@ class ReplicaSync : public ::testing::Test, protected testing::SequenceFixture {
     EXPECT_TRUE(st.ok()) << st.ToString();
     return s;
   }
-  msg::EncodedObservation Encoded(int t) const {
-    msg::EncodedObservation e;
-    e.episode_id = kEpisode;
-    e.step = t;
-    e.visual_tokens = service::MatToTensor(X(t));
-    e.instruction_tokens = service::MatToTensor(instr_);
-    return e;
-  }
-  msg::ActionTokens Tokens(int t) const {
-    msg::ActionTokens a;
-    a.episode_id = kEpisode;
-    a.step = t;
-    a.action_tokens = service::MatToTensor(H(t));
-    return a;
-  }
+  msg::EncodedObservation Encoded(int t) const { return EncodedOf(kEpisode, t); }
+  msg::ActionTokens Tokens(int t) const { return TokensOf(kEpisode, t); }
   static msg::EpisodeControl Start() {
     msg::EpisodeControl c;
     c.episode_id = kEpisode;

@@ -75,7 +75,9 @@ int main(int argc, char** argv) {
         std::vector<std::string> a = {bin + "/lamem-" + s, "--checkpoint", checkpoint, "--vendor", vendor,
                                       "--domain", std::to_string(dom), "--log-level", "warn"};
         if (s == "memory") a.insert(a.end(), {"--data-dir", dir + "/" + name + "-memory"});
-        if (memories > 1) a.insert(a.end(), {"--replica", std::to_string(j) + "/" + std::to_string(memories)});
+        if (s == "memory" && memories > 1) {
+          a.insert(a.end(), {"--replica", std::to_string(j) + "/" + std::to_string(memories)});
+        }
         if (!ks.empty()) a.insert(a.end(), {"--security", ks});
         p->services.push_back(std::make_unique<ChildProcess>(
             a, dir + "/" + name + "-" + s + std::to_string(j) + ".log",

@@ -185,11 +185,12 @@ int main(int argc, char** argv) {
     service::Ticker ticker(queue, std::chrono::milliseconds(50), [m, &rt, &queue] {
       m->Tick();
       rt.SetLoad(static_cast<float>(queue.Pending()));
+      if (!m->catching_up()) rt.SetReady(true);  // a replica is ready once it has caught up
     });
     log::Get()->info("event=ready store={} shard={}/{} replica={}/{} open_episodes={} quarantined={}", store_path,
                      options.shard, options.num_shards, options.replica, options.num_replicas, svc->open_episodes(),
                      svc->quarantined().size());
-    rt.SetReady(true);
+    if (!svc->replicated()) rt.SetReady(true);  // a replica: the ticker, once it has caught up
     rt.WaitForShutdown();
     control.reset();
     encoded.reset();

@@ -134,7 +134,9 @@ TEST_F(Replication, KillingAReplicaThenTheOtherWithTheReasonerLosesNothing) {
       procs_->Start(Replica(0));  // on its own store, now behind: catches up from replica 1
     }
     if (step == second) {
-      ASSERT_TRUE(procs_->Get("memory")->WaitForLine("event=caught_up", 30s)) << procs_->Logs();
+      // Restarted behind replica 1, it must have caught up from it (not timed out alone).
+      ASSERT_TRUE(procs_->Get("memory")->WaitForLine("event=caught_up why=\"a peer replica answered\"", 30s))
+          << procs_->Logs();
       procs_->Kill9("memory:1");
       procs_->Kill9("reasoner");
       restarts = std::thread([this] {
@@ -160,15 +162,14 @@ TEST_F(Replication, AReplicaRestartedOnAnEmptyDataDirCatchesUpAndCarriesOnAlone)
       procs_->Kill9("memory:1");
       std::filesystem::remove_all(own);  // its disk is gone: a fresh, empty data dir
       procs_->Start(Replica(1, {"--data-dir", own}));
-      ASSERT_TRUE(procs_->Get("memory:1")->WaitForLine("event=caught_up", 30s)) << procs_->Logs();
+      ASSERT_TRUE(procs_->Get("memory:1")->WaitForLine("event=caught_up why=\"a peer replica answered\"", 30s))
+          << procs_->Logs();
     }
     if (step == second) {
       ASSERT_TRUE(procs_->Get("memory:1")->WaitForLine("episode_installed_from_peer", 1s)) << procs_->Logs();
       procs_->Kill9("memory");  // for good: replica 1 alone serves from here
     }
   });
-  const std::string log = procs_->Get("memory:1")->ReadLog();
-  EXPECT_NE(log.find("why=\"a peer replica answered\""), std::string::npos) << log;
   EXPECT_TRUE(std::filesystem::exists(own + "/vaults-shard0of1-replica1.db"));
 }
 

@@ -39,10 +39,10 @@
 // publish identical answers; the reasoner takes the first. A replica catches
 // up by state transfer (MemorySync, idl/lamem.idl):
 //  * at start (BeginCatchUp) it asks its peers for every open episode and
-//    only buffers inputs until one peer has answered (or catch_up_timeout
-//    passed: no peer lives, it serves from its own store as R=1 does); it
-//    installs every snapshot that is ahead of its own state, then replays
-//    the buffer;
+//    only buffers inputs until one live peer has answered (or every peer
+//    answered that it is catching up too, or catch_up_timeout passed: then
+//    it serves from its own store as R=1 does); it installs every snapshot
+//    that is ahead of its own state, then replays the buffer;
 //  * a gap (a read or write parked for gap_after, an observation of an
 //    episode it never saw start, a quarantined episode) asks the peers for
 //    that one episode; an answer ahead of it is checked, committed to its
@@ -97,7 +97,7 @@ struct MemoryServiceOptions {
   int64_t instance_id = 1;  // names this process's sync requests (unique per process)
   std::chrono::milliseconds gap_after{400};          // a parked request this old asks a peer
   std::chrono::milliseconds sync_timeout{1500};      // how long a peer has to answer one episode
-  std::chrono::milliseconds catch_up_timeout{4000};  // at start: how long to wait for any peer
+  std::chrono::milliseconds catch_up_timeout{10000};  // at start: how long to wait for a live peer
 };
 
 // The shard that serves an episode (a fixed hash, stable across versions).
@@ -208,6 +208,7 @@ class MemoryService {
   bool catch_up_ = false;
   Clock::time_point catch_up_deadline_, catch_up_next_ask_;
   std::vector<BufferedInput> buffered_;
+  std::set<int32_t> busy_peers_;  // replicas that answered: catching up themselves
   std::map<int64_t, Clock::time_point> asked_until_;  // episode -> when its peers' answer is overdue
   std::map<int64_t, Clock::time_point> last_ask_;
 };

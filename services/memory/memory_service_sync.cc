@@ -33,6 +33,7 @@ msg::MemorySync Header(const MemoryServiceOptions& o, int64_t episode_id) {
 void MemoryService::BeginCatchUp(Clock::time_point now) {
   if (!replicated()) return;
   catch_up_ = true;
+  busy_peers_.clear();
   catch_up_deadline_ = now + options_.catch_up_timeout;
   catch_up_next_ask_ = now;  // Tick asks
   log::Get()->info("event=catch_up_begin replica={}/{} timeout_ms={}", options_.replica, options_.num_replicas,
@@ -138,7 +139,17 @@ void MemoryService::OnSyncRequest(const msg::MemorySync& r) {
       r.replica == options_.replica) {
     return;
   }
-  if (catch_up_) return;  // this replica's state is not yet the shard's: a live peer answers
+  if (catch_up_) {
+    // Not yet the shard's state: only say so, so that replicas started
+    // together need not wait out catch_up_timeout for each other.
+    if (r.episode_id == -1) {
+      msg::MemorySync busy = Header(options_, -1);
+      busy.requester = r.requester;
+      busy.found = false;
+      outbox_->PublishSync(busy);
+    }
+    return;
+  }
   std::vector<int64_t> ids;
   if (r.episode_id == -1) {
     for (const auto& [id, ep] : episodes_) ids.push_back(id);
@@ -178,7 +189,12 @@ void MemoryService::OnSync(msg::MemorySync&& s, Clock::time_point now) {
     return;
   }
   if (s.episode_id == -1) {  // the end of a peer's answer to "every open episode"
-    if (catch_up_) FinishCatchUp(now, "a peer replica answered");
+    if (!catch_up_) return;
+    if (s.found) return FinishCatchUp(now, "a peer replica answered");
+    busy_peers_.insert(s.replica);  // that peer is catching up itself
+    if (static_cast<int>(busy_peers_.size()) >= options_.num_replicas - 1) {
+      FinishCatchUp(now, "every peer replica is catching up too: serving from this replica's own store");
+    }
     return;
   }
   asked_until_.erase(s.episode_id);

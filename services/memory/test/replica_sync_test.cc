@@ -222,6 +222,23 @@ TEST_F(ReplicaSync, AnEpisodeDamagedInTheOwnStoreIsReplacedByThePeersCopy) {
   EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
 }
 
+TEST_F(ReplicaSync, ReplicasStartedTogetherDoNotWaitForEachOther) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  auto b = Open(1, &b_out);
+  const auto t0 = Clock::now();
+  a->BeginCatchUp(t0);
+  b->BeginCatchUp(t0);
+  a->Tick(t0);
+  b->Tick(t0);
+  Pump(*a, a_out, *b, b_out, t0);  // B, catching up itself, says so: A serves from its own store
+  EXPECT_FALSE(a->catching_up());
+  EXPECT_TRUE(b->catching_up());
+  Pump(*b, b_out, *a, a_out, t0);  // A, now live, answers B's question
+  EXPECT_FALSE(b->catching_up());
+  EXPECT_TRUE(a_out.errors.empty() && b_out.errors.empty());
+}
+
 TEST_F(ReplicaSync, WithNoPeerAnsweringItServesAsASingleService) {
   Bus out;
   auto b = Open(1, &out);
@@ -231,10 +248,10 @@ TEST_F(ReplicaSync, WithNoPeerAnsweringItServesAsASingleService) {
   b->OnEncoded(Encoded(0), t0);
   b->Tick(t0);
   EXPECT_TRUE(out.tokens.empty());  // buffered
-  b->Tick(t0 + 5s);                 // catch_up_timeout passed: serves from its own store
+  b->Tick(t0 + 11s);                // catch_up_timeout passed: serves from its own store
   EXPECT_FALSE(b->catching_up());
   ASSERT_EQ(out.tokens.size(), 1u);
-  const auto t1 = t0 + 5s;
+  const auto t1 = t0 + 11s;
   b->OnEncoded(Encoded(2), t1);  // step 1 never comes: a gap nobody can fill
   b->Tick(t1 + 500ms);           // asks; nobody answers
   EXPECT_TRUE(out.errors.empty());

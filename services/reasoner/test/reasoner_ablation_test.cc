@@ -240,3 +240,49 @@ TEST(ReasonerWeaver, StateTokenRowsFollowTheConfig) {
 
 }  // namespace
 }  // namespace lamem::reasoner
+
+namespace lamem::reasoner {
+namespace {
+
+// Memory replicas answer every read, each with the same MemoryTokens: the
+// first one (before or after the EncodedObservation) is used, the repeats
+// emit nothing and fail nothing, and a repeat of the EncodedObservation is
+// answered from the cache with the same tokens.
+TEST(ReasonerWeaver, RepeatedMemoryTokensFromReplicasAreIgnored) {
+  testing::EngineFixture fx;
+  fx.Load();
+  weights::Checkpoint ckpt;
+  ckpt.config = fx.cfg;
+  ASSERT_TRUE(weights::SafeTensors::Open(testing::FixtureDir() + "/model.safetensors", &ckpt.weights).ok());
+  Harness h;
+  h.Create(ckpt, fx);
+  const Tensor ms = service::MatToTensor(fx.Gold("m_short")), ml = service::MatToTensor(fx.Gold("m_long"));
+  auto memory = [&](int32_t t) {
+    msg::MemoryTokens m;
+    m.episode_id = h.encoded.episode_id;
+    m.step = t;
+    m.memory_short = ms;
+    m.memory_long = ml;
+    return m;
+  };
+  auto first = h.Step(0, ms, ml);  // replica A's MemoryTokens, then the EncodedObservation
+  ASSERT_TRUE(first.has_value());
+  h.stage->OnMemory(memory(0));  // replica B's, later
+  EXPECT_TRUE(h.out.size() == 1 && h.errors.empty());
+  // Step 1: both replicas' tokens arrive before the EncodedObservation.
+  h.out.clear();
+  h.stage->OnMemory(memory(1));
+  h.stage->OnMemory(memory(1));
+  msg::EncodedObservation e = h.encoded;
+  e.step = 1;
+  h.stage->OnEncoded(msg::EncodedObservation(e));
+  ASSERT_EQ(h.out.size(), 1u);
+  h.stage->OnEncoded(std::move(e));  // the robot's retry: the cached answer again
+  ASSERT_EQ(h.out.size(), 2u);
+  EXPECT_TRUE(h.out[0] == h.out[1]);
+  h.stage->Tick(ReasonerStage::Clock::now() + std::chrono::seconds(5));  // nothing left waiting to fail
+  EXPECT_TRUE(h.errors.empty()) << h.errors[0].ToString();
+}
+
+}  // namespace
+}  // namespace lamem::reasoner

@@ -84,3 +84,27 @@ TEST(UnackedWrites, BoundedByEpisodesDroppingTheOldestSent) {
 
 }  // namespace
 }  // namespace lamem::reasoner
+
+namespace lamem::reasoner {
+namespace {
+
+// Two memory replicas acknowledge the same write: the first VaultState at
+// the step drops the copy; a later one of a replica still behind (it is
+// catching up) resends nothing, as there is nothing held.
+TEST(UnackedWrites, ReplicasAcknowledgingTheSameWrite) {
+  UnackedWrites u;
+  u.Sent(Tokens(7, 3), 1000);
+  EXPECT_EQ(u.OnVaultState(State(7, 3, 2000), 2100), nullptr);  // replica A
+  EXPECT_EQ(u.OnVaultState(State(7, 3, 2001), 2200), nullptr);  // replica B, same state
+  EXPECT_EQ(u.OnVaultState(State(7, 1, 3000), 3100), nullptr);  // a replica behind
+  EXPECT_EQ(u.size(), 0u);
+  // The other order: the behind replica first resends (harmless: a repeated
+  // write is ignored), then the caught-up one drops the copy.
+  u.Sent(Tokens(8, 5), 4000);
+  EXPECT_NE(u.OnVaultState(State(8, 4, 5000), 5100), nullptr);
+  EXPECT_EQ(u.OnVaultState(State(8, 5, 5200), 5300), nullptr);
+  EXPECT_EQ(u.size(), 0u);
+}
+
+}  // namespace
+}  // namespace lamem::reasoner

@@ -1,6 +1,7 @@
 // lamem-launch over the real services on the tiny checkpoint: a clean run
 // exits with the sim's status and stops every service with SIGTERM; a
-// service killed with SIGKILL is restarted and counted; a service that can
+// service killed with SIGKILL is restarted and counted; --memory-replicas 2
+// runs two memory processes of the shard; a service that can
 // never start (corrupt vault store) is given up on with its log's reason.
 // A launcher killed with SIGKILL leaves no service running. lamem-eval
 // refuses a reused run dir and a handoff to the expert, and on SIGTERM
@@ -63,6 +64,27 @@ TEST(Launch, RunsTheSimAndStopsEveryServiceCleanly) {
   for (const char* log : {"encoder", "memory", "reasoner", "action-expert", "sim"}) {
     struct stat st;
     EXPECT_EQ(::stat((dir + "/run/" + log + ".log").c_str(), &st), 0) << log;
+  }
+}
+
+// --memory-replicas 2: two memory processes of the one shard, each with its
+// own store in the data dir, both caught up and stopped cleanly.
+TEST(Launch, RunsTwoMemoryReplicas) {
+  const std::string dir = MakeTempDir("lamem-launch");
+  auto args = LaunchArgs(dir + "/run", 4);
+  args.insert(args.end(), {"--memory-replicas", "2"});
+  ChildProcess launch(args, dir + "/launch.out");
+  ASSERT_EQ(launch.Wait(std::chrono::seconds(240)), 0) << launch.ReadLog();
+  EXPECT_NE(launch.ReadLog().find("0 of 1 episodes incomplete"), std::string::npos) << launch.ReadLog();
+  auto report = ReadJson(dir + "/run/launch.json");
+  ASSERT_EQ(report["services"].size(), 5u);
+  for (const auto& s : report["services"]) EXPECT_EQ(s["stop_status"], 0) << s;
+  for (const char* store : {"vaults-shard0of1.db", "vaults-shard0of1-replica1.db"})
+    EXPECT_TRUE(std::filesystem::exists(dir + "/run/memory/" + store)) << store;
+  for (const char* log : {"memory-r0", "memory-r1"}) {
+    std::ifstream f(dir + "/run/" + std::string(log) + ".log");
+    const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("event=caught_up"), std::string::npos) << log << ":\n" << text;
   }
 }
 

@@ -1,6 +1,7 @@
 // The replicated memory service over real processes and a real DDS domain
 // (loopback, a domain of this test's own): two replicas of the one shard
-// (--replica 0/2 and 1/2) and several robots at once, every ActionChunk
+// (--replica 0/2 on Cyclone DDS, 1/2 on Fast DDS: the state transfer
+// crosses vendors) and several robots at once, every ActionChunk
 // compared byte for byte with the in-process policy, 0 lost steps:
 //  * kill -9 of one replica at a random step (restarted on its own store, it
 //    catches up from the live one), then of the other replica together with
@@ -68,7 +69,7 @@ class Replication : public ::testing::Test {
   testing::ServiceSpec Replica(int j, std::vector<std::string> extra = {}) const {
     std::vector<std::string> a = {"--replica", std::to_string(j) + "/2"};
     a.insert(a.end(), extra.begin(), extra.end());
-    return {j == 0 ? "memory" : "memory:1", "cyclone", a};
+    return {j == 0 ? "memory" : "memory:1", j == 0 ? "cyclone" : "fastdds", a};
   }
   // Starts the pipeline with both replicas; returns the robots' client.
   std::unique_ptr<robot::RobotClient> Start() {

@@ -7,6 +7,7 @@
 // the vaults fill) are woven in place of M_short / M_long: Z_action equals
 // the reference weaver over them (tests/fixtures/ablation/weaver_raw).
 // EncodedObservation.state_tokens must have the rows the config declares.
+// Repeated MemoryTokens (memory replicas each answer) are ignored.
 #include <gtest/gtest.h>
 
 #include <optional>
@@ -179,14 +180,21 @@ TEST_F(ReasonerWeaverRaw, ParameterCountAndSequenceLength) {
   EXPECT_EQ(tiny.SequenceLength(10), 10 + tiny.NumMemoryTokens() + tiny.NumPatches() + tiny.llm.n_action_queries);
 }
 
-TEST(ReasonerWeaver, MemoryFieldsOfActionTokensAreEmpty) {
+// The weaver consumer on the engine fixture's checkpoint, with a Harness.
+class WeaverStage : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    fx.Load();
+    ckpt.config = fx.cfg;
+    ASSERT_TRUE(weights::SafeTensors::Open(testing::FixtureDir() + "/model.safetensors", &ckpt.weights).ok());
+    h.Create(ckpt, fx);
+  }
   testing::EngineFixture fx;
-  fx.Load();
   weights::Checkpoint ckpt;
-  ckpt.config = fx.cfg;
-  ASSERT_TRUE(weights::SafeTensors::Open(testing::FixtureDir() + "/model.safetensors", &ckpt.weights).ok());
   Harness h;
-  h.Create(ckpt, fx);
+};
+
+TEST_F(WeaverStage, MemoryFieldsOfActionTokensAreEmpty) {
   auto a = h.Step(0, service::MatToTensor(fx.Gold("m_short")), service::MatToTensor(fx.Gold("m_long")));
   ASSERT_TRUE(a.has_value()) << (h.errors.empty() ? "" : h.errors[0].ToString());
   nn::Mat z;
@@ -238,24 +246,11 @@ TEST(ReasonerWeaver, StateTokenRowsFollowTheConfig) {
   }
 }
 
-}  // namespace
-}  // namespace lamem::reasoner
-
-namespace lamem::reasoner {
-namespace {
-
 // Memory replicas answer every read, each with the same MemoryTokens: the
 // first one (before or after the EncodedObservation) is used, the repeats
 // emit nothing and fail nothing, and a repeat of the EncodedObservation is
 // answered from the cache with the same tokens.
-TEST(ReasonerWeaver, RepeatedMemoryTokensFromReplicasAreIgnored) {
-  testing::EngineFixture fx;
-  fx.Load();
-  weights::Checkpoint ckpt;
-  ckpt.config = fx.cfg;
-  ASSERT_TRUE(weights::SafeTensors::Open(testing::FixtureDir() + "/model.safetensors", &ckpt.weights).ok());
-  Harness h;
-  h.Create(ckpt, fx);
+TEST_F(WeaverStage, RepeatedMemoryTokensFromReplicasAreIgnored) {
   const Tensor ms = service::MatToTensor(fx.Gold("m_short")), ml = service::MatToTensor(fx.Gold("m_long"));
   auto memory = [&](int32_t t) {
     msg::MemoryTokens m;

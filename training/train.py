@@ -54,11 +54,12 @@ FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond"
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
          "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all", "llm_lr_scale",
-         "gate_lr_scale")
+         "gate_lr_scale", "open_gate_weight")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
             "decision_only": False, "decision_steps": 3, "rehearse": 0,
-            "prefix_weight": 0.0, "rehearse_all": False, "llm_lr_scale": 1.0, "gate_lr_scale": 10.0}  # absent from states of older runs
+            "prefix_weight": 0.0, "rehearse_all": False, "llm_lr_scale": 1.0, "gate_lr_scale": 10.0,
+            "open_gate_weight": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -134,6 +135,9 @@ def parse_args(argv=None):
     ap.add_argument("--gate-lr-scale", type=float, default=10.0,
                     help="memory.gate tanh: the gates' learning rate as a multiple of --lr, without weight decay "
                          "(they start at 0 and the memory path learns only once they open)")
+    ap.add_argument("--open-gate-weight", type=float, default=0.0,
+                    help="memory.gate tanh: at each decision step also the loss of the same step with every gate "
+                         "open (tanh g = 1), times this, so the memory path learns while the gates are shut (0 = off)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -375,7 +379,7 @@ def main(argv=None):
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
                       args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only,
-                      args.rehearse, args.prefix_weight, args.rehearse_all, states)
+                      args.rehearse, args.prefix_weight, args.rehearse_all, states, args.open_gate_weight)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:

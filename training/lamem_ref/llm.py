@@ -46,8 +46,9 @@ class SelfAttn(nn.Module):
         q, k, v = (p(x).reshape(t, self.heads, d).transpose(0, 1) for p in (self.q_proj, self.k_proj, self.v_proj))
         return apply_rope(q, cos, sin), apply_rope(k, cos, sin), v
 
-    def forward(self, x, cos, sin, probs=None, m=None, mcos=None, msin=None):
-        """x: the sequence [T, C]; m: the gated memory tokens [P, C] or None.
+    def forward(self, x, cos, sin, probs=None, m=None, mcos=None, msin=None, gate=None):
+        """x: the sequence [T, C]; m: the gated memory tokens [P, C] or None;
+        gate: a value that replaces tanh(memory_gate) (training-only: train.py --open-gate-weight).
         probs: a list to append the sequence's attention probabilities [heads, T, T] to (training-only).
         Returns the sequence's output (and the memory's, with m)."""
         t, c = x.shape
@@ -59,7 +60,8 @@ class SelfAttn(nn.Module):
             return self.o_proj(a.transpose(0, 1).reshape(t, c))
         qm, km, vm = self._qkv(m, mcos, msin)
         cross, _ = _attend(q, km, vm, False)
-        a = a + torch.tanh(self.memory_gate)[:, None, None] * cross
+        g = torch.tanh(self.memory_gate) if gate is None else torch.full_like(self.memory_gate, gate)
+        a = a + g[:, None, None] * cross
         am, _ = _attend(qm, km, vm, True)
         return (self.o_proj(a.transpose(0, 1).reshape(t, c)),
                 self.o_proj(am.transpose(0, 1).reshape(m.shape[0], c)))
@@ -84,11 +86,11 @@ class Layer(nn.Module):
         self.post_attention_layernorm = RMSNorm(lc.hidden, lc.rms_eps)
         self.mlp = SwiGLU(lc.hidden, lc.ffn)
 
-    def forward(self, x, cos, sin, probs=None, m=None, mcos=None, msin=None):
+    def forward(self, x, cos, sin, probs=None, m=None, mcos=None, msin=None, gate=None):
         if m is None:
             x = x + self.self_attn(self.input_layernorm(x), cos, sin, probs)
             return x + self.mlp(self.post_attention_layernorm(x))
-        ax, am = self.self_attn(self.input_layernorm(x), cos, sin, probs, self.input_layernorm(m), mcos, msin)
+        ax, am = self.self_attn(self.input_layernorm(x), cos, sin, probs, self.input_layernorm(m), mcos, msin, gate)
         x, m = x + ax, m + am
         return x + self.mlp(self.post_attention_layernorm(x)), m + self.mlp(self.post_attention_layernorm(m))
 
@@ -102,12 +104,12 @@ class Llama(nn.Module):
         self.layers = nn.ModuleList([Layer(lc, gated) for _ in range(lc.layers)])
         self.norm = RMSNorm(lc.hidden, lc.rms_eps)
 
-    def forward(self, x, probs=None, memory=None):
+    def forward(self, x, probs=None, memory=None, gate=None):
         """x: input embeddings [T, C] -> final-norm hidden states [T, C].
         probs: a list that receives the last layer's attention probabilities
         [heads, T, T] (training-only: lamem_train/relational.py).
         memory: the gated memory tokens [P, C] (a gated model only; None or
-        P = 0: none)."""
+        P = 0: none). gate: see SelfAttn.forward."""
         n_mem = 0 if memory is None else memory.shape[0]
         if n_mem and not self.gated:
             raise ValueError("llm: memory tokens given to a decoder without memory gates")
@@ -117,7 +119,7 @@ class Llama(nn.Module):
         last = len(self.layers) - 1
         for i, layer in enumerate(self.layers):
             if n_mem:
-                x, memory = layer(x, cos, sin, probs if i == last else None, memory, mcos, msin)
+                x, memory = layer(x, cos, sin, probs if i == last else None, memory, mcos, msin, gate)
             else:
                 x = layer(x, cos, sin, probs if i == last else None)
         return self.norm(x)

@@ -58,10 +58,13 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None, state=None):
             z = mem.evidence([vault.units[i] for i in idx], model.seeker.cfg, empty)
             outs[name] = z if raw else getattr(model.condenser, name)(q_t, z)
     if trace is not None:
+        trace["woven"] = (outs["short"], outs["long"])
         mem_tokens = [outs[k] for k in ("short", "long") if outs[k] is not None]
         trace["memory"] = torch.cat(mem_tokens, 0) if mem_tokens else None
     probs = [] if trace is not None else None
     s_t = model.state_projector(state)[None] if state is not None else None
+    if trace is not None:
+        trace["s_t"] = s_t
     if mode is None:
         z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs, s_t=s_t)
         extra = None

@@ -92,7 +92,7 @@ class Trainer:
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
                  dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
                  decisions=None, decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0,
-                 rehearse_all=False, states=None):
+                 rehearse_all=False, states=None, open_gate_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.states = states  # per episode the normalised q_t [T, S] when the config declares a state, else None
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
@@ -104,6 +104,10 @@ class Trainer:
         self.relational_weight = relational_weight
         # and, with memory_pointer_weight, "memory_pointer" (GoalPointer from [M_short; M_long] instead of Z_action)
         self.memory_pointer_weight = memory_pointer_weight
+        # With memory.gate tanh: at each decision step the same step once more with every gate forced open
+        # (tanh g = 1), its diffusion loss times open_gate_weight, so the memory path learns while the gates are
+        # still shut (through a shut gate its gradient is ~tanh g: training/notebook/memory-stage-runs.md)
+        self.open_gate_weight = open_gate_weight
         # decision.py: per-episode decision steps (sorted lists), whose step loss is scaled by decision_weight;
         # with decision_only the loss is taken at them alone, and a window is an episode's prefix up to the last
         # of them (steps before it only build the vaults), so every iteration starts a new episode
@@ -158,6 +162,12 @@ class Trainer:
             a0 = self.targets[s.episode][s.t]
             loss_t = diffusion_loss(self.model.action_expert, self.abar, a0, z, extra, gen, self.repeats,
                                     self.p_uncond)
+            if self.open_gate_weight > 0 and s.t in dec and self.model.weaver.gated:
+                m_s, m_l = trace["woven"]
+                z_open = self.model.weaver(self.model.llm, self.prompts[s.episode], trace["x_t"], m_s, m_l,
+                                           s_t=trace["s_t"], gate=1.0)
+                loss_t = loss_t + self.open_gate_weight * diffusion_loss(
+                    self.model.action_expert, self.abar, a0, z_open, extra, gen, self.repeats, self.p_uncond)
             if self.readout is not None and self.aux_weight > 0:
                 loss_t = loss_t + self.aux_weight * self.readout.loss(z, a0)
             if self.perception_heads and self.state_weight > 0:

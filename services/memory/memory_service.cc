@@ -237,13 +237,7 @@ void MemoryService::OnControl(const msg::EpisodeControl& c) {
         return;
       }
       log::Event(spdlog::level::info, c.episode_id, 0, "episode_start", "instruction=\"{}\"", c.instruction);
-      // Observations that arrived before their start are served now.
-      auto pending = unstarted_.find(c.episode_id);
-      if (pending != unstarted_.end()) {
-        auto parked = std::move(pending->second);
-        unstarted_.erase(pending);
-        for (auto& [step, item] : parked) OnEncoded(std::move(item.first), item.second);
-      }
+      ReplayUnstarted(c.episode_id);  // what arrived before its start is served now
       return;
     }
     case msg::EpisodeCommand::kReset: {
@@ -304,7 +298,8 @@ void MemoryService::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now
   if (!ep) {
     if (was_evicted) return;  // could not reload: reported
     if (closed_.count(e.episode_id)) {
-      outbox_->ReportError(e.episode_id, e.step, {ErrorCode::kUnknownEpisode, "episode has ended"});
+      if (!replicated())  // a replica's late copy of an input its peers served: nothing to answer
+        outbox_->ReportError(e.episode_id, e.step, {ErrorCode::kUnknownEpisode, "episode has ended"});
       return;
     }
     if (!unstarted_.count(e.episode_id) && unstarted_.size() >= options_.max_open_episodes) {
@@ -314,7 +309,12 @@ void MemoryService::OnEncoded(msg::EncodedObservation&& e, Clock::time_point now
       return;
     }
     auto& slot = unstarted_[e.episode_id];
-    if (slot.size() < 4) slot.emplace(e.step, std::make_pair(std::move(e), now + options_.order_timeout));
+    if (slot.size() >= kMaxParked) {
+      outbox_->ReportError(e.episode_id, e.step,
+                           {ErrorCode::kOutOfOrder, "too many observations waiting for the episode's start"});
+      return;
+    }
+    slot.emplace(e.step, std::make_pair(std::move(e), now + options_.order_timeout));
     return;
   }
   Serve(*ep, std::move(e), now);
@@ -352,7 +352,7 @@ void MemoryService::Serve(Episode& ep, msg::EncodedObservation&& e, Clock::time_
   }
   if (t > last + 1) {
     // Step t-1's writes are not applied yet: wait for them (bounded).
-    if (ep.parked_reads.size() >= 8) {
+    if (ep.parked_reads.size() >= kMaxParked) {
       outbox_->ReportError(id, t, {ErrorCode::kOutOfOrder, "too many steps waiting for earlier vault writes"});
       return;
     }
@@ -408,13 +408,23 @@ void MemoryService::OnActionTokens(msg::ActionTokens&& a, Clock::time_point now)
   Episode* ep = FindOrReload(a.episode_id, a.step, now);
   if (!ep) {
     if (was_evicted) return;  // could not reload: reported
+    if (closed_.count(a.episode_id) && replicated()) return;  // a late copy, as for reads
+    if (replicated() && !closed_.count(a.episode_id)) {
+      auto& slot = unstarted_writes_[a.episode_id];
+      if (slot.size() < kMaxParked && unstarted_writes_.size() <= options_.max_open_episodes) {
+        const int32_t t = a.step;
+        slot.emplace(t, std::make_pair(std::move(a), now + options_.order_timeout));
+        return;
+      }
+      if (slot.empty()) unstarted_writes_.erase(a.episode_id);
+    }
     outbox_->ReportError(a.episode_id, a.step,
                          {ErrorCode::kUnknownEpisode, closed_.count(a.episode_id) ? "episode has ended"
                                                                                   : "episode never started"});
     return;
   }
   if (a.step <= ep->module->last_written_step()) return;  // a repeat: the write is already applied
-  if (ep->parked_writes.size() >= 8) {
+  if (ep->parked_writes.size() >= kMaxParked) {
     outbox_->ReportError(a.episode_id, a.step, {ErrorCode::kOutOfOrder, "too many vault writes waiting"});
     return;
   }
@@ -500,6 +510,19 @@ Status MemoryService::Warmup() {
   return Status::Ok();
 }
 
+void MemoryService::ReplayUnstarted(int64_t id) {
+  if (auto it = unstarted_.find(id); it != unstarted_.end()) {
+    auto parked = std::move(it->second);
+    unstarted_.erase(it);
+    for (auto& [step, item] : parked) OnEncoded(std::move(item.first), item.second);
+  }
+  if (auto it = unstarted_writes_.find(id); it != unstarted_writes_.end()) {
+    auto parked = std::move(it->second);
+    unstarted_writes_.erase(it);
+    for (auto& [step, item] : parked) OnActionTokens(std::move(item.first), item.second);
+  }
+}
+
 void MemoryService::Tick(Clock::time_point now) {
   if (replicated()) {
     TickReplica(now);  // asks the peers about gaps before anything below expires
@@ -520,6 +543,22 @@ void MemoryService::Tick(Clock::time_point now) {
       }
     }
     it = steps.empty() ? unstarted_.erase(it) : std::next(it);
+  }
+  for (auto it = unstarted_writes_.begin(); it != unstarted_writes_.end();) {
+    if (Asking(it->first, now)) {
+      ++it;
+      continue;
+    }
+    auto& steps = it->second;
+    for (auto s = steps.begin(); s != steps.end();) {
+      if (s->second.second <= now) {
+        outbox_->ReportError(it->first, s->first, {ErrorCode::kUnknownEpisode, "episode never started"});
+        s = steps.erase(s);
+      } else {
+        ++s;
+      }
+    }
+    it = steps.empty() ? unstarted_writes_.erase(it) : std::next(it);
   }
   for (auto& [id, ep] : episodes_) {
     if (Asking(id, now)) continue;  // a peer's state may fill the gap: wait for its answer

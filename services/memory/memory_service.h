@@ -53,6 +53,13 @@
 //    a step before the one it last served is ignored (logged), not answered
 //    DUPLICATE: the peer that served it is ahead. Unanswered (no peer, or
 //    none ahead), it behaves exactly as a single memory service.
+// At most kMaxParked reads and as many writes wait per episode: enough for a
+// replica whose DDS delivers a loaded host's large EncodedObservations a
+// second or more after the small ActionTokens (replication_test on 2 busy
+// cores), since a write refused there is lost for good once its peer dies.
+// A late input of an ended episode is an error with R = 1 and ignored by a
+// replica (its peers served it); a replica parks a write of an episode whose
+// start it has not seen yet, as it parks observations.
 // Outputs go through MemoryOutbox. Thread-safety: none; the memory service
 // executable calls every method from its one worker thread.
 #pragma once
@@ -84,6 +91,8 @@ class MemoryOutbox {
   virtual void PublishSyncRequest(const msg::MemorySync&) {}
   virtual void PublishSync(const msg::MemorySync&) {}
 };
+
+inline constexpr size_t kMaxParked = 32;
 
 struct MemoryServiceOptions {
   std::chrono::milliseconds order_timeout{3000};
@@ -191,6 +200,11 @@ class MemoryService {
   MemoryOutbox* outbox_;
   std::map<int64_t, Episode> episodes_;
   std::map<int64_t, std::map<int32_t, std::pair<msg::EncodedObservation, Clock::time_point>>> unstarted_;
+  // Replicas only: writes of an episode whose start has not arrived yet (a
+  // peer served its read first); applied at the start, or at an install.
+  std::map<int64_t, std::map<int32_t, std::pair<msg::ActionTokens, Clock::time_point>>> unstarted_writes_;
+  // Feeds what waited for episode `id` to exist (observations, then writes).
+  void ReplayUnstarted(int64_t id);
   std::set<int64_t> closed_;  // ended episodes (kept in the store for inspection)
   std::set<int64_t> evicted_;  // open in the store, dropped from memory for idleness
   std::map<int64_t, Status> quarantined_;

@@ -119,6 +119,11 @@ void MemoryService::TickReplica(Clock::time_point now) {
     for (const auto& [t, w] : ep.parked_writes) gap |= waited(w.second);
     if (gap) AskPeers(id, now);
   }
+  for (const auto& [id, steps] : unstarted_writes_) {
+    bool gap = false;
+    for (const auto& [t, w] : steps) gap |= waited(w.second);
+    if (gap) AskPeers(id, now);
+  }
   for (const auto& [id, steps] : unstarted_) {
     bool gap = false;
     for (const auto& [t, e] : steps) gap |= waited(e.second);
@@ -251,6 +256,7 @@ void MemoryService::Install(msg::MemorySync&& s, Clock::time_point now) {
   if (!e.open) {
     closed_.insert(id);
     unstarted_.erase(id);
+    unstarted_writes_.erase(id);
     return;
   }
   if (st = Reload(e); !st.ok()) {
@@ -275,12 +281,7 @@ void MemoryService::Install(msg::MemorySync&& s, Clock::time_point now) {
   }
   for (auto& r : now_servable) Serve(ref, std::move(r), now);  // a replay, or the read of last + 1
   Drain(ref, now);
-  auto pending = unstarted_.find(id);
-  if (pending != unstarted_.end()) {
-    auto parked = std::move(pending->second);
-    unstarted_.erase(pending);
-    for (auto& [step, item] : parked) OnEncoded(std::move(item.first), item.second);
-  }
+  ReplayUnstarted(id);
 }
 
 }  // namespace lamem::memory

@@ -222,6 +222,34 @@ TEST_F(ReplicaSync, AnEpisodeDamagedInTheOwnStoreIsReplacedByThePeersCopy) {
   EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
 }
 
+// A replica whose DDS delivers the control later than the data (a loaded
+// host; replication_test on the fresh-clone CI): a write that comes before
+// the episode's start waits for it, and inputs that come after the end are
+// ignored; neither is reported to the robot, whom the peer served.
+TEST_F(ReplicaSync, ALaggingReplicaParksWritesBeforeTheStartAndIgnoresInputsAfterTheEnd) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  auto b = Open(1, &b_out);
+  a->OnControl(Start());
+  a->OnEncoded(Encoded(0));
+  a->OnActionTokens(Tokens(0));
+  b->OnEncoded(Encoded(0));      // before its start: waits
+  b->OnActionTokens(Tokens(0));  // before its start: waits too
+  EXPECT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  b->OnControl(Start());
+  ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  ASSERT_EQ(b_out.tokens.size(), 1u);
+  EXPECT_TRUE(SameTokens(b_out.tokens[0], a_out.tokens[0]));
+  ASSERT_FALSE(b_out.states.empty());
+  EXPECT_EQ(b_out.states.back().last_step, 0);  // the parked write was applied
+  msg::EpisodeControl end = Start();
+  end.command = static_cast<uint8_t>(msg::EpisodeCommand::kEnd);
+  b->OnControl(end);
+  b->OnEncoded(Encoded(1));
+  b->OnActionTokens(Tokens(1));
+  EXPECT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+}
+
 TEST_F(ReplicaSync, ReplicasStartedTogetherDoNotWaitForEachOther) {
   Bus a_out, b_out;
   auto a = Open(0, &a_out);

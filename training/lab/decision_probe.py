@@ -128,6 +128,8 @@ def main():
     ap.add_argument("--data", required=True)
     ap.add_argument("--heads", default="", help="train.py state.pt holding the memory pointer")
     ap.add_argument("--decision-steps", type=int, default=3)
+    ap.add_argument("--open-gates", action="store_true",
+                    help="memory.gate tanh: score with every gate open (tanh g = 1, what train.py --open-gate-weight trains)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="")
     args = ap.parse_args()
@@ -136,6 +138,12 @@ def main():
         model, cfg, mode, variant, stats, tok_path = load_checkpoint(args.checkpoint)
         episodes = data.load_episodes(args.data, cfg.image_size)
         tok = PromptTokenizer(tok_path, cfg.llm.max_instruction_tokens)
+        if args.open_gates:
+            if not getattr(model.llm, "gated", False):
+                raise ValueError("--open-gates needs a checkpoint with memory.gate tanh")
+            with torch.no_grad():
+                for layer in model.llm.layers:
+                    layer.self_attn.memory_gate.fill_(20.0)  # tanh = 1 in float32
         mp = load_pointer(args.heads, cfg.llm.hidden, "memory_pointer", required=False) if args.heads else None
         res = probe(model, cfg, mode, stats, episodes, tok, args.decision_steps, mp)
     except (OSError, ValueError, KeyError, RuntimeError) as e:

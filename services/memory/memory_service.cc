@@ -528,38 +528,28 @@ void MemoryService::Tick(Clock::time_point now) {
     TickReplica(now);  // asks the peers about gaps before anything below expires
     if (catch_up_) return;
   }
-  for (auto it = unstarted_.begin(); it != unstarted_.end();) {
-    if (Asking(it->first, now)) {  // a peer may know its start: wait for the answer
-      ++it;
-      continue;
-    }
-    auto& steps = it->second;
-    for (auto s = steps.begin(); s != steps.end();) {
-      if (s->second.second <= now) {
-        outbox_->ReportError(it->first, s->first, {ErrorCode::kUnknownEpisode, "episode never started"});
-        s = steps.erase(s);
-      } else {
-        ++s;
+  // Observations and (replicas) writes that waited their order_timeout for
+  // their episode's start are answered.
+  const auto expire = [&](auto& waiting) {
+    for (auto it = waiting.begin(); it != waiting.end();) {
+      if (Asking(it->first, now)) {  // a peer may know its start: wait for the answer
+        ++it;
+        continue;
       }
-    }
-    it = steps.empty() ? unstarted_.erase(it) : std::next(it);
-  }
-  for (auto it = unstarted_writes_.begin(); it != unstarted_writes_.end();) {
-    if (Asking(it->first, now)) {
-      ++it;
-      continue;
-    }
-    auto& steps = it->second;
-    for (auto s = steps.begin(); s != steps.end();) {
-      if (s->second.second <= now) {
-        outbox_->ReportError(it->first, s->first, {ErrorCode::kUnknownEpisode, "episode never started"});
-        s = steps.erase(s);
-      } else {
-        ++s;
+      auto& steps = it->second;
+      for (auto s = steps.begin(); s != steps.end();) {
+        if (s->second.second <= now) {
+          outbox_->ReportError(it->first, s->first, {ErrorCode::kUnknownEpisode, "episode never started"});
+          s = steps.erase(s);
+        } else {
+          ++s;
+        }
       }
+      it = steps.empty() ? waiting.erase(it) : std::next(it);
     }
-    it = steps.empty() ? unstarted_writes_.erase(it) : std::next(it);
-  }
+  };
+  expire(unstarted_);
+  expire(unstarted_writes_);
   for (auto& [id, ep] : episodes_) {
     if (Asking(id, now)) continue;  // a peer's state may fill the gap: wait for its answer
     bool nack = false;

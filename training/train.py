@@ -54,12 +54,12 @@ FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond"
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
          "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all", "llm_lr_scale",
-         "gate_lr_scale", "open_gate_weight")
+         "gate_lr_scale", "open_gate_weight", "answer_weight")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
             "decision_only": False, "decision_steps": 3, "rehearse": 0,
             "prefix_weight": 0.0, "rehearse_all": False, "llm_lr_scale": 1.0, "gate_lr_scale": 10.0,
-            "open_gate_weight": 0.0}  # absent from states of older runs
+            "open_gate_weight": 0.0, "answer_weight": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -138,6 +138,11 @@ def parse_args(argv=None):
     ap.add_argument("--open-gate-weight", type=float, default=0.0,
                     help="memory.gate tanh: at each decision step also the loss of the same step with every gate "
                          "open (tanh g = 1), times this, so the memory path learns while the gates are shut (0 = off)")
+    ap.add_argument("--answer-weight", type=float, default=0.0,
+                    help="with --decision-only: at each decision step a training-only read-out of the LLM's "
+                         "output at X_t's patches names the goal among the candidates' patches (decision.AnswerHead, "
+                         "the memory drill's read-out), its cross-entropy times this (with --open-gate-weight on "
+                         "the open pass too); every 50 iterations its accuracy is printed (0 = off)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -167,6 +172,10 @@ def parse_args(argv=None):
         ap.error("--rehearse-all needs --rehearse")
     if args.prefix_weight < 0 or (args.prefix_weight and not args.decision_only):
         ap.error("--prefix-weight needs --decision-only and must be >= 0")
+    if args.answer_weight < 0 or (args.answer_weight and not args.decision_only):
+        ap.error("--answer-weight needs --decision-only and must be >= 0")
+    if args.answer_weight and args.variant in ("no_memory", "policy_side", "raw_retrieval"):
+        ap.error("--answer-weight needs a variant whose memory the weaver reads")
     if args.train_only and not args.init:
         ap.error("--train-only needs --init (what else would the frozen part hold?)")
     return args
@@ -373,13 +382,21 @@ def main(argv=None):
                 if args.relational_weight > 0:
                     for d, e in zip(dense_targets, episodes):
                         d["uv"] = relational.uv_targets(e.objects, e.pixels, e.states, cfg.image_size)
+        if args.answer_weight > 0:
+            if any(e.objects is None for e in episodes):
+                raise ValueError(f"--answer-weight needs demos recorded with Step.objects; {args.data} has none")
+            heads = heads if heads is not None else torch.nn.ModuleDict()
+            heads["answer"] = decision.AnswerHead(cfg.llm.hidden)
+            if args.init and not state and init_head(init, "answer") is not None:
+                heads["answer"].load_state_dict(init_head(init, "answer"))
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train.py: {type(e).__name__}: {e}")
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
                       args.repeats, args.p_uncond, args.seed, readout, args.aux_weight, heads, state_targets,
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
                       args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only,
-                      args.rehearse, args.prefix_weight, args.rehearse_all, states, args.open_gate_weight)
+                      args.rehearse, args.prefix_weight, args.rehearse_all, states, args.open_gate_weight,
+                      heads["answer"] if heads is not None and "answer" in heads else None, args.answer_weight)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:
@@ -390,9 +407,10 @@ def main(argv=None):
             for extra in (readout, heads):
                 if extra is not None:
                     extra.requires_grad_(False)
-            if heads is not None and "memory_pointer" in heads:  # always trained (--init may have started it)
-                heads["memory_pointer"].requires_grad_(True)
-                params += list(heads["memory_pointer"].parameters())
+            for name in ("memory_pointer", "answer"):  # always trained (--init may have started them)
+                if heads is not None and name in heads:
+                    heads[name].requires_grad_(True)
+                    params += list(heads[name].parameters())
     except ValueError as e:
         sys.exit(f"train.py: {e}")
     opt = torch.optim.AdamW(param_groups(model, params, args), lr=args.lr, weight_decay=args.weight_decay)
@@ -439,6 +457,13 @@ def main(argv=None):
         elapsed = elapsed0 + time.time() - t_start
         rows.append((it, round(elapsed, 2), loss, n, lr))
         bar.update(it, curves.ema([r[2] for r in rows[-200:]])[-1], elapsed)
+        if args.answer_weight > 0 and it % 50 == 0:
+            acc, acc_open, n_dec = trainer.answer_report()
+            gates = [float(torch.tanh(p).abs().max()) for n_, p in model.named_parameters()
+                     if n_.endswith(".memory_gate")]
+            print(f"train.py: iteration {it}: answer accuracy {acc:.3f} as trained, {acc_open:.3f} with the "
+                  f"gates open, over {n_dec} decisions; max |tanh g| {max(gates) if gates else float('nan'):.3f}",
+                  file=sys.stderr, flush=True)
         if time.time() - last_save >= args.save_every_s:
             save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args)
             last_save = time.time()

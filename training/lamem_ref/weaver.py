@@ -37,8 +37,10 @@ class Weaver(nn.Module):
         parts += [emb[1:], self.action_queries]
         return torch.cat(parts, 0)
 
-    def forward(self, llm, prompt_ids, x_t, m_short=None, m_long=None, probs=None, s_t=None, gate=None):
-        """probs, gate: see Llama.forward (training-only); s_t: the state token [1, C] or None."""
+    def forward(self, llm, prompt_ids, x_t, m_short=None, m_long=None, probs=None, s_t=None, gate=None,
+                hidden=None):
+        """probs, gate: see Llama.forward (training-only); s_t: the state token [1, C] or None;
+        hidden: a dict that receives the LLM's output over the whole sequence as hidden["h"] (training-only)."""
         s = self.sequence(llm, prompt_ids, x_t, m_short, m_long, s_t)
         memory = None
         if self.gated:
@@ -46,4 +48,6 @@ class Weaver(nn.Module):
                    ([m_long + self.b_l] if m_long is not None else [])
             memory = torch.cat(rows, 0) if rows else None
         h = llm(s, probs, memory, gate)
+        if hidden is not None:
+            hidden["h"] = h
         return h[-self.action_queries.shape[0]:]

@@ -10,8 +10,19 @@ arm's own approach (the copycat shortcut, RESULTS.md "Seventh recipe").
 memory_probe.py scores a model on these steps; train.py --decision-weight
 weights the loss on them and --decision-only trains on them alone.
 
-Pure functions of a recorded episode; thread-safe.
+AnswerHead is the training-only read-out of train.py --answer-weight: a
+linear score on the LLM's output at each of X_t's patches, softmaxed over
+the candidates' patches at a decision step. It is the memory drill's
+read-out (training/notebook/results-recipes-1-19.md, "Eleventh recipe",
+W13: it binds raw units through the weaver within one epoch), moved into the
+memory stage so the memory path gets a direct signal for the answer instead
+of only the diffusion loss of a chunk. Never exported.
+
+The functions are pure functions of a recorded episode and thread-safe;
+AnswerHead is a torch module and is not.
 """
+
+import torch
 
 from . import perception
 
@@ -57,3 +68,24 @@ def decision_steps(ep, n=3):
         if not bool(ep.in_intro[t]) and candidates(ep, t) is not None:
             out.append(t)
     return out
+
+
+def answer_cells(ep, t, image_size, grid):
+    """(patch index of every candidate [n] long, index of the goal among
+    them) at decision step t, the candidates' pixels on the patch grid."""
+    g, cands = candidates(ep, t)
+    cells, _ = perception._cell(ep.objects[t][cands, 2:4], image_size, grid)
+    return cells, cands.index(g)
+
+
+class AnswerHead(torch.nn.Module):
+    """logit_p = w . h_p + b over the LLM's outputs h at X_t's patches."""
+
+    def __init__(self, dim):
+        super().__init__()
+        self.w = torch.nn.Linear(dim, 1)
+
+    def loss(self, h_x, cells, goal):
+        """h_x [P, C], cells [n] -> (cross-entropy over the candidates, hit)."""
+        logits = self.w(h_x)[..., 0][cells]
+        return torch.nn.functional.cross_entropy(logits[None], torch.tensor([goal])), int(logits.argmax()) == goal

@@ -32,8 +32,8 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None, state=None):
     With a dict as trace, trace["x_t"] is set to X_t, trace["attn"] to the
     last LLM layer's attention rows of the action queries [heads, N_a, T]
     (state: the normalised proprioceptive vector [S], or None)
-    and trace["x_start"] to X_t's first index in the sequence (training-only
-    heads), trace["retrieved"][vault name] to the retrieved units
+    and trace["x_start"] to X_t's first index in the sequence, trace["h"] to
+    the LLM's output over the whole sequence (training-only heads), trace["retrieved"][vault name] to the retrieved units
     (memory_probe.py) and trace["memory"] to [M_short; M_long] (the
     retrieved units themselves for raw_retrieval and weaver_raw; None
     without memory)."""
@@ -66,7 +66,8 @@ def step(model, cfg, mode, short, long_, t, image, ids, trace=None, state=None):
     if trace is not None:
         trace["s_t"] = s_t
     if mode is None:
-        z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs, s_t=s_t)
+        z_action = model.weaver(model.llm, ids, x, outs["short"], outs["long"], probs=probs, s_t=s_t,
+                                hidden=trace)
         extra = None
         n_mem = 0 if model.weaver.gated else sum(len(outs[k]) for k in ("short", "long") if outs[k] is not None)
     else:

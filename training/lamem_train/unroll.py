@@ -35,7 +35,7 @@ import torch
 
 from .diffusion_loss import diffusion_loss
 from .grad_vault import GradVault
-from . import policy_step
+from . import decision, policy_step
 
 
 class EpisodeOrder:
@@ -92,7 +92,7 @@ class Trainer:
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
                  dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
                  decisions=None, decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0,
-                 rehearse_all=False, states=None, open_gate_weight=0.0):
+                 rehearse_all=False, states=None, open_gate_weight=0.0, answer_head=None, answer_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.states = states  # per episode the normalised q_t [T, S] when the config declares a state, else None
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
@@ -108,6 +108,16 @@ class Trainer:
         # (tanh g = 1), its diffusion loss times open_gate_weight, so the memory path learns while the gates are
         # still shut (through a shut gate its gradient is ~tanh g: training/notebook/memory-stage-runs.md)
         self.open_gate_weight = open_gate_weight
+        # With answer_weight > 0 (decision.AnswerHead): at each decision step the candidate cross-entropy of the
+        # LLM's output at X_t's patches, on the pass as trained and (with open_gate_weight) on the open pass too.
+        # The diffusion loss of a chunk is a weak signal for which look-alike is the goal; the drill's read-out
+        # binds at once (decision.py). answer_hits counts (as trained, open) hits and decisions since the last
+        # answer_report().
+        if answer_weight < 0 or (answer_weight and answer_head is None):
+            raise ValueError("answer_weight needs an answer_head and must be >= 0")
+        self.answer_head, self.answer_weight = answer_head, answer_weight
+        self.answer_hits = [0, 0, 0]
+        self.grid = cfg.image_size // cfg.vision[0].patch
         # decision.py: per-episode decision steps (sorted lists), whose step loss is scaled by decision_weight;
         # with decision_only the loss is taken at them alone, and a window is an episode's prefix up to the last
         # of them (steps before it only build the vaults), so every iteration starts a new episode
@@ -162,12 +172,26 @@ class Trainer:
             a0 = self.targets[s.episode][s.t]
             loss_t = diffusion_loss(self.model.action_expert, self.abar, a0, z, extra, gen, self.repeats,
                                     self.p_uncond)
+            answer = self.answer_weight > 0 and s.t in dec
+            if answer:
+                cells, goal = decision.answer_cells(ep, s.t, self.cfg.image_size, self.grid)
+                p = trace["x_t"].shape[0]
+                l_ans, hit = self.answer_head.loss(trace["h"][trace["x_start"]:trace["x_start"] + p], cells, goal)
+                loss_t = loss_t + self.answer_weight * l_ans
+                self.answer_hits[0] += hit
+                self.answer_hits[2] += 1
             if self.open_gate_weight > 0 and s.t in dec and self.model.weaver.gated:
                 m_s, m_l = trace["woven"]
+                hidden = {}
                 z_open = self.model.weaver(self.model.llm, self.prompts[s.episode], trace["x_t"], m_s, m_l,
-                                           s_t=trace["s_t"], gate=1.0)
+                                           s_t=trace["s_t"], gate=1.0, hidden=hidden)
                 loss_t = loss_t + self.open_gate_weight * diffusion_loss(
                     self.model.action_expert, self.abar, a0, z_open, extra, gen, self.repeats, self.p_uncond)
+                if answer:
+                    l_open, hit = self.answer_head.loss(hidden["h"][trace["x_start"]:trace["x_start"] + p],
+                                                        cells, goal)
+                    loss_t = loss_t + self.open_gate_weight * self.answer_weight * l_open
+                    self.answer_hits[1] += hit
             if self.readout is not None and self.aux_weight > 0:
                 loss_t = loss_t + self.aux_weight * self.readout.loss(z, a0)
             if self.perception_heads and self.state_weight > 0:
@@ -190,6 +214,12 @@ class Trainer:
             losses.append(loss_t * (self.decision_weight if s.t in dec else self.prefix_weight if only else 1.0))
             s.t += 1
         return torch.stack(losses).mean(), steps
+
+    def answer_report(self):
+        """-> (as-trained accuracy, open-gate accuracy, decisions) of the answer head since the last call."""
+        hit, hit_open, n = self.answer_hits
+        self.answer_hits = [0, 0, 0]
+        return (hit / n if n else float("nan"), hit_open / n if n else float("nan"), n)
 
     def iteration(self, it):
         """Forward + backward of one window per stream (gradients accumulate

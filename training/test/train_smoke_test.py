@@ -71,9 +71,10 @@ TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 
 def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0, decisions=None,
-                 decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0, rehearse_all=False):
+                 decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0, rehearse_all=False,
+                 answer_weight=None, episodes=None):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
-    eps = data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
+    eps = episodes or data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
     tok = PromptTokenizer(TOKENIZER, cfg.llm.max_instruction_tokens)
     model = build(cfg, mode, 0)
@@ -85,8 +86,24 @@ def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0
                  abar, window, 1, 2, 0.0, 0, readout, aux_weight, heads,
                  [perception.targets(e.states) for e in eps], state_weight,
                  decisions=decisions, decision_weight=decision_weight, decision_only=decision_only,
-                 rehearse=rehearse, prefix_weight=prefix_weight, rehearse_all=rehearse_all)
+                 rehearse=rehearse, prefix_weight=prefix_weight, rehearse_all=rehearse_all,
+                 answer_head=decision.AnswerHead(cfg.llm.hidden) if answer_weight is not None else None,
+                 answer_weight=answer_weight or 0.0)
     return model, tr
+
+
+def hidden_like(ep, goal_from=3):
+    """A synthetic episode turned into a hidden-like one: three cups (kind 3)
+    at pixels in three different patches, the waypoint on cup 1 from step
+    goal_from on, so decision.candidates() names cup 1 of three there."""
+    T = len(ep)
+    objects = torch.tensor([[3, 0, 8, 8, 0.10, 0.0, 0.05, 1, 0],
+                            [3, 0, 56, 8, -0.10, 0.0, 0.05, 1, 0],
+                            [3, 0, 100, 100, 0.00, 0.1, 0.05, 1, 0]], dtype=torch.float32).repeat(T, 1, 1)
+    states = ep.states.clone()
+    states[:, 5:7] = torch.tensor([0.3, 0.3])  # at no cup
+    states[goal_from:, 5:7] = torch.tensor([-0.10, 0.0])
+    return dataclasses.replace(ep, task="hidden", objects=objects, states=states)
 
 
 def grads(model, prefix):
@@ -744,6 +761,36 @@ class DecisionStepsTest(unittest.TestCase):
         self.assertEqual(on, make_trainer("full", window=1, decisions=[[3]], decision_only=True)[1].iteration(0)[0])
         with self.assertRaisesRegex(ValueError, "prefix_weight needs decision_only"):
             make_trainer("full", window=4, decisions=[[3]], prefix_weight=1.0)
+
+    def test_the_answer_head_adds_the_candidate_cross_entropy_at_the_decision_steps(self):
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        ep = hidden_like(data.load_episodes("synthetic:1", cfg.image_size)[0])
+        self.assertEqual(decision.decision_steps(ep, 1), [3])
+        cells, goal = decision.answer_cells(ep, 3, cfg.image_size, cfg.image_size // cfg.vision[0].patch)
+        self.assertEqual(goal, 1)
+        self.assertEqual(len(set(cells.tolist())), 3)  # three candidates in three patches
+        # The same draws at every weight (the head's init is seeded the same): the loss is linear in the weight.
+        loss = {}
+        for w in (0.0, 1.0, 2.0):
+            torch.manual_seed(5)
+            model, tr = make_trainer("full", window=1, decisions=[[3]], decision_only=True, answer_weight=w,
+                                     episodes=[ep])
+            loss[w] = tr.iteration(0)[0]
+            acc, acc_open, n = tr.answer_report()
+            self.assertEqual(n, 1 if w else 0)  # one decision step, counted only when the head is on
+            if w:
+                self.assertIn(acc, (0.0, 1.0))
+                self.assertIsNotNone(tr.answer_head.w.weight.grad)
+                self.assertGreater(float(tr.answer_head.w.weight.grad.abs().sum()), 0.0)
+        self.assertGreater(loss[1.0] - loss[0.0], 0.0)  # a cross-entropy over 3 candidates is > 0
+        self.assertAlmostEqual(loss[2.0] - loss[1.0], loss[1.0] - loss[0.0], places=5)
+        self.assertEqual(tr.answer_report()[2], 0)  # the report restarts its counts
+        with self.assertRaisesRegex(ValueError, "answer_weight needs an answer_head"):
+            Trainer(tr.model, tr.cfg, None, [ep], tr.prompts, tr.targets, tr.abar, 1, 1, 1, 0.0, 0,
+                    decisions=[[3]], decision_only=True, answer_weight=1.0)
+        with tempfile.TemporaryDirectory() as d:
+            with self.assertRaisesRegex(AssertionError, "--answer-weight needs --decision-only"):
+                train(os.path.join(d, "a"), "--steps", "1", "--no-export", "--answer-weight", "1")
 
     def test_decision_steps_are_the_first_look_alike_steps_after_the_intro(self):
         # hidden-like episode: two cups (kind 3) and a ball; intro = steps 0-1; the waypoint reaches cup 1 from

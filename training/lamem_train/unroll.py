@@ -111,12 +111,12 @@ class Trainer:
         # With answer_weight > 0 (decision.AnswerHead): at each decision step the candidate cross-entropy of the
         # LLM's output at X_t's patches, on the pass as trained and (with open_gate_weight) on the open pass too.
         # The diffusion loss of a chunk is a weak signal for which look-alike is the goal; the drill's read-out
-        # binds at once (decision.py). answer_hits counts (as trained, open) hits and decisions since the last
+        # binds at once (decision.py). answer_hits counts hits and decisions, as trained and open, since the last
         # answer_report().
         if answer_weight < 0 or (answer_weight and answer_head is None):
             raise ValueError("answer_weight needs an answer_head and must be >= 0")
         self.answer_head, self.answer_weight = answer_head, answer_weight
-        self.answer_hits = [0, 0, 0]
+        self.answer_hits = [0, 0, 0, 0]
         self.grid = cfg.image_size // cfg.vision[0].patch
         # decision.py: per-episode decision steps (sorted lists), whose step loss is scaled by decision_weight;
         # with decision_only the loss is taken at them alone, and a window is an episode's prefix up to the last
@@ -192,6 +192,7 @@ class Trainer:
                                                         cells, goal)
                     loss_t = loss_t + self.open_gate_weight * self.answer_weight * l_open
                     self.answer_hits[1] += hit
+                    self.answer_hits[3] += 1
             if self.readout is not None and self.aux_weight > 0:
                 loss_t = loss_t + self.aux_weight * self.readout.loss(z, a0)
             if self.perception_heads and self.state_weight > 0:
@@ -216,10 +217,11 @@ class Trainer:
         return torch.stack(losses).mean(), steps
 
     def answer_report(self):
-        """-> (as-trained accuracy, open-gate accuracy, decisions) of the answer head since the last call."""
-        hit, hit_open, n = self.answer_hits
-        self.answer_hits = [0, 0, 0]
-        return (hit / n if n else float("nan"), hit_open / n if n else float("nan"), n)
+        """-> (as-trained accuracy, open-gate accuracy, decisions) of the answer head since the last call; an
+        accuracy is nan where no decision was scored (the open pass runs only with open_gate_weight)."""
+        hit, hit_open, n, n_open = self.answer_hits
+        self.answer_hits = [0, 0, 0, 0]
+        return (hit / n if n else float("nan"), hit_open / n_open if n_open else float("nan"), n)
 
     def iteration(self, it):
         """Forward + backward of one window per stream (gradients accumulate

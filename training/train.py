@@ -41,7 +41,7 @@ import torch  # noqa: E402
 from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import action_representation, load_config, state_dim  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
-from lamem_train import action_space, curves, data, decision, export, perception, relational, run_dir  # noqa: E402
+from lamem_train import action_space, curves, data, decision, distill, export, perception, relational, run_dir  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -54,12 +54,12 @@ FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond"
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
          "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all", "llm_lr_scale",
-         "gate_lr_scale", "open_gate_weight", "answer_weight")
+         "gate_lr_scale", "open_gate_weight", "answer_weight", "distill_from", "distill_weight")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
             "decision_only": False, "decision_steps": 3, "rehearse": 0,
             "prefix_weight": 0.0, "rehearse_all": False, "llm_lr_scale": 1.0, "gate_lr_scale": 10.0,
-            "open_gate_weight": 0.0, "answer_weight": 0.0}  # absent from states of older runs
+            "open_gate_weight": 0.0, "answer_weight": 0.0, "distill_from": "", "distill_weight": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -143,6 +143,13 @@ def parse_args(argv=None):
                          "output at X_t's patches names the goal among the candidates' patches (decision.AnswerHead, "
                          "the memory drill's read-out), its cross-entropy times this (with --open-gate-weight on "
                          "the open pass too); every 50 iterations its accuracy is printed (0 = off)")
+    ap.add_argument("--distill-from", default="",
+                    help="a memory-free policy (checkpoint directory or train.py state, e.g. checkpoints/tiny-tabletop) "
+                         "to distil toward (lamem_train/distill.py)")
+    ap.add_argument("--distill-weight", type=float, default=0.0,
+                    help="with --distill-from and --rehearse: on the rehearsal stream's episodes without a decision "
+                         "step, this times the relative distance of Z_action to the teacher's; every 50 iterations "
+                         "the distance is printed (0 = off)")
     ap.add_argument("--clip", type=float, default=1.0, help="gradient norm clip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
@@ -176,6 +183,10 @@ def parse_args(argv=None):
         ap.error("--answer-weight needs --decision-only and must be >= 0")
     if args.answer_weight and args.variant in ("no_memory", "policy_side", "raw_retrieval"):
         ap.error("--answer-weight needs a variant whose memory the weaver reads")
+    if args.distill_weight < 0 or bool(args.distill_weight) != bool(args.distill_from):
+        ap.error("--distill-weight > 0 and --distill-from go together")
+    if args.distill_weight and not args.rehearse:
+        ap.error("--distill-weight needs --rehearse (it applies to the rehearsal stream)")
     if args.train_only and not args.init:
         ap.error("--train-only needs --init (what else would the frozen part hold?)")
     return args
@@ -259,6 +270,25 @@ def export_init_parts(init_model):
     if any(k.startswith("action_expert.") for k in init_model):
         parts.append("action expert")
     return ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
+def load_teacher(args, cfg, mode):
+    """The frozen memory-free teacher of --distill-from: this variant's model with the teacher's weights; every
+    weight outside the memory path must come from it."""
+    try:
+        weights = run_dir.load_init(args.distill_from)["model"]
+    except Exception as e:  # a truncated or foreign file, a directory without weights
+        raise ValueError(f"--distill-from {args.distill_from}: cannot read: {e}") from e
+    teacher = build(cfg, mode, args.seed)
+    try:
+        missing, _ = teacher.load_state_dict(weights, strict=False)
+    except RuntimeError as e:  # shapes of another model
+        raise ValueError(f"--distill-from {args.distill_from}: not a policy of this model: {e}") from e
+    memory = MEMORY_PREFIXES + ("condenser.",)
+    missing = [k for k in missing if not k.startswith(memory) and not k.endswith(".memory_gate")]
+    if missing:
+        raise ValueError(f"--distill-from {args.distill_from}: no {missing[0]} (not a policy of this model?)")
+    return distill.Teacher(teacher)
 
 
 def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args):
@@ -389,6 +419,7 @@ def main(argv=None):
             heads["answer"] = decision.AnswerHead(cfg.llm.hidden)
             if args.init and not state and init_head(init, "answer") is not None:
                 heads["answer"].load_state_dict(init_head(init, "answer"))
+        teacher = load_teacher(args, cfg, mode) if args.distill_weight > 0 else None
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"train.py: {type(e).__name__}: {e}")
     trainer = Trainer(model, cfg, mode, episodes, prompts, targets, abar, args.window, args.streams,
@@ -396,7 +427,8 @@ def main(argv=None):
                       args.state_weight, dense_targets, args.dense_weight, args.relational_weight,
                       args.memory_pointer_weight, decisions, args.decision_weight, args.decision_only,
                       args.rehearse, args.prefix_weight, args.rehearse_all, states, args.open_gate_weight,
-                      heads["answer"] if heads is not None and "answer" in heads else None, args.answer_weight)
+                      heads["answer"] if heads is not None and "answer" in heads else None, args.answer_weight,
+                      teacher, args.distill_weight)
     prefixes = trainable_prefixes(args.train_only)
     try:
         if prefixes is None:
@@ -463,6 +495,10 @@ def main(argv=None):
                      if n_.endswith(".memory_gate")]
             print(f"train.py: iteration {it}: answer accuracy {acc:.3f} as trained, {acc_open:.3f} with the "
                   f"gates open, over {n_dec} decisions; max |tanh g| {max(gates) if gates else float('nan'):.3f}",
+                  file=sys.stderr, flush=True)
+        if args.distill_weight > 0 and it % 50 == 0:
+            d, n_d = trainer.distill_report()
+            print(f"train.py: iteration {it}: relative distance to the teacher {d:.4f} over {n_d} steps",
                   file=sys.stderr, flush=True)
         if time.time() - last_save >= args.save_every_s:
             save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args)

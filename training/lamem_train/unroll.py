@@ -25,6 +25,9 @@ W takes the loss at the prefix's other steps after the intro too, weighted
 W, so the steps before the decision are trained with the episode's own
 memory in the vaults ("Sixteenth recipe"); --rehearse-all walks the episodes
 with a decision step in the rehearsal stream too ("Eighteenth recipe").
+With a teacher (distill.py), the rehearsal stream's steps of episodes without
+a decision step also take distill_weight times the distance of Z_action to
+the memory-free teacher's.
 
 Not thread-safe.
 """
@@ -35,7 +38,7 @@ import torch
 
 from .diffusion_loss import diffusion_loss
 from .grad_vault import GradVault
-from . import decision, policy_step
+from . import decision, distill, policy_step
 
 
 class EpisodeOrder:
@@ -92,7 +95,8 @@ class Trainer:
                  readout=None, aux_weight=0.0, perception_heads=None, state_targets=None, state_weight=0.0,
                  dense_targets=None, dense_weight=0.0, relational_weight=0.0, memory_pointer_weight=0.0,
                  decisions=None, decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0,
-                 rehearse_all=False, states=None, open_gate_weight=0.0, answer_head=None, answer_weight=0.0):
+                 rehearse_all=False, states=None, open_gate_weight=0.0, answer_head=None, answer_weight=0.0,
+                 teacher=None, distill_weight=0.0):
         self.model, self.cfg, self.mode = model, cfg, mode
         self.states = states  # per episode the normalised q_t [T, S] when the config declares a state, else None
         self.readout, self.aux_weight = readout, aux_weight  # action_readout.py (training-only head)
@@ -117,6 +121,13 @@ class Trainer:
             raise ValueError("answer_weight needs an answer_head and must be >= 0")
         self.answer_head, self.answer_weight = answer_head, answer_weight
         self.answer_hits = [0, 0, 0, 0]
+        # With distill_weight > 0 (distill.py): on the rehearsal stream's episodes without a decision step, where the
+        # memory has nothing to add, Z_action is pulled toward a frozen memory-free teacher's; distill_sum holds
+        # the summed relative distance and its count since the last distill_report().
+        if distill_weight < 0 or (distill_weight and (teacher is None or not rehearse)):
+            raise ValueError("distill_weight needs a teacher and a rehearsal stream and must be >= 0")
+        self.teacher, self.distill_weight = teacher, distill_weight
+        self.distill_sum = [0.0, 0]
         self.grid = cfg.image_size // cfg.vision[0].patch
         # decision.py: per-episode decision steps (sorted lists), whose step loss is scaled by decision_weight;
         # with decision_only the loss is taken at them alone, and a window is an episode's prefix up to the last
@@ -193,6 +204,13 @@ class Trainer:
                     loss_t = loss_t + self.open_gate_weight * self.answer_weight * l_open
                     self.answer_hits[1] += hit
                     self.answer_hits[3] += 1
+            if rehearsal and self.distill_weight > 0 and not (self.decisions and self.decisions[s.episode]):
+                z_teacher = self.teacher.z_action(ep.images[s.t], self.prompts[s.episode],
+                                                  self.states[s.episode][s.t] if self.states is not None else None)
+                l_dist = distill.loss(z, z_teacher)
+                loss_t = loss_t + self.distill_weight * l_dist
+                self.distill_sum[0] += float(l_dist)
+                self.distill_sum[1] += 1
             if self.readout is not None and self.aux_weight > 0:
                 loss_t = loss_t + self.aux_weight * self.readout.loss(z, a0)
             if self.perception_heads and self.state_weight > 0:
@@ -222,6 +240,12 @@ class Trainer:
         hit, hit_open, n, n_open = self.answer_hits
         self.answer_hits = [0, 0, 0, 0]
         return (hit / n if n else float("nan"), hit_open / n_open if n_open else float("nan"), n)
+
+    def distill_report(self):
+        """-> (mean relative distance to the teacher, steps) since the last call (nan where none was scored)."""
+        total, n = self.distill_sum
+        self.distill_sum = [0.0, 0]
+        return (total / n if n else float("nan"), n)
 
     def iteration(self, it):
         """Forward + backward of one window per stream (gradients accumulate

@@ -9,7 +9,9 @@
   * train.py --tasks trains on the named tasks only and refuses a name with
     no episode; --memory-pointer-weight adds its trained head and its loss; memory_probe.py's bookkeeping (intro share, goal object,
     pointer head from either kind of training state); answer_probe.py's
-    linear probe reads a linearly coded answer and not noise;
+    linear probe reads a linearly coded answer and not noise; the
+    distillation term (distill.py) is linear in its weight, applies to the
+    rehearsed control episodes only, and leaves the teacher without a graph;
   * a 2-iteration CLI training run writes loss.csv / loss.png / run.json and
     a checkpoint directory that the C++ engine loads and runs
     (lamem-sim --inprocess --checkpoint <exported> --episodes 1 --steps 3);
@@ -72,7 +74,7 @@ TOKENIZER = os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model")
 
 def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0, decisions=None,
                  decision_weight=1.0, decision_only=False, rehearse=0, prefix_weight=0.0, rehearse_all=False,
-                 answer_weight=None, episodes=None):
+                 answer_weight=None, episodes=None, teacher=None, distill_weight=0.0):
     cfg, mode = apply_variant(load_config(os.path.join(ROOT, "configs/tiny.json")), variant)
     eps = episodes or data.load_episodes(f"synthetic:{n_episodes}", cfg.image_size)
     norm = data.Normalizer(data.statistics(eps, "s"))
@@ -88,7 +90,7 @@ def make_trainer(variant, window, n_episodes=1, aux_weight=0.0, state_weight=0.0
                  decisions=decisions, decision_weight=decision_weight, decision_only=decision_only,
                  rehearse=rehearse, prefix_weight=prefix_weight, rehearse_all=rehearse_all,
                  answer_head=decision.AnswerHead(cfg.llm.hidden) if answer_weight is not None else None,
-                 answer_weight=answer_weight or 0.0)
+                 answer_weight=answer_weight or 0.0, teacher=teacher, distill_weight=distill_weight)
     return model, tr
 
 
@@ -791,6 +793,52 @@ class DecisionStepsTest(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             with self.assertRaisesRegex(AssertionError, "--answer-weight needs --decision-only"):
                 train(os.path.join(d, "a"), "--steps", "1", "--no-export", "--answer-weight", "1")
+
+    def test_distillation_pulls_z_action_toward_the_teacher_on_the_rehearsed_control_episodes(self):
+        from lamem_train import distill
+        z = torch.randn(4, 8)
+        self.assertEqual(float(distill.loss(z, z)), 0.0)
+        self.assertAlmostEqual(float(distill.loss(2 * z, z)), 1.0, places=6)  # |2z - z|^2 / |z|^2
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        ep_hidden, ep_ctrl = data.load_episodes("synthetic:2", cfg.image_size)
+        eps = [hidden_like(ep_hidden), ep_ctrl]
+        decisions = [decision.decision_steps(e, 1) for e in eps]
+        self.assertEqual(decisions, [[3], []])
+        # The teacher: the student's own init, so the distance comes only from the memory tokens the student weaves
+        # (the teacher weaves none). The same draws at every weight: the loss is linear in the weight.
+        loss, student = {}, None
+        for w in (0.0, 1.0, 2.0):
+            teacher = distill.Teacher(make_trainer("full", window=1)[0])
+            model, tr = make_trainer("full", window=5, decisions=decisions, decision_only=True, rehearse=3,
+                                     episodes=eps, teacher=teacher if w else None, distill_weight=w)
+            loss[w] = tr.iteration(0)[0]
+            d, n = tr.distill_report()
+            if w:
+                self.assertEqual(n, 3)  # the rehearsal window of the control episode, every step
+                self.assertGreater(d, 0.0)
+                self.assertTrue(all(p.grad is None for p in teacher.model.parameters()))  # frozen, no graph
+                self.assertGreater(float(sum(p.grad.abs().sum() for n_, p in model.named_parameters()
+                                             if n_.startswith("llm.") and p.grad is not None)), 0.0)
+            else:
+                self.assertEqual(n, 0)
+                self.assertTrue(math.isnan(d))
+        self.assertGreater(loss[1.0] - loss[0.0], 0.0)
+        self.assertAlmostEqual(loss[2.0] - loss[1.0], loss[1.0] - loss[0.0], places=5)
+        with self.assertRaisesRegex(ValueError, "distill_weight needs a teacher and a rehearsal stream"):
+            Trainer(tr.model, tr.cfg, None, eps, tr.prompts, tr.targets, tr.abar, 1, 1, 1, 0.0, 0,
+                    decisions=decisions, decision_only=True, teacher=teacher, distill_weight=1.0)
+        with tempfile.TemporaryDirectory() as d:
+            with self.assertRaisesRegex(AssertionError, "--distill-weight > 0 and --distill-from go together"):
+                train(os.path.join(d, "a"), "--steps", "1", "--no-export", "--distill-weight", "1")
+            import train as train_py
+            torch.save({"model": {}}, os.path.join(d, "empty.pt"))
+            torch.save({"model": {"llm.embed_tokens.weight": torch.zeros(3, 3)}}, os.path.join(d, "other.pt"))
+            for source, error in ((d, "cannot read"),  # a directory without model.safetensors
+                                  (os.path.join(d, "empty.pt"), "no "),  # weights the student needs are missing
+                                  (os.path.join(d, "other.pt"), "not a policy of this model")):
+                args = argparse.Namespace(distill_from=source, seed=0)
+                with self.assertRaisesRegex(ValueError, "--distill-from .*: " + error):
+                    train_py.load_teacher(args, tr.cfg, None)
 
     def test_decision_steps_are_the_first_look_alike_steps_after_the_intro(self):
         # hidden-like episode: two cups (kind 3) and a ball; intro = steps 0-1; the waypoint reaches cup 1 from

@@ -1,7 +1,8 @@
 """The decision steps of a memory task (training/notebook/training-recipes-1-19.md, "Ninth recipe").
 
 In cue and hidden the answer (which of the look-alike candidates is the
-goal) is shown only during the intro. Right after it the answer is gone
+goal) is shown only during the intro; in sequence it is which button comes
+next, after each press (AT_EACH_CHANGE). Right after it the answer is gone
 from the frame and the arm has not yet moved towards it, so the first few
 steps whose goal is a candidate are the only ones where nothing but the
 memory can tell the policy where to go. Later steps are answered by the
@@ -27,7 +28,10 @@ import torch
 from . import perception
 
 # task -> kind of its look-alike candidates (world.h Kind; docs/DATA.md Step.objects)
-CANDIDATE_KIND = {"cue": 1, "hidden": 3}  # bowl, cup
+CANDIDATE_KIND = {"cue": 1, "hidden": 3, "sequence": 4}  # bowl, cup, button
+# Tasks whose answer is needed again at each change of goal, not once after the intro: in sequence (a, b, a, c) the
+# arm over a that has just pressed it looks the same both times, and the next button is b the first time, c the second.
+AT_EACH_CHANGE = ("sequence",)
 
 
 def goal_object(objects, state):
@@ -55,13 +59,27 @@ def candidates(ep, t):
 
 
 def decision_steps(ep, n=3):
-    """The first n eligible steps after the intro (sorted list; empty for a
+    """The first n eligible steps after the intro; for AT_EACH_CHANGE tasks the
+    first n eligible steps after each change of goal (sorted list; empty for a
     task without look-alike candidates)."""
     if ep.task not in CANDIDATE_KIND:
         return []
     if ep.objects is None or ep.states is None:
         raise ValueError(f"{ep.task}/{ep.seed}: recorded without Step.objects/Step.state")
     out = []
+    if ep.task in AT_EACH_CHANGE:
+        prev, left = None, 0
+        for t in range(len(ep)):
+            found = candidates(ep, t)
+            if found is None:
+                continue
+            if prev is not None and found[0] != prev:
+                left = n
+            if left:
+                out.append(t)
+                left -= 1
+            prev = found[0]
+        return out
     for t in range(len(ep)):
         if len(out) == n:
             break

@@ -840,6 +840,23 @@ class DecisionStepsTest(unittest.TestCase):
                 with self.assertRaisesRegex(ValueError, "--distill-from .*: " + error):
                     train_py.load_teacher(args, tr.cfg, None)
 
+    def test_sequence_decides_at_each_change_of_button(self):
+        # Three buttons; the waypoint on button 0, then 1, then 0 again, then 2 (a, b, a, c): the decision steps are
+        # the first n after each change (the first goal is the instruction's, not a memory's).
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        ep = hidden_like(data.load_episodes("synthetic:1", cfg.image_size)[0], goal_from=0)
+        objects = ep.objects.clone()
+        objects[:, :, 0] = 4  # buttons
+        states = ep.states.clone()
+        T = len(ep)
+        self.assertGreaterEqual(T, 10)
+        order = [0] * 3 + [1] * 3 + [0] * 2 + [2] * (T - 8)
+        states[:, 5:7] = objects[0, order, 4:6]
+        ep = dataclasses.replace(ep, task="sequence", objects=objects, states=states)
+        self.assertEqual(decision.decision_steps(ep, 2), [3, 4, 6, 7, 8, 9])
+        self.assertEqual(decision.decision_steps(ep, 1), [3, 6, 8])
+        self.assertEqual(decision.answer_cells(ep, 8, cfg.image_size, cfg.image_size // cfg.vision[0].patch)[1], 2)
+
     def test_decision_steps_are_the_first_look_alike_steps_after_the_intro(self):
         # hidden-like episode: two cups (kind 3) and a ball; intro = steps 0-1; the waypoint reaches cup 1 from
         # step 3 on.

@@ -494,7 +494,8 @@ def main(argv=None):
             gates = [float(torch.tanh(p).abs().max()) for n_, p in model.named_parameters()
                      if n_.endswith(".memory_gate")]
             print(f"train.py: iteration {it}: answer accuracy {acc:.3f} as trained, {acc_open:.3f} with the "
-                  f"gates open, over {n_dec} decisions; max |tanh g| {max(gates) if gates else float('nan'):.3f}",
+                  f"gates open, over {n_dec} decisions; max |tanh g| {max(gates) if gates else float('nan'):.3f}; "
+                  + ", ".join(f"{t} {a:.3f} ({n_t})" for t, (a, n_t) in trainer.answer_by_task().items()),
                   file=sys.stderr, flush=True)
         if args.distill_weight > 0 and it % 50 == 0:
             d, n_d = trainer.distill_report()

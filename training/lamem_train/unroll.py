@@ -121,6 +121,7 @@ class Trainer:
             raise ValueError("answer_weight needs an answer_head and must be >= 0")
         self.answer_head, self.answer_weight = answer_head, answer_weight
         self.answer_hits = [0, 0, 0, 0]
+        self.answer_tasks = {}  # task -> [hits, decisions] as trained, since the last answer_by_task()
         # With distill_weight > 0 (distill.py): on the rehearsal stream's episodes without a decision step, where the
         # memory has nothing to add, Z_action is pulled toward a frozen memory-free teacher's; distill_sum holds
         # the summed relative distance and its count since the last distill_report().
@@ -191,6 +192,9 @@ class Trainer:
                 loss_t = loss_t + self.answer_weight * l_ans
                 self.answer_hits[0] += hit
                 self.answer_hits[2] += 1
+                per_task = self.answer_tasks.setdefault(ep.task, [0, 0])
+                per_task[0] += hit
+                per_task[1] += 1
             if self.open_gate_weight > 0 and s.t in dec and self.model.weaver.gated:
                 m_s, m_l = trace["woven"]
                 hidden = {}
@@ -240,6 +244,12 @@ class Trainer:
         hit, hit_open, n, n_open = self.answer_hits
         self.answer_hits = [0, 0, 0, 0]
         return (hit / n if n else float("nan"), hit_open / n_open if n_open else float("nan"), n)
+
+    def answer_by_task(self):
+        """-> {task: (as-trained accuracy, decisions)} since the last call."""
+        out = {t: (h / n, n) for t, (h, n) in sorted(self.answer_tasks.items())}
+        self.answer_tasks = {}
+        return out
 
     def distill_report(self):
         """-> (mean relative distance to the teacher, steps) since the last call (nan where none was scored)."""

@@ -780,8 +780,12 @@ class DecisionStepsTest(unittest.TestCase):
             loss[w] = tr.iteration(0)[0]
             acc, acc_open, n = tr.answer_report()
             self.assertEqual(n, 1 if w else 0)  # one decision step, counted only when the head is on
+            by_task = tr.answer_by_task()
             if w:
                 self.assertIn(acc, (0.0, 1.0))
+                self.assertEqual(by_task, {"hidden": (acc, 1)})
+            else:
+                self.assertEqual(by_task, {})
                 self.assertIsNotNone(tr.answer_head.w.weight.grad)
                 self.assertGreater(float(tr.answer_head.w.weight.grad.abs().sum()), 0.0)
         self.assertGreater(loss[1.0] - loss[0.0], 0.0)  # a cross-entropy over 3 candidates is > 0

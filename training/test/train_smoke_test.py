@@ -784,10 +784,10 @@ class DecisionStepsTest(unittest.TestCase):
             if w:
                 self.assertIn(acc, (0.0, 1.0))
                 self.assertEqual(by_task, {"hidden": (acc, 1)})
-            else:
-                self.assertEqual(by_task, {})
                 self.assertIsNotNone(tr.answer_head.w.weight.grad)
                 self.assertGreater(float(tr.answer_head.w.weight.grad.abs().sum()), 0.0)
+            else:
+                self.assertEqual(by_task, {})
         self.assertGreater(loss[1.0] - loss[0.0], 0.0)  # a cross-entropy over 3 candidates is > 0
         self.assertAlmostEqual(loss[2.0] - loss[1.0], loss[1.0] - loss[0.0], places=5)
         self.assertEqual(tr.answer_report()[2], 0)  # the report restarts its counts

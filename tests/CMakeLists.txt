@@ -43,6 +43,6 @@ function(lamem_add_integration_tests)
                  ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess lamem_memory_service SQLite::SQLite3 TIMEOUT 600)
   add_dependencies(durability_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem-inspect lamem_spm)
   lamem_add_test(replication_test SOURCES ${PROJECT_SOURCE_DIR}/tests/replication_test.cc
-                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess TIMEOUT 600)
+                 ${PROJECT_SOURCE_DIR}/tests/support/pipeline_fixture.cc LIBS lamem_inprocess lamem_memory_service TIMEOUT 600)
   add_dependencies(replication_test lamem-encoder lamem-memory lamem-reasoner lamem-action-expert lamem_spm)
 endfunction()

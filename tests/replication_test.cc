@@ -18,6 +18,7 @@
 #include <random>
 #include <thread>
 
+#include "services/memory/vault_store.h"
 #include "services/robot/inprocess_policy.h"
 #include "services/robot/robot_client.h"
 #include "tests/support/pipeline_fixture.h"
@@ -66,6 +67,24 @@ class Replication : public ::testing::Test {
     if (!HasFailure() && !std::getenv("LAMEM_TEST_KEEP")) std::filesystem::remove_all(dir_);
   }
   static int64_t Episode(int robot) { return 700 + robot; }
+  // Whether the store at `path` (a live replica's, read-only) holds episode
+  // `id` written up to `step` within `timeout`.
+  static bool StoreReaches(const std::string& path, int64_t id, int32_t step, std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    int32_t last = -1;
+    do {
+      std::unique_ptr<memory::VaultStore> store;
+      memory::StoredEpisode e;
+      if (memory::VaultStore::OpenReadOnly(path, &store).ok() && store->LoadEpisode(id, &e).ok()) {
+        last = e.last_written_step;
+        if (last >= step) return true;
+      }
+      std::this_thread::sleep_for(50ms);
+    } while (std::chrono::steady_clock::now() < until);
+    std::printf("replication_test: episode %lld written up to step %d, not %d, in %s\n", static_cast<long long>(id),
+                last, step, path.c_str());
+    return false;
+  }
   testing::ServiceSpec Replica(int j, std::vector<std::string> extra = {}) const {
     std::vector<std::string> a = {"--replica", std::to_string(j) + "/2"};
     a.insert(a.end(), extra.begin(), extra.end());
@@ -168,6 +187,11 @@ TEST_F(Replication, AReplicaRestartedOnAnEmptyDataDirCatchesUpAndCarriesOnAlone)
     }
     if (step == second) {
       ASSERT_TRUE(procs_->Get("memory:1")->WaitForLine("episode_installed_from_peer", 1s)) << procs_->Logs();
+      // As docs/OPERATIONS.md ("Replicas") asks: the other replica goes only
+      // once this one is current. A replica stalled for more steps than the
+      // stream history holds repairs the lost inputs from its peer, which
+      // needs the peer alive until then.
+      ASSERT_TRUE(StoreReaches(own + "/vaults-shard0of1-replica1.db", Episode(0), step - 1, 10s)) << procs_->Logs();
       procs_->Kill9("memory");  // for good: replica 1 alone serves from here
     }
   });

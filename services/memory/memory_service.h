@@ -43,9 +43,11 @@
 //    answered that it is catching up too, or catch_up_timeout passed: then
 //    it serves from its own store as R=1 does); it installs every snapshot
 //    that is ahead of its own state, then replays the buffer;
-//  * a gap (a read or write parked for gap_after, an observation of an
-//    episode it never saw start, a quarantined episode) asks the peers for
-//    that one episode; an answer ahead of it is checked, committed to its
+//  * a gap (a read or write parked for gap_after, a read parked for a later
+//    step while the next step's observation never came: lost, since one
+//    writer's samples arrive in order, so asked at once; an observation of
+//    an episode it never saw start, a quarantined episode) asks the peers
+//    for that one episode; an answer ahead of it is checked, committed to its
 //    store and installed, and what was parked is served from there;
 //  * while such a question is open (sync_timeout) the replica says nothing
 //    for that episode: no OUT_OF_ORDER, DEADLINE_EXCEEDED, UNKNOWN_EPISODE,

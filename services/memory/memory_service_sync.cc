@@ -114,7 +114,13 @@ void MemoryService::TickReplica(Clock::time_point now) {
     return deadline - options_.order_timeout + options_.gap_after <= now;
   };
   for (auto& [id, ep] : episodes_) {
-    bool gap = false;
+    // A read parked for a later step while the observation of the next
+    // step never came is a certain gap, not a reordering: one writer's
+    // samples of an episode arrive in order, so that observation is lost
+    // to this replica (the writer's history moved past it, or this reader
+    // matched after it). Ask now: the peer that has it may not live long.
+    const int32_t next = ep.module->last_written_step() + 1;
+    bool gap = !ep.parked_reads.empty() && !ep.unit_by_step.count(next);
     for (const auto& [t, r] : ep.parked_reads) gap |= waited(r.second);
     for (const auto& [t, w] : ep.parked_writes) gap |= waited(w.second);
     if (gap) AskPeers(id, now);

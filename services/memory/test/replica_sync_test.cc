@@ -3,7 +3,8 @@
 //  * a replica started on an empty store buffers its inputs, installs the
 //    live peer's snapshots, then answers exactly as the peer does;
 //  * a gap (inputs the replica never received) is filled from the peer
-//    without an error;
+//    without an error; a lost observation behind later ones asks at once,
+//    a write waiting for its observation only after gap_after;
 //  * a damaged snapshot is refused before anything is installed;
 //  * an episode damaged in the replica's own store (quarantined) is
 //    replaced by the peer's intact copy, without an error;
@@ -140,12 +141,12 @@ TEST_F(ReplicaSync, AGapIsFilledFromThePeerWithoutAnError) {
   const auto t0 = Clock::now();
   a->OnEncoded(Encoded(4), t0);
   b->OnEncoded(Encoded(4), t0);  // parked: step 3's write never comes to B
-  b->Tick(t0 + 100ms);
-  EXPECT_TRUE(b_out.asks.empty());  // not yet a gap
-  b->Tick(t0 + 500ms);
+  // Step 4's observation came and step 3's never did: one writer's samples
+  // arrive in order, so it is lost, and B asks at once.
+  b->Tick(t0 + 10ms);
   ASSERT_EQ(b_out.asks.size(), 1u);
   EXPECT_EQ(b_out.asks[0].episode_id, kEpisode);
-  Pump(*b, b_out, *a, a_out, t0 + 500ms);
+  Pump(*b, b_out, *a, a_out, t0 + 10ms);
   // B now holds A's state; its parked read 4 is A's read 4, answered the same.
   ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
   ASSERT_FALSE(b_out.tokens.empty());
@@ -154,6 +155,73 @@ TEST_F(ReplicaSync, AGapIsFilledFromThePeerWithoutAnError) {
   b->OnActionTokens(Tokens(4));
   a->OnEncoded(Encoded(5));
   b->OnEncoded(Encoded(5));
+  EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
+  b->Tick(t0 + 10s);
+  EXPECT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+}
+
+TEST_F(ReplicaSync, AWriteWaitingForItsObservationIsAGapOnlyAfterGapAfter) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  auto b = Open(1, &b_out);
+  a->OnControl(Start());
+  b->OnControl(Start());
+  for (int t = 0; t < 3; ++t) {
+    for (auto* s : {a.get(), b.get()}) {
+      s->OnEncoded(Encoded(t));
+      s->OnActionTokens(Tokens(t));
+    }
+  }
+  a->OnEncoded(Encoded(3));
+  a->OnActionTokens(Tokens(3));
+  const auto t0 = Clock::now();
+  // The small write overtook the large observation (another topic): an
+  // ordinary reordering at first, a gap once it waited gap_after.
+  b->OnActionTokens(Tokens(3), t0);
+  b->Tick(t0 + 100ms);
+  EXPECT_TRUE(b_out.asks.empty());
+  b->Tick(t0 + 500ms);
+  ASSERT_EQ(b_out.asks.size(), 1u);
+  Pump(*b, b_out, *a, a_out, t0 + 500ms);
+  a->OnEncoded(Encoded(4));
+  b->OnEncoded(Encoded(4));
+  ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  ASSERT_FALSE(b_out.tokens.empty());
+  EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
+}
+
+// replication_test's flake, by hand: B, stalled, lost step 4's observation
+// (the writer's history had moved past it) and gets the later inputs at
+// once; it must ask while the peer that has step 4 still lives.
+TEST_F(ReplicaSync, AnObservationLostBehindLaterOnesIsAskedForAtOnce) {
+  Bus a_out, b_out;
+  auto a = Open(0, &a_out);
+  auto b = Open(1, &b_out);
+  a->OnControl(Start());
+  b->OnControl(Start());
+  for (int t = 0; t < 4; ++t) {
+    for (auto* s : {a.get(), b.get()}) {
+      s->OnEncoded(Encoded(t));
+      s->OnActionTokens(Tokens(t));
+    }
+  }
+  for (int t = 4; t < 7; ++t) {
+    a->OnEncoded(Encoded(t));
+    a->OnActionTokens(Tokens(t));
+  }
+  const auto t0 = Clock::now();
+  for (int t = 4; t < 7; ++t) b->OnActionTokens(Tokens(t), t0);  // parked: no X_t
+  b->OnEncoded(Encoded(5), t0);                                   // 4 never comes
+  b->OnEncoded(Encoded(6), t0);
+  b->Tick(t0 + 10ms);
+  ASSERT_EQ(b_out.asks.size(), 1u);
+  EXPECT_EQ(b_out.asks[0].episode_id, kEpisode);
+  Pump(*b, b_out, *a, a_out, t0 + 10ms);
+  ASSERT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();
+  EXPECT_EQ(b_out.states.back().last_step, 6);
+  a->OnEncoded(Encoded(7));
+  b->OnEncoded(Encoded(7));
+  ASSERT_FALSE(b_out.tokens.empty());
   EXPECT_TRUE(SameTokens(b_out.tokens.back(), a_out.tokens.back()));
   b->Tick(t0 + 10s);
   EXPECT_TRUE(b_out.errors.empty()) << b_out.errors[0].ToString();

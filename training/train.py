@@ -54,12 +54,13 @@ FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond"
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
          "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all", "llm_lr_scale",
-         "gate_lr_scale", "open_gate_weight", "answer_weight", "distill_from", "distill_weight")
+         "gate_lr_scale", "open_gate_weight", "answer_weight", "distill_from", "distill_weight", "decision_tasks")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
             "decision_only": False, "decision_steps": 3, "rehearse": 0,
             "prefix_weight": 0.0, "rehearse_all": False, "llm_lr_scale": 1.0, "gate_lr_scale": 10.0,
-            "open_gate_weight": 0.0, "answer_weight": 0.0, "distill_from": "", "distill_weight": 0.0}  # absent from states of older runs
+            "open_gate_weight": 0.0, "answer_weight": 0.0, "distill_from": "", "distill_weight": 0.0,
+            "decision_tasks": ""}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -113,12 +114,16 @@ def parse_args(argv=None):
                     help="comma-separated task names: train on these tasks' episodes only (default: all)")
     ap.add_argument("--decision-weight", type=float, default=1.0,
                     help="scale of the loss at a memory task's decision steps (lamem_train/decision.py: the first "
-                         "--decision-steps steps after cue's or hidden's intro whose goal is a look-alike)")
+                         "--decision-steps steps after cue's or hidden's intro whose goal is a look-alike, and those of "
+                         "--decision-tasks)")
     ap.add_argument("--decision-only", action="store_true",
                     help="train on the decision steps alone: each window is an episode's prefix up to its last "
                          "decision step, the earlier steps only build the vaults; episodes without one are dropped "
                          "(or rehearsed, --rehearse)")
     ap.add_argument("--decision-steps", type=int, default=3, help="decision steps per episode")
+    ap.add_argument("--decision-tasks", default="",
+                    help="comma-separated: only these tasks' episodes have decision steps (default: every task "
+                         "lamem_train/decision.py knows: cue, hidden, sequence, restore)")
     ap.add_argument("--rehearse", type=int, default=0,
                     help="with --decision-only: keep the episodes without a decision step and walk them in one more "
                          "stream, this many steps per iteration with the loss at every step, so that the control the "
@@ -316,12 +321,17 @@ def main(argv=None):
                 raise ValueError(f"--tasks {args.tasks}: no such episode in {args.data}")
         decisions = None
         if args.decision_weight != 1.0 or args.decision_only:
-            decisions = [decision.decision_steps(e, args.decision_steps) for e in episodes]
+            known = [*decision.CANDIDATE_KIND, *decision.RETURN_TO_START]
+            only = set(args.decision_tasks.split(",")) if args.decision_tasks else set(known)
+            if only - set(known):
+                raise ValueError(f"--decision-tasks: {','.join(sorted(only - set(known)))} has no decision step "
+                                 f"(known: {','.join(known)})")
+            decisions = [decision.decision_steps(e, args.decision_steps) if e.task in only else [] for e in episodes]
             if args.decision_only:
                 keep = [i for i, d in enumerate(decisions) if d]
                 if not keep:
                     raise ValueError(f"--decision-only: no episode of {args.data} has a decision step "
-                                     f"(only {'/'.join(decision.CANDIDATE_KIND)} do)")
+                                     f"(only {'/'.join(sorted(only))} do here)")
                 if not args.rehearse:  # with --rehearse the others are the rehearsal stream's episodes
                     episodes, decisions = [episodes[i] for i in keep], [decisions[i] for i in keep]
                 longest = max(d[-1] + 1 for d in decisions if d)

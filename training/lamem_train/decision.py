@@ -2,7 +2,8 @@
 
 In cue and hidden the answer (which of the look-alike candidates is the
 goal) is shown only during the intro; in sequence it is which button comes
-next, after each press (AT_EACH_CHANGE). Right after it the answer is gone
+next, after each press (AT_EACH_CHANGE); in restore it is where the block
+started, once it has visited the plate (RETURN_TO_START). Right after it the answer is gone
 from the frame and the arm has not yet moved towards it, so the first few
 steps whose goal is a candidate are the only ones where nothing but the
 memory can tell the policy where to go. Later steps are answered by the
@@ -32,6 +33,36 @@ CANDIDATE_KIND = {"cue": 1, "hidden": 3, "sequence": 4}  # bowl, cup, button
 # Tasks whose answer is needed again at each change of goal, not once after the intro: in sequence (a, b, a, c) the
 # arm over a that has just pressed it looks the same both times, and the next button is b the first time, c the second.
 AT_EACH_CHANGE = ("sequence",)
+# Tasks whose goal, once it matters, is a place that no object marks any more: in restore, the block's start after
+# the block has visited the plate. The answer is that place's patch among all of X_t's patches.
+RETURN_TO_START = ("restore",)
+BLOCK, PLATE = 0, 2  # world.h Kind
+
+
+def _moved_block(ep):
+    """Index of the block the expert carries (the first block held at some step), or None."""
+    held = (ep.objects[:, :, 8] > 0.5) & (ep.objects[:, :, 0] == BLOCK)
+    ever = held.any(dim=0).nonzero()
+    return int(ever[0]) if len(ever) else None
+
+
+def _return_steps(ep, n):
+    """restore: the first n steps whose waypoint is at the block's start, after it was at a plate."""
+    b = _moved_block(ep)
+    if b is None:
+        return []
+    start = ep.objects[0, b, 4:6]
+    plates = ep.objects[0, ep.objects[0, :, 0] == PLATE, 4:6]
+    out, visited = [], False
+    for t in range(len(ep)):
+        wp = ep.states[t, 5:7]
+        if len(plates) and float((plates - wp).norm(dim=-1).min()) < perception.GOAL_RADIUS:
+            visited = True
+        elif visited and float((start - wp).norm()) < perception.GOAL_RADIUS:
+            out.append(t)
+            if len(out) == n:
+                break
+    return out
 
 
 def goal_object(objects, state):
@@ -62,10 +93,12 @@ def decision_steps(ep, n=3):
     """The first n eligible steps after the intro; for AT_EACH_CHANGE tasks the
     first n eligible steps after each change of goal (sorted list; empty for a
     task without look-alike candidates)."""
-    if ep.task not in CANDIDATE_KIND:
+    if ep.task not in CANDIDATE_KIND and ep.task not in RETURN_TO_START:
         return []
     if ep.objects is None or ep.states is None:
         raise ValueError(f"{ep.task}/{ep.seed}: recorded without Step.objects/Step.state")
+    if ep.task in RETURN_TO_START:
+        return _return_steps(ep, n)
     out = []
     if ep.task in AT_EACH_CHANGE:
         prev, left = None, 0
@@ -90,7 +123,12 @@ def decision_steps(ep, n=3):
 
 def answer_cells(ep, t, image_size, grid):
     """(patch index of every candidate [n] long, index of the goal among
-    them) at decision step t, the candidates' pixels on the patch grid."""
+    them) at decision step t, the candidates' pixels on the patch grid; for
+    RETURN_TO_START tasks every patch is a candidate and the goal is the
+    start's."""
+    if ep.task in RETURN_TO_START:
+        start, _ = perception._cell(ep.objects[0, _moved_block(ep), 2:4], image_size, grid)
+        return torch.arange(grid * grid), int(start)
     g, cands = candidates(ep, t)
     cells, _ = perception._cell(ep.objects[t][cands, 2:4], image_size, grid)
     return cells, cands.index(g)

@@ -675,6 +675,9 @@ class TrainOptionsTest(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             with self.assertRaisesRegex(AssertionError, "--decision-only: no episode of synthetic:2 has a decision"):
                 train(os.path.join(d, "a"), "--steps", "1", "--no-export", "--decision-only")
+            with self.assertRaisesRegex(AssertionError, "--decision-tasks: pick_place has no decision step"):
+                train(os.path.join(d, "b"), "--steps", "1", "--no-export", "--decision-only",
+                      "--decision-tasks", "cue,pick_place")
 
 
 class DecisionStepsTest(unittest.TestCase):
@@ -860,6 +863,36 @@ class DecisionStepsTest(unittest.TestCase):
         self.assertEqual(decision.decision_steps(ep, 2), [3, 4, 6, 7, 8, 9])
         self.assertEqual(decision.decision_steps(ep, 1), [3, 6, 8])
         self.assertEqual(decision.answer_cells(ep, 8, cfg.image_size, cfg.image_size // cfg.vision[0].patch)[1], 2)
+
+    def test_restore_decides_when_the_waypoint_returns_to_the_start_after_the_plate(self):
+        # A block and a plate; the waypoint at the block (steps 0-2: not yet a decision, the block is still there),
+        # at the plate (3-4), back at the start (5 on). The answer is the start's patch among all patches.
+        cfg = load_config(os.path.join(ROOT, "configs/tiny.json"))
+        grid = cfg.image_size // cfg.vision[0].patch
+        T = 9
+        objects = torch.tensor([[0, 0, 20, 30, -0.12, 0.12, 0.04, 1, 0],
+                                [2, 0, 60, 35, 0.025, 0.168, 0.012, 1, 0]], dtype=torch.float32).repeat(T, 1, 1)
+        objects[3:, 0, 8] = 1  # held from step 3 on
+        objects[3:, 0, 2:4] = torch.tensor([50.0, 20.0])  # it has left its start
+        states = torch.zeros(T, 9)
+        states[:, 5:7] = objects[0, 0, 4:6]
+        states[3:5, 5:7] = objects[0, 1, 4:6]
+
+        class Ep:
+            task, seed = "restore", 0
+
+            def __len__(self):
+                return T
+        ep = Ep()
+        ep.objects, ep.states = objects, states
+        self.assertEqual(decision.decision_steps(ep, 3), [5, 6, 7])
+        cells, goal = decision.answer_cells(ep, 5, cfg.image_size, grid)
+        self.assertEqual(len(cells), grid * grid)
+        cell = cfg.image_size / grid
+        self.assertEqual(goal, int(30 // cell) * grid + int(20 // cell))  # the start's pixel, not where the block is
+        ep.objects = objects.clone()
+        ep.objects[:, 0, 8] = 0  # never carried: no decision
+        self.assertEqual(decision.decision_steps(ep, 3), [])
 
     def test_decision_steps_are_the_first_look_alike_steps_after_the_intro(self):
         # hidden-like episode: two cups (kind 3) and a ball; intro = steps 0-1; the waypoint reaches cup 1 from

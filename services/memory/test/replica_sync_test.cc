@@ -70,6 +70,19 @@ class ReplicaSync : public ::testing::Test, protected testing::ServiceInputs {
     EXPECT_TRUE(st.ok()) << st.ToString();
     return s;
   }
+  // Both replicas started the episode and served steps 0 .. steps-1 alike.
+  void OpenBothAt(int steps, std::unique_ptr<MemoryService>* a, Bus* a_out, std::unique_ptr<MemoryService>* b,
+                  Bus* b_out) {
+    *a = Open(0, a_out);
+    *b = Open(1, b_out);
+    for (auto* s : {a->get(), b->get()}) {
+      s->OnControl(Start());
+      for (int t = 0; t < steps; ++t) {
+        s->OnEncoded(Encoded(t));
+        s->OnActionTokens(Tokens(t));
+      }
+    }
+  }
   msg::EncodedObservation Encoded(int t) const { return EncodedOf(kEpisode, t); }
   msg::ActionTokens Tokens(int t) const { return TokensOf(kEpisode, t); }
   static msg::EpisodeControl Start() {
@@ -124,16 +137,8 @@ TEST_F(ReplicaSync, AReplicaOnAnEmptyStoreCatchesUpAndAnswersAsItsPeer) {
 
 TEST_F(ReplicaSync, AGapIsFilledFromThePeerWithoutAnError) {
   Bus a_out, b_out;
-  auto a = Open(0, &a_out);
-  auto b = Open(1, &b_out);
-  a->OnControl(Start());
-  b->OnControl(Start());
-  for (int t = 0; t < 3; ++t) {
-    for (auto* s : {a.get(), b.get()}) {
-      s->OnEncoded(Encoded(t));
-      s->OnActionTokens(Tokens(t));
-    }
-  }
+  std::unique_ptr<MemoryService> a, b;
+  OpenBothAt(3, &a, &a_out, &b, &b_out);
   // B misses step 3 entirely (it was not matched yet, or its write was
   // acknowledged by A before B's restart): only A serves it.
   a->OnEncoded(Encoded(3));
@@ -162,16 +167,8 @@ TEST_F(ReplicaSync, AGapIsFilledFromThePeerWithoutAnError) {
 
 TEST_F(ReplicaSync, AWriteWaitingForItsObservationIsAGapOnlyAfterGapAfter) {
   Bus a_out, b_out;
-  auto a = Open(0, &a_out);
-  auto b = Open(1, &b_out);
-  a->OnControl(Start());
-  b->OnControl(Start());
-  for (int t = 0; t < 3; ++t) {
-    for (auto* s : {a.get(), b.get()}) {
-      s->OnEncoded(Encoded(t));
-      s->OnActionTokens(Tokens(t));
-    }
-  }
+  std::unique_ptr<MemoryService> a, b;
+  OpenBothAt(3, &a, &a_out, &b, &b_out);
   a->OnEncoded(Encoded(3));
   a->OnActionTokens(Tokens(3));
   const auto t0 = Clock::now();
@@ -195,16 +192,8 @@ TEST_F(ReplicaSync, AWriteWaitingForItsObservationIsAGapOnlyAfterGapAfter) {
 // once; it must ask while the peer that has step 4 still lives.
 TEST_F(ReplicaSync, AnObservationLostBehindLaterOnesIsAskedForAtOnce) {
   Bus a_out, b_out;
-  auto a = Open(0, &a_out);
-  auto b = Open(1, &b_out);
-  a->OnControl(Start());
-  b->OnControl(Start());
-  for (int t = 0; t < 4; ++t) {
-    for (auto* s : {a.get(), b.get()}) {
-      s->OnEncoded(Encoded(t));
-      s->OnActionTokens(Tokens(t));
-    }
-  }
+  std::unique_ptr<MemoryService> a, b;
+  OpenBothAt(4, &a, &a_out, &b, &b_out);
   for (int t = 4; t < 7; ++t) {
     a->OnEncoded(Encoded(t));
     a->OnActionTokens(Tokens(t));

@@ -52,8 +52,8 @@ from lamem_train.progress import Progress  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIXED = ("data", "config", "batch", "lr", "warmup", "weight_decay", "seed", "init", "representation", "repeats",
-         "p_uncond", "ema", "no_state", "schedule_steps")
-OPTIONAL = {"schedule_steps": 0}  # absent from states of older runs
+         "p_uncond", "ema", "no_state", "schedule_steps", "stats", "train_only")
+OPTIONAL = {"schedule_steps": 0, "stats": "", "train_only": ""}  # absent from states of older runs
 TRAINED = ("vision.", "projector.", "state_projector.", "llm.", "weaver.", "action_expert.")
 
 
@@ -71,6 +71,12 @@ def parse_args(argv=None):
     ap.add_argument("--representation", default="absolute", choices=["absolute", "delta"])
     ap.add_argument("--no-state", action="store_true", help="train without the state token (a probe row)")
     ap.add_argument("--tokenizer", default=os.path.join(ROOT, "checkpoints/tiny-untrained/tokenizer.model"))
+    ap.add_argument("--stats", default="",
+                    help="dataset_statistics.json to normalise with (default: computed from --data); a fine-tune of "
+                         "a checkpoint keeps the checkpoint's, so its parts still fit the ones it was trained with")
+    ap.add_argument("--train-only", default="",
+                    help="comma-separated parts to train (" + ", ".join(t.rstrip(".") for t in TRAINED) + "); "
+                         "the rest stay at their --init values (needs --init)")
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--repeats", type=int, default=4, help="diffusion draws per frame")
     ap.add_argument("--p-uncond", type=float, default=0.1, help="probability of the null condition (CFG)")
@@ -93,7 +99,19 @@ def parse_args(argv=None):
     args = ap.parse_args(argv)
     if not args.export and args.steps <= 0 and args.minutes <= 0:
         ap.error("give a budget: --steps and/or --minutes")
+    parts = [p.strip() for p in args.train_only.split(",") if p.strip()]
+    known = [t.rstrip(".") for t in TRAINED]
+    if any(p not in known for p in parts):
+        ap.error(f"--train-only: {[p for p in parts if p not in known][0]} is not one of {', '.join(known)}")
+    if parts and not args.init:
+        ap.error("--train-only needs --init (the frozen parts keep its weights)")
     return args
+
+
+def trained_prefixes(args):
+    """What the optimizer updates: TRAINED, or the --train-only parts of it."""
+    parts = [p.strip() for p in args.train_only.split(",") if p.strip()]
+    return tuple(p + "." for p in parts) if parts else TRAINED
 
 
 def policy_config(cfg_path, representation, with_state):
@@ -258,7 +276,7 @@ def main(argv=None):
     state_path, state = run_dir.open_run(args, "train_policy.py", FIXED, OPTIONAL)
     try:
         train = Frames(data.load_episodes(args.data, cfg.image_size), tok, args.representation,
-                       name="lamem_tabletop")
+                       stats=data.load_statistics(args.stats) if args.stats else None, name="lamem_tabletop")
         val = Frames(data.load_episodes(args.val, cfg.image_size), tok, args.representation,
                      stats=train.stats) if args.val else None
         init = run_dir.load_init(args.init) if args.init and not state else None
@@ -272,8 +290,11 @@ def main(argv=None):
         missing, unexpected = model.load_state_dict(init["model"], strict=False)
         print(f"train_policy.py: init from {args.init}: {len(init['model'])} tensors, "
               f"new {sorted({k.split('.')[0] for k in missing})}", file=sys.stderr)
-    params = [p for n, p in model.named_parameters() if n.startswith(TRAINED)]
-    names = [n for n, _ in model.named_parameters() if n.startswith(TRAINED)]
+    trained = trained_prefixes(args)
+    for n, p in model.named_parameters():
+        p.requires_grad_(n.startswith(trained))
+    params = [p for n, p in model.named_parameters() if n.startswith(trained)]
+    names = [n for n, _ in model.named_parameters() if n.startswith(trained)]
     ema = [p.detach().clone() for p in params]
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows, reports = 0, 0.0, [], []

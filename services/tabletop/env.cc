@@ -54,4 +54,12 @@ Status TabletopEnv::Apply(const float action[7]) {
   return Status::Ok();
 }
 
+Status TabletopEnv::Settle(const float action[7]) {
+  LAMEM_RETURN_IF_ERROR(ValidateAction(action));
+  if (!Success()) return {ErrorCode::kOutOfRange, "settle: the episode has not succeeded (" + std::to_string(steps_) + " steps)"};
+  ApplyAction(action, &world_);
+  ++steps_;
+  return Status::Ok();
+}
+
 }  // namespace lamem::tabletop

@@ -2,7 +2,8 @@
 // (what RunEpisode drives). Owns the World and the Task; Apply() validates
 // the action, plays the task's intro (arm frozen) or applies the kinematics
 // (kinematics.h), then updates the task's outcome; the episode is Done on
-// success, failure or when the task's step budget is spent.
+// success, failure or when the task's step budget is spent. Settle() moves
+// the arm on after a success without changing the outcome.
 // Copyable (the expert plans on copies). Not thread-safe.
 #pragma once
 
@@ -36,6 +37,10 @@ class TabletopEnv : public robot::Environment {
   // (world.h), the spacing the renderer draws.
   std::vector<float> State() const override;
   Status Apply(const float action[7]) override;
+  // After a success only: moves the arm by the kinematics with the outcome
+  // kept (the task is not asked again). What a recorder uses to show what
+  // follows the goal (lamem-record --settle); a policy never sees it.
+  Status Settle(const float action[7]);
   bool Success() const override { return outcome_ == Outcome::kSuccess; }
   bool Done() const override { return outcome_ != Outcome::kRunning || steps_ >= task_->budget(); }
 

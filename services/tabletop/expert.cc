@@ -95,12 +95,21 @@ Move ForGoal(const World& w, const Goal& goal, float speed) {
   return {g.x, g.y, g.z, g.open};
 }
 
+// After a success (TabletopEnv::Settle) the goal is reached: the arm rises
+// straight up to travel height with the gripper as it is, so a lifted object
+// stays held and keeps rising, and a released one is left clear.
+Move Next(const TabletopEnv& env, float speed) {
+  const Gripper& g = env.world().gripper;
+  if (env.Success()) return {g.x, g.y, kTravelZ, g.open};
+  return ForGoal(env.world(), env.task().NextGoal(env.world()), speed);
+}
+
 }  // namespace
 
 Waypoint Expert::Target(const TabletopEnv& env) {
   const Gripper& g = env.world().gripper;
   if (env.in_intro()) return {g.x, g.y, g.z, g.open};
-  const Move m = ForGoal(env.world(), env.task().NextGoal(env.world()), ExpertOptions{}.speed);
+  const Move m = Next(env, ExpertOptions{}.speed);
   return {m.x, m.y, m.z, m.open};
 }
 
@@ -111,7 +120,7 @@ robot::Action Expert::Act(const TabletopEnv& env) const {
     a[6] = w.gripper.open ? 1.f : 0.f;
     return a;
   }
-  const Move m = ForGoal(w, env.task().NextGoal(w), o_.speed);
+  const Move m = Next(env, o_.speed);
   Rng noise(o_.seed ^ 0x6e6f697365ull, static_cast<uint64_t>(env.steps()));
   const float target[3] = {m.x - w.gripper.x, m.y - w.gripper.y, m.z - w.gripper.z};
   for (int i = 0; i < 3; ++i) a[i] = std::clamp(target[i], -o_.speed, o_.speed) + o_.noise * noise.Normal();

@@ -7,8 +7,11 @@
 // executed chunks. Every episode is kept (failures are what it is for), and
 // the statistics are still those of the executed actions.
 //
+// With --settle N an expert episode that succeeds goes on N steps after
+// its success (recorder.h RecordExpert): the arm rises with what it holds.
+//
 //   lamem-record --out DIR [--episodes 100] [--seed 0] [--tasks ...] [--raw] [--keep-failures]
-//                [--policy CHECKPOINT [--expert-share 0.0]]
+//                [--settle 0] [--policy CHECKPOINT [--expert-share 0.0]]
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -47,11 +50,18 @@ int main(int argc, char** argv) {
   int ensemble_chunks = lamem::robot::RobotClientConfig{}.ensemble_chunks;
   app.add_option("--ensemble-chunks", ensemble_chunks, "with --policy: chunks the ensemble averages")
       ->check(CLI::Range(1, 64));
+  int settle = 0;
+  app.add_option("--settle", settle, "expert episodes: steps recorded after a success (the arm rises with what it holds)")
+      ->check(CLI::Range(0, 64));
   CLI11_PARSE(app, argc, argv);
   std::vector<std::string> tasks;
   std::stringstream ss(tasks_arg);
   for (std::string t; std::getline(ss, t, ',');) if (!t.empty()) tasks.push_back(t);
   if (tasks.empty()) tasks = TaskNames();
+  if (settle > 0 && !policy_ckpt.empty()) {
+    std::fprintf(stderr, "lamem-record: --settle applies to expert demonstrations; on-policy episodes end at the outcome\n");
+    return 2;
+  }
   if (handoff && policy_ckpt.empty()) {
     std::fprintf(stderr, "lamem-record: --handoff hands the episode over to a --policy; none was given\n");
     return 2;
@@ -100,7 +110,7 @@ int main(int argc, char** argv) {
         e = std::move(r.episode);
         if (e.steps.empty()) continue;
       } else {
-        e = RecordExpert(*env, seed + i, image_size, 16);
+        e = RecordExpert(*env, seed + i, image_size, 16, settle);
       }
       ok += e.success;
       steps += static_cast<int>(e.steps.size());

@@ -47,7 +47,7 @@ DemoStep DescribeStep(const TabletopEnv& env, int image_size) {
   return s;
 }
 
-DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon) {
+DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon, int settle) {
   DemoEpisode e;
   e.task = env.Task();
   e.instruction = env.Instruction();
@@ -60,6 +60,13 @@ DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size,
     DemoStep s = DescribeStep(env, image_size);
     s.action = expert.Act(env);
     env.Apply(s.action.data());
+    e.steps.push_back(std::move(s));
+  }
+  for (int k = 0; k < settle && env.Success(); ++k) {
+    DemoStep s = DescribeStep(env, image_size);
+    s.action = expert.Act(env);
+    s.after_success = true;
+    env.Settle(s.action.data());  // Act's actions are valid: Settle cannot refuse them
     e.steps.push_back(std::move(s));
   }
   robot::Action rest{};
@@ -125,6 +132,7 @@ Status DemoWriter::Write(const DemoEpisode& e) {
     ps->set_is_first(t == 0);
     ps->set_is_last(t + 1 == e.steps.size());
     ps->set_in_intro(s.in_intro);
+    ps->set_after_success(s.after_success);
     for (float v : s.state) ps->add_state(v);
     for (float v : s.objects) ps->add_objects(v);
     for (float v : s.pixels) ps->add_pixels(v);
@@ -188,6 +196,7 @@ Status ReadDemos(const std::string& path, std::vector<DemoEpisode>* out) {
       s.chunk.resize(static_cast<size_t>(p.horizon()));
       for (int k = 0; k < p.horizon(); ++k) for (int i = 0; i < 7; ++i) s.chunk[k][i] = ps.chunk(7 * k + i);
       s.in_intro = ps.in_intro();
+      s.after_success = ps.after_success();
       if (ps.state_size() != 0 && ps.state_size() != kStateDim) {
         return {ErrorCode::kCorruptData, path + ": record " + std::to_string(record) + ": state has " +
                                              std::to_string(ps.state_size()) + " values, not " + std::to_string(kStateDim)};

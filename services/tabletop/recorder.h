@@ -38,6 +38,7 @@ struct DemoStep {
   robot::Action action{};
   std::vector<robot::Action> chunk;  // horizon rows
   bool in_intro = false;
+  bool after_success = false;  // a step RecordExpert's `settle` added after the success
 };
 
 struct DemoEpisode {
@@ -57,8 +58,12 @@ DemoStep DescribeStep(const TabletopEnv& env, int image_size);
 
 // Runs the expert closed loop (one action per step) on `env`, rendering
 // every observation at image_size; chunk[k] of step t is the action of step
-// t + k (a resting action past the end).
-DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon);
+// t + k (a resting action past the end). After a success, `settle` more
+// steps (after_success) in which the expert goes on (TabletopEnv::Settle:
+// it rises with what it holds): a demonstration that ends at the goal shows
+// the state just before it once (hidden's raised cup: one frame in 20), so
+// what to do there is barely taught; the steps after it show it again.
+DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon, int settle = 0);
 
 class DemoWriter {
  public:

@@ -24,7 +24,7 @@ MAGIC = b"LMDEMO1\n"
 _STEP = {1: ("t", "int"), 2: ("image", "bytes"), 3: ("action", "floats"), 4: ("chunk", "floats"),
          5: ("is_first", "bool"), 6: ("is_last", "bool"), 7: ("in_intro", "bool"),
          8: ("state", "floats"), 9: ("objects", "floats"), 10: ("pixels", "floats"),
-         11: ("observation_state", "floats")}
+         11: ("observation_state", "floats"), 12: ("after_success", "bool")}
 _EPISODE = {1: ("task", "str"), 2: ("seed", "int"), 3: ("instruction", "str"), 4: ("image_size", "int"),
             5: ("image_encoding", "str"), 6: ("horizon", "int"), 7: ("action_dim", "int"), 8: ("success", "bool"),
             9: ("steps", "step"), 10: ("expert_seed", "int")}

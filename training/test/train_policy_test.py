@@ -148,6 +148,46 @@ class Cli(unittest.TestCase):
         self.assertTrue(ep["completed"], ep)
         self.assertEqual(ep["errors"], 0, "the engine ran the exported checkpoint without service errors")
         self.assertGreater(ep["env_steps"], 0)
+    def test_train_only_keeps_the_rest_and_the_given_statistics(self):
+        """--train-only action_expert from the default with its --stats: only the action expert moves, the
+        statistics are the default's, and training/lab/graft.py puts that part onto another checkpoint."""
+        default = os.path.join(ROOT, "checkpoints", "tiny-tabletop")
+        stats = os.path.join(default, "dataset_statistics.json")
+        out = os.path.join(self.tmp.name, "dit_only")
+        base = [sys.executable, os.path.join(TRAINING, "train_policy.py"), "--data", self.data, "--out", out,
+                "--init", default, "--stats", stats, "--tokenizer", os.path.join(default, "tokenizer.model"),
+                "--steps", "2", "--batch", "4", "--repeats", "2", "--warmup", "1", "--threads", "1"]
+        r = subprocess.run(base + ["--train-only", "action_expert,memory"], capture_output=True, text=True)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("--train-only: memory is not one of", r.stderr)
+        r = subprocess.run(base + ["--train-only", "action_expert"], capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        st = torch.load(os.path.join(out, "state.pt"))
+        self.assertTrue(st["ema"] and all(k.startswith("action_expert.") for k in st["ema"]), sorted(st["ema"])[:3])
+        self.assertEqual(st["stats"], data.load_statistics(stats))
+        from lamem_ref.safetensors_io import load_file
+        shipped = load_file(os.path.join(default, "model.safetensors"))
+        moved = [k for k in shipped if not torch.equal(st["model"][k].float(), shipped[k])]
+        self.assertTrue(moved, "two steps moved something")
+        self.assertTrue(all(k.startswith("action_expert.") for k in moved), moved[:3])
+        ckpt = os.path.join(self.tmp.name, "dit_only_ckpt")
+        r = subprocess.run(base[:6] + base[8:12] + ["--export", ckpt], capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        grafted = os.path.join(self.tmp.name, "grafted")
+        graft = [sys.executable, os.path.join(TRAINING, "lab", "graft.py"), "--into", default, "--from", ckpt,
+                 "--part", "action_expert", "--out", grafted]
+        r = subprocess.run(graft, capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        g, c = load_file(os.path.join(grafted, "model.safetensors")), load_file(os.path.join(ckpt, "model.safetensors"))
+        self.assertEqual(set(g), set(shipped))
+        for k in g:
+            self.assertTrue(torch.equal(g[k], c[k] if k.startswith("action_expert.") else shipped[k]), k)
+        # A donor normalised otherwise (the recording's own statistics) is refused.
+        r = subprocess.run(graft[:5] + [self.data] + graft[6:9] + [os.path.join(self.tmp.name, "refused")],
+                           capture_output=True, text=True)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("differ", r.stderr)
+
     def memory_stage_runs_on(self, ckpt):
         """train.py (the memory stage) from the exported per-frame checkpoint, memory on (the paper's L = 16,
         K = 8, weaver): it trains on q_t and absolute targets, and the engine runs its export with the vaults."""

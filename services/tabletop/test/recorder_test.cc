@@ -208,6 +208,56 @@ TEST(Recorder, RoundTripsAndChunksAreTheFollowingActions) {
   }
 }
 
+// --settle: a succeeded hidden episode goes on with the cup held, rising
+// to travel height (the ball under it in view), the outcome kept; the steps
+// round-trip with their flag, and the chunk of the step before the success
+// is the lift that followed, not a rest.
+TEST(Recorder, SettleStepsGoOnAfterTheSuccessWithTheCupHeld) {
+  std::unique_ptr<TabletopEnv> env, plain;
+  ASSERT_TRUE(TabletopEnv::Create("hidden", 61, {}, &env).ok());
+  ASSERT_TRUE(TabletopEnv::Create("hidden", 61, {}, &plain).ok());
+  const DemoEpisode e = RecordExpert(*env, 61, 112, 16, 4);
+  const DemoEpisode base = RecordExpert(*plain, 61, 112, 16);
+  ASSERT_TRUE(e.success);
+  ASSERT_EQ(e.steps.size(), base.steps.size() + 4);
+  for (size_t t = 0; t < base.steps.size(); ++t) {
+    EXPECT_FALSE(e.steps[t].after_success);
+    EXPECT_EQ(e.steps[t].action, base.steps[t].action) << "the episode up to the success is unchanged";
+  }
+  const int cup = env->task().answer();
+  float z = env->world().objects[cup].z;
+  for (size_t t = base.steps.size(); t < e.steps.size(); ++t) {
+    const DemoStep& s = e.steps[t];
+    EXPECT_TRUE(s.after_success);
+    EXPECT_EQ(s.state[4], 1.f) << "still holding";
+    EXPECT_EQ(s.action[6], 0.f) << "the gripper stays closed";
+    // Rising to travel height (13 cm), then holding there: noise (2 mm sigma) only.
+    EXPECT_GT(s.action[2], s.state[2] < 0.10f ? 0.02f : -0.01f) << "at fingertip height " << s.state[2];
+  }
+  EXPECT_GT(z, 0.08f) << "the cup rose on after the 5 cm of the success";
+  EXPECT_TRUE(env->Success());
+  const size_t last = base.steps.size() - 1;
+  EXPECT_GT(e.steps[last].chunk[1][2], 0.02f) << "the row after the success is the rise, not a rest";
+  EXPECT_EQ(base.steps[last].chunk[1][2], 0.f);
+
+  const float up[7] = {0, 0, 0.01f, 0, 0, 0, 0};
+  std::unique_ptr<TabletopEnv> fresh;
+  ASSERT_TRUE(TabletopEnv::Create("hidden", 61, {}, &fresh).ok());
+  const Status refused = fresh->Settle(up);
+  EXPECT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("has not succeeded"), std::string::npos) << refused.ToString();
+
+  const std::string path = MakeTempDir("lamem-settle") + "/settle.lmdemo";
+  std::unique_ptr<DemoWriter> w;
+  ASSERT_TRUE(DemoWriter::Open(path, true, &w).ok());
+  ASSERT_TRUE(w->Write(e).ok());
+  ASSERT_TRUE(w->Close().ok());
+  std::vector<DemoEpisode> back;
+  ASSERT_TRUE(ReadDemos(path, &back).ok());
+  ASSERT_EQ(back.size(), 1u);
+  for (size_t t = 0; t < e.steps.size(); ++t) EXPECT_EQ(back[0].steps[t].after_success, e.steps[t].after_success);
+}
+
 TEST(DatasetStats, QuantilesInTheCheckpointFormat) {
   const auto eps = Record(3);
   auto j = DatasetStatistics(eps, "lamem_tabletop");

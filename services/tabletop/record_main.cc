@@ -7,8 +7,9 @@
 // executed chunks. Every episode is kept (failures are what it is for), and
 // the statistics are still those of the executed actions.
 //
-// With --settle N an expert episode that succeeds goes on N steps after
-// its success (recorder.h RecordExpert): the arm rises with what it holds.
+// With --settle N an expert episode that succeeds holding an object (hidden)
+// goes on N steps after its success (recorder.h RecordExpert): the arm rises
+// with what it holds.
 //
 //   lamem-record --out DIR [--episodes 100] [--seed 0] [--tasks ...] [--raw] [--keep-failures]
 //                [--settle 0] [--policy CHECKPOINT [--expert-share 0.0]]
@@ -51,7 +52,7 @@ int main(int argc, char** argv) {
   app.add_option("--ensemble-chunks", ensemble_chunks, "with --policy: chunks the ensemble averages")
       ->check(CLI::Range(1, 64));
   int settle = 0;
-  app.add_option("--settle", settle, "expert episodes: steps recorded after a success (the arm rises with what it holds)")
+  app.add_option("--settle", settle, "expert episodes: steps recorded after a success with an object held (the arm rises with it)")
       ->check(CLI::Range(0, 64));
   CLI11_PARSE(app, argc, argv);
   std::vector<std::string> tasks;

@@ -62,7 +62,10 @@ DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size,
     env.Apply(s.action.data());
     e.steps.push_back(std::move(s));
   }
-  for (int k = 0; k < settle && env.Success(); ++k) {
+  // Only while something is held: where the goal is a release (pick_place,
+  // stack, restore), rows after the release that rise would be averaged by
+  // the ensemble into the steps before it (measured: stack 44 -> 30 of 50).
+  for (int k = 0; k < settle && env.Success() && env.world().gripper.held >= 0; ++k) {
     DemoStep s = DescribeStep(env, image_size);
     s.action = expert.Act(env);
     s.after_success = true;

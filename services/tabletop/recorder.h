@@ -58,11 +58,13 @@ DemoStep DescribeStep(const TabletopEnv& env, int image_size);
 
 // Runs the expert closed loop (one action per step) on `env`, rendering
 // every observation at image_size; chunk[k] of step t is the action of step
-// t + k (a resting action past the end). After a success, `settle` more
-// steps (after_success) in which the expert goes on (TabletopEnv::Settle:
-// it rises with what it holds): a demonstration that ends at the goal shows
-// the state just before it once (hidden's raised cup: one frame in 20), so
-// what to do there is barely taught; the steps after it show it again.
+// t + k (a resting action past the end). After a success with an object
+// still held (hidden's lifted cup), `settle` more steps (after_success) in
+// which the expert goes on (TabletopEnv::Settle: it rises with what it
+// holds): a demonstration that ends at the goal shows the state just before
+// it once (hidden's raised cup: one frame in 20), so what to do there is
+// barely taught; the steps after it show it again. Nothing is added where
+// the goal was a release.
 DemoEpisode RecordExpert(TabletopEnv& env, uint64_t expert_seed, int image_size, int horizon, int settle = 0);
 
 class DemoWriter {

@@ -256,6 +256,16 @@ TEST(Recorder, SettleStepsGoOnAfterTheSuccessWithTheCupHeld) {
   ASSERT_TRUE(ReadDemos(path, &back).ok());
   ASSERT_EQ(back.size(), 1u);
   for (size_t t = 0; t < e.steps.size(); ++t) EXPECT_EQ(back[0].steps[t].after_success, e.steps[t].after_success);
+
+  // Where the goal is a release, nothing is added.
+  for (const std::string task : {"pick_place", "stack"}) {
+    std::unique_ptr<TabletopEnv> a, b;
+    ASSERT_TRUE(TabletopEnv::Create(task, 61, {}, &a).ok());
+    ASSERT_TRUE(TabletopEnv::Create(task, 61, {}, &b).ok());
+    const DemoEpisode settled = RecordExpert(*a, 61, 112, 16, 4);
+    ASSERT_TRUE(settled.success) << task;
+    EXPECT_EQ(settled.steps.size(), RecordExpert(*b, 61, 112, 16).steps.size()) << task;
+  }
 }
 
 TEST(DatasetStats, QuantilesInTheCheckpointFormat) {

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The recipe of checkpoints/tiny-tabletop: about 2 hours on 2 CPU cores, no GPU.
+# The recipe of checkpoints/tiny-tabletop: about 2.5 hours on 2 CPU cores, no GPU.
 # Resumable: run it again after an interruption; finished steps are skipped and
 # a stage continues exactly from its state.pt (docs/TRAINING.md).
 #
@@ -14,8 +14,14 @@
 # 4. stage B on expert + round-1 data from A's EMA weights, stopped at 924 for round 2, continued to 2871;
 # 5. DAgger round 2 from stage B at 924 iterations (beta 0.3): 60 episodes of each control task, 25 of
 #    each memory task;
-# 6. stage C on everything from B's EMA weights, 3000 iterations; its EMA weights (F16) are the checkpoint;
-#    then the parity fixture (make_checkpoint_parity.py).
+# 6. stage C on everything from B's EMA weights, 3000 iterations;
+# 7. data for stage D: 300 fresh expert episodes of each task but hidden, 700 of hidden recorded with
+#    --settle 4 (the cup kept rising after the lift: an expert episode ends at the lift and shows the raised cup
+#    once), and DAgger round 3 from C's export (beta 0.3: 60 pick_place, 60 stack; none of hidden: labelled by an
+#    expert that knows the cup, a frame-only model's states teach this stage to average between the cups);
+# 8. stage D, the action expert alone (--train-only action_expert: vision, projector, state projector, LLaMA and
+#    weaver stay C's, so a memory stage trained on C's weights can take D's action expert), with C's statistics,
+#    2000 iterations; its EMA weights (F16) are the checkpoint; then the parity fixture (make_checkpoint_parity.py).
 # The committed checkpoint was made by these steps, with stage A's first 600 iterations in float32 on one
 # thread; a rerun gives a checkpoint of the same recipe, not the same bytes.
 set -euo pipefail
@@ -66,7 +72,18 @@ export_to "$R/b" "$D/mix1" "$R/b2871"    # $R/b/stage.pt, C's init
 
 mix "$D/mix2" "$D/train/demos.lmdemo" "$D"/dag1/*/demos.lmdemo "$D"/dag2/*/demos.lmdemo
 stage "$R/c" 3000 "$D/mix2" "$R/b/stage.pt" --lr 1.5e-4 --warmup 50 --schedule-steps 3000
-$PY "${TRAIN[@]}" --data "$D/mix2" --out "$R/c" --export "$OUT" --name tiny-tabletop \
-  --note "TRAINED per-frame policy (training/recipes/tiny_tabletop.sh): the robot's state as a token, absolute end-effector targets, two DAgger rounds; memory off (no memory stage yet)"
+[ -f "$R/c3000/model.safetensors" ] || export_to "$R/c" "$D/mix2" "$R/c3000"
+
+[ -f "$D/plain/demos.lmdemo" ] || build/bin/lamem-record --out "$D/plain" --episodes 300 --seed 810000 --raw \
+  --tasks pick_place,stack,restore,sequence,count,cue
+[ -f "$D/settle/demos.lmdemo" ] || build/bin/lamem-record --out "$D/settle" --episodes 700 --seed 790000 --raw \
+  --tasks hidden --settle 4
+record "$D/dag3" 820000 0.3 "$R/c3000" pick_place:60 stack:60
+mix "$D/mix3" "$D/plain/demos.lmdemo" "$D/settle/demos.lmdemo" "$D"/dag3/*/demos.lmdemo
+stage "$R/d" 2000 "$D/mix3" "$R/c3000" --train-only action_expert --stats "$R/c3000/dataset_statistics.json" \
+  --lr 1e-4 --warmup 20 --schedule-steps 2000
+$PY "${TRAIN[@]}" --data "$D/mix3" --out "$R/d" --export "$OUT" --name tiny-tabletop \
+  --stats "$R/c3000/dataset_statistics.json" \
+  --note "TRAINED per-frame policy (training/recipes/tiny_tabletop.sh): the robot's state as a token, absolute end-effector targets, three DAgger rounds, the action expert retrained on hidden's lift; memory off"
 $PY training/fixtures/make_checkpoint_parity.py --checkpoint "$OUT" --data "$D/val" --task pick_place --frames 24 \
   --out tests/fixtures/checkpoint_parity

@@ -31,6 +31,7 @@ if __name__ == "__main__":
     runtime_env.ensure()  # re-executes once, before torch is imported
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import signal  # noqa: E402
@@ -42,6 +43,7 @@ from lamem_ref.action_expert import alphas_cumprod  # noqa: E402
 from lamem_ref.config import action_representation, load_config, state_dim  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
 from lamem_train import action_space, curves, data, decision, distill, export, perception, relational, run_dir  # noqa: E402
+from lamem_train.ema import WeightAverage  # noqa: E402
 from lamem_train.action_readout import ActionReadout  # noqa: E402
 from lamem_train.build_model import build  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -54,13 +56,13 @@ FIXED = ("data", "variant", "config", "window", "streams", "repeats", "p_uncond"
          "weight_decay", "clip", "schedule_steps", "aux_weight", "init", "state_weight",
          "dense_weight", "relational_weight", "train_only", "tasks", "memory_pointer_weight", "decision_weight",
          "decision_only", "decision_steps", "rehearse", "prefix_weight", "rehearse_all", "llm_lr_scale",
-         "gate_lr_scale", "open_gate_weight", "answer_weight", "distill_from", "distill_weight", "decision_tasks")
+         "gate_lr_scale", "open_gate_weight", "answer_weight", "distill_from", "distill_weight", "decision_tasks", "ema")
 OPTIONAL = {"aux_weight": 0.0, "init": "", "state_weight": 0.0, "dense_weight": 0.0, "relational_weight": 0.0,
             "train_only": "", "tasks": "", "memory_pointer_weight": 0.0, "decision_weight": 1.0,
             "decision_only": False, "decision_steps": 3, "rehearse": 0,
             "prefix_weight": 0.0, "rehearse_all": False, "llm_lr_scale": 1.0, "gate_lr_scale": 10.0,
             "open_gate_weight": 0.0, "answer_weight": 0.0, "distill_from": "", "distill_weight": 0.0,
-            "decision_tasks": ""}  # absent from states of older runs
+            "decision_tasks": "", "ema": 0.0}  # absent from states of older runs
 
 
 def parse_args(argv=None):
@@ -135,6 +137,10 @@ def parse_args(argv=None):
                     help="with --decision-only: take the loss at the prefix's other steps after the intro too (the "
                          "approach and grasp before cue's decision), scaled by this; they are then trained with the "
                          "episode's own memory in the vaults (0 = off: they only build the vaults)")
+    ap.add_argument("--ema", type=float, default=0.0,
+                    help="decay of an exponential moving average of the trained model weights, which the "
+                         "checkpoint is then exported from (warmed up as min(decay, (1+i)/(10+i)); 0 = off: the "
+                         "live weights)")
     ap.add_argument("--llm-lr-scale", type=float, default=1.0,
                     help="the LLM's learning rate as a fraction of --lr (a memory stage that trains the LLM gently)")
     ap.add_argument("--gate-lr-scale", type=float, default=10.0,
@@ -296,13 +302,14 @@ def load_teacher(args, cfg, mode):
     return distill.Teacher(teacher)
 
 
-def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args):
+def save_state(path, model, opt, trainer, it, elapsed, rows, stats, args, ema=None):
     tmp = path + ".tmp"
     readout = trainer.readout.state_dict() if trainer.readout is not None else None
     heads = trainer.perception_heads.state_dict() if trainer.perception_heads is not None else None
     torch.save(dict(model=model.state_dict(), readout=readout, perception_heads=heads, opt=opt.state_dict(),
                     trainer=trainer.state(),
-                    iteration=it, elapsed_s=elapsed, rows=rows, stats=stats, args=vars(args)), tmp)
+                    iteration=it, elapsed_s=elapsed, rows=rows, stats=stats, args=vars(args),
+                    ema=ema.state() if ema is not None else None), tmp)
     os.replace(tmp, path)
 
 
@@ -457,8 +464,14 @@ def main(argv=None):
         sys.exit(f"train.py: {e}")
     opt = torch.optim.AdamW(param_groups(model, params, args), lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows = 0, 0.0, []
+    try:
+        ema = WeightAverage(model, args.ema) if args.ema else None
+    except ValueError as e:
+        sys.exit(f"train.py: {e}")
     if state:
         model.load_state_dict(state["model"])
+        if ema is not None:
+            ema.load(state["ema"])
         if readout is not None:
             readout.load_state_dict(state["readout"])
         if heads is not None:
@@ -495,6 +508,8 @@ def main(argv=None):
             sys.exit(f"train.py: loss is {loss} at iteration {it}")
         torch.nn.utils.clip_grad_norm_(params, args.clip)
         opt.step()
+        if ema is not None:
+            ema.update(it)
         it += 1
         elapsed = elapsed0 + time.time() - t_start
         rows.append((it, round(elapsed, 2), loss, n, lr))
@@ -512,13 +527,13 @@ def main(argv=None):
             print(f"train.py: iteration {it}: relative distance to the teacher {d:.4f} over {n_d} steps",
                   file=sys.stderr, flush=True)
         if time.time() - last_save >= args.save_every_s:
-            save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args)
+            save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args, ema)
             last_save = time.time()
     bar.update(it, curves.ema([r[2] for r in rows[-200:]])[-1] if rows else float("nan"), elapsed, force=True)
     bar.close()
     for s, h in old.items():
         signal.signal(s, h)
-    save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args)
+    save_state(state_path, model, opt, trainer, it, elapsed, rows, stats, args, ema)
     curves.write_csv(os.path.join(args.out, "loss.csv"), rows)
     if rows:
         curves.plot([(args.variant, rows)], os.path.join(args.out, "loss.png"),
@@ -544,14 +559,16 @@ def main(argv=None):
                 (f"; the prefix's other steps weight {args.prefix_weight}" if args.prefix_weight else "") +
                 (f"; trained only {args.train_only} ({n_trained} parameters), the rest frozen at --init"
                  if args.train_only else ""))
-        export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
-                      dict(iterations=it, data=args.data))
-        loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))
-        e0 = episodes[0]
-        probe = lambda m: m.action_expert(targets[0][0], 50, m.weaver(m.llm, prompts[0],
-                                          m.projector(torch.cat([v(e0.images[0]) for v in m.vision], -1))))
-        run["export"] = dict(dir=ckpt, dtype=args.export_dtype,
-                             probe_max_abs_error=export.half_precision_error(model, loaded, probe))
+        note += f"; the EMA ({args.ema}) of the weights" if ema is not None else ""
+        with ema.applied() if ema is not None else contextlib.nullcontext():
+            export.export(model, cfg, mode, args.variant, ckpt, args.tokenizer, stats, args.export_dtype, note,
+                          dict(iterations=it, data=args.data))
+            loaded = export.check_roundtrip(model, os.path.join(ckpt, "model.safetensors"))
+            e0 = episodes[0]
+            probe = lambda m: m.action_expert(targets[0][0], 50, m.weaver(m.llm, prompts[0],
+                                              m.projector(torch.cat([v(e0.images[0]) for v in m.vision], -1))))
+            run["export"] = dict(dir=ckpt, dtype=args.export_dtype, ema=args.ema,
+                                 probe_max_abs_error=export.half_precision_error(model, loaded, probe))
         print(f"train.py: exported {ckpt} ({args.export_dtype}; probe eps max |err| vs fp32 "
               f"{run['export']['probe_max_abs_error']:.2e})", file=sys.stderr)
     with open(os.path.join(args.out, "run.json"), "w") as f:

@@ -86,8 +86,8 @@ def reexport(run_dir, out=None, dtype=None):
         if missing:
             raise ValueError(f"{run_dir}: state.pt lacks {missing[0]}")
         model.load_state_dict(state["model"], strict=False)
-    else:
-        model.load_state_dict(state["model"])
+    else:  # a run with --ema exports its average, as train.py does
+        model.load_state_dict(dict(state["model"], **(state.get("ema") or {})))
     model.eval()
     ckpt = out or os.path.join(run_dir, "checkpoint")
     dtype = dtype or a.get("export_dtype", "F16")

@@ -188,6 +188,37 @@ class Cli(unittest.TestCase):
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("differ", r.stderr)
 
+    def test_fit_expert_replaces_only_the_action_expert(self):
+        """training/lab/fit_expert.py: the checkpoint's own conditions cached per source, the DiT alone trained
+        with an EMA; the written checkpoint differs from its input in action_expert.* only; cached conditions of
+        another checkpoint are refused."""
+        default = os.path.join(ROOT, "checkpoints", "tiny-tabletop")
+        out = os.path.join(self.tmp.name, "fit")
+        cmd = [sys.executable, os.path.join(TRAINING, "lab", "fit_expert.py"), "--checkpoint", default, "--data",
+               self.data, "--out", out, "--steps", "2", "--batch", "4", "--repeats", "2", "--warmup", "1",
+               "--threads", "1"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        from lamem_ref.safetensors_io import load_file
+        shipped = load_file(os.path.join(default, "model.safetensors"))
+        fitted = load_file(os.path.join(out, "checkpoint", "model.safetensors"))
+        self.assertEqual(set(fitted), set(shipped))
+        moved = [k for k in shipped if not torch.equal(fitted[k], shipped[k])]
+        self.assertTrue(moved, "two steps moved the action expert")
+        self.assertTrue(all(k.startswith("action_expert.") for k in moved), moved[:3])
+        with open(os.path.join(out, "run.json")) as f:
+            run = json.load(f)
+        eps = data.load_episodes(self.data, 112)
+        self.assertEqual(run["steps"], sum(int((~e.in_intro).sum()) for e in eps), "every non-intro step")
+        other = os.path.join(self.tmp.name, "other_ckpt")
+        r = subprocess.run([sys.executable, os.path.join(TRAINING, "lab", "graft.py"), "--into", default, "--from",
+                            os.path.join(out, "checkpoint"), "--part", "action_expert", "--out", other],
+                           capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        r = subprocess.run(cmd[:3] + [other] + cmd[4:] + ["--resume"], capture_output=True, text=True)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("conditions of", r.stderr)
+
     def memory_stage_runs_on(self, ckpt):
         """train.py (the memory stage) from the exported per-frame checkpoint, memory on (the paper's L = 16,
         K = 8, weaver): it trains on q_t and absolute targets, and the engine runs its export with the vaults."""

@@ -384,6 +384,27 @@ class CliTest(unittest.TestCase):
         for k, v in a["model"].items():
             self.assertTrue(torch.equal(v, b["model"][k]), k)
 
+    def test_the_ema_is_what_is_exported_and_resumes(self):
+        """--ema: the checkpoint holds the average (F16), not the live weights; a resumed run carries the average
+        on bit-identically; an EMA a run was not started with is refused on resume."""
+        a, b = os.path.join(self.tmp.name, "ema_a"), os.path.join(self.tmp.name, "ema_b")
+        train(a, "--steps", "3", "--schedule-steps", "3", "--ema", "0.5")
+        train(b, "--steps", "2", "--schedule-steps", "3", "--ema", "0.5", "--no-export")
+        with self.assertRaises(AssertionError):
+            train(b, "--steps", "3", "--schedule-steps", "3", "--ema", "0.9", "--resume")
+        train(b, "--steps", "3", "--schedule-steps", "3", "--ema", "0.5", "--resume", "--no-export")
+        sa, sb = torch.load(os.path.join(a, "state.pt")), torch.load(os.path.join(b, "state.pt"))
+        self.assertTrue(sa["ema"] and set(sa["ema"]) <= set(sa["model"]), "the average of the trained weights")
+        for k in sa["ema"]:
+            self.assertTrue(torch.equal(sa["ema"][k], sb["ema"][k]), k)
+        from lamem_ref.safetensors_io import load_file
+        shipped = load_file(os.path.join(a, "checkpoint", "model.safetensors"))
+        apart = [k for k in sa["ema"] if not torch.equal(sa["ema"][k], sa["model"][k])]
+        self.assertTrue(apart, "three steps at decay 0.5 put the average apart from the live weights")
+        for k in sa["ema"]:
+            self.assertTrue(torch.equal(shipped[k], sa["ema"][k].half().float()), k)
+        self.assertIn("the EMA (0.5) of the weights", self.config(os.path.join(a, "checkpoint"))["note"])
+
     def test_perception_pretraining_seeds_stage_two(self):
         # Stage 1 (pretrain.py) writes a resumable state with the towers,
         # projector and readout and a held-out report; stage 2 (train.py

@@ -15,8 +15,9 @@ at inference (policy_step.step, no gradient, the checkpoint's F16 weights);
 the DiT then trains on those cached conditions as train_policy.py does
 (a timestep per sample, warmup and cosine, EMA).
 
-Writes <out>/features/*.pt (the cached conditions, one file per data source:
-a resumed run reuses them; --features-only computes them and exits, so
+Writes <out>/features/*.pt (the cached conditions, one file per data source,
+with a fingerprint of the weights they depend on: a resumed run, or a run of
+a checkpoint this script wrote from the same input, reuses them; --features-only computes them and exits, so
 sources can be computed side by side), <out>/state.pt (resumable), <out>/checkpoint/: the input
 checkpoint with the action_expert.* tensors replaced by the EMA weights.
 Only non-intro steps are trained on (train_policy.py's Frames).
@@ -32,6 +33,7 @@ if __name__ == "__main__":
     runtime_env.ensure()
 
 import argparse  # noqa: E402
+import hashlib  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import shutil  # noqa: E402
@@ -67,15 +69,26 @@ def load_checkpoint(path):
         raise ValueError(f"{path}: weights do not match its config: missing {needed[:3]}, unexpected {unexpected[:3]}")
     with open(os.path.join(path, "dataset_statistics.json")) as f:
         stats = json.load(f)
-    return cfg, model.eval(), stats
+    return cfg, model.eval(), stats, conditions_fingerprint(weights, stats)
 
 
-def feature_path(out, src, per_task):
-    """<out>/features/<source, sanitised>[.per<N>].pt: one file per data source, so that several
-    --features-only processes can fill one run directory side by side."""
+def conditions_fingerprint(weights, stats):
+    """What the cached conditions depend on: every tensor but the action expert's, and the statistics (the
+    state's normalisation). A checkpoint this script wrote has its input's, so its features are reused."""
+    h = hashlib.sha1(json.dumps(stats, sort_keys=True).encode())
+    for k in sorted(weights):
+        if not k.startswith("action_expert."):
+            h.update(k.encode())
+            h.update(weights[k].numpy().tobytes())
+    return h.hexdigest()
+
+
+def feature_path(folder, src, per_task):
+    """<folder>/<source, sanitised>[.per<N>].pt: one file per data source, so that several
+    --features-only processes can fill one directory side by side."""
     name = "".join(ch if ch.isalnum() else "_" for ch in os.path.normpath(src).strip("/"))
-    os.makedirs(os.path.join(out, "features"), exist_ok=True)
-    return os.path.join(out, "features", name + (f".per{per_task}" if per_task else "") + ".pt")
+    os.makedirs(folder, exist_ok=True)
+    return os.path.join(folder, name + (f".per{per_task}" if per_task else "") + ".pt")
 
 
 def weights_dtype(path):
@@ -129,6 +142,7 @@ def main():
     ap.add_argument("--data", required=True, help="comma-separated demonstration files or directories")
     ap.add_argument("--out", required=True)
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--features", default="", help="directory of cached conditions (default <out>/features)")
     ap.add_argument("--per-task", type=int, default=0, help="the first N episodes of each task of each source (0: all)")
     ap.add_argument("--features-only", action="store_true",
                     help="compute and cache the conditions of --data, then exit (run several side by side)")
@@ -151,18 +165,21 @@ def main():
     if os.path.exists(state_path) and not args.resume:
         sys.exit(f"fit_expert.py: {state_path} exists: pass --resume or use a new --out")
     try:
-        cfg, model, stats = load_checkpoint(args.checkpoint)
+        cfg, model, stats, fingerprint = load_checkpoint(args.checkpoint)
         tok = PromptTokenizer(os.path.join(args.checkpoint, "tokenizer.model"), cfg.llm.max_instruction_tokens)
         feats = {}
         for src in args.data.split(","):
-            path = feature_path(args.out, src, args.per_task)
+            path = feature_path(args.features or os.path.join(args.out, "features"), src, args.per_task)
             if not os.path.exists(path):
                 z, c, n = source_features(model, cfg, stats, tok, src, args.per_task)
-                torch.save(dict(z=z.half(), chunks=c, episodes=n, checkpoint=args.checkpoint), path + ".tmp")
+                torch.save(dict(z=z.half(), chunks=c, episodes=n, checkpoint=args.checkpoint,
+                                fingerprint=fingerprint), path + ".tmp")
                 os.replace(path + ".tmp", path)
             feats[src] = torch.load(path)
-            if feats[src].get("checkpoint") != args.checkpoint:
-                raise ValueError(f"{path}: conditions of {feats[src].get('checkpoint')}, not {args.checkpoint}")
+            if feats[src].get("fingerprint", fingerprint) != fingerprint or (
+                    "fingerprint" not in feats[src] and feats[src]["checkpoint"] != args.checkpoint):
+                raise ValueError(f"{path}: conditions of {feats[src]['checkpoint']}, whose weights outside the "
+                                 f"action expert differ from {args.checkpoint}'s")
             print(f"fit_expert.py: {src}: {feats[src]['episodes']} episodes, {len(feats[src]['z'])} steps",
                   file=sys.stderr, flush=True)
         if args.features_only:

@@ -22,6 +22,7 @@ Usage: train_policy_test.py --record build/bin/lamem-record --eval build/bin/lam
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -210,11 +211,22 @@ class Cli(unittest.TestCase):
             run = json.load(f)
         eps = data.load_episodes(self.data, 112)
         self.assertEqual(run["steps"], sum(int((~e.in_intro).sum()) for e in eps), "every non-intro step")
-        other = os.path.join(self.tmp.name, "other_ckpt")
-        r = subprocess.run([sys.executable, os.path.join(TRAINING, "lab", "graft.py"), "--into", default, "--from",
-                            os.path.join(out, "checkpoint"), "--part", "action_expert", "--out", other],
-                           capture_output=True, text=True)
+        # The fitted checkpoint has its input's conditions: a next fit reuses the cached ones as they are.
+        cached = os.path.join(out, "features")
+        before = {f: os.path.getmtime(os.path.join(cached, f)) for f in os.listdir(cached)}
+        again = os.path.join(self.tmp.name, "fit_again")
+        r = subprocess.run(cmd[:3] + [os.path.join(out, "checkpoint")] + cmd[4:7] + [again] + cmd[8:] +
+                           ["--features", cached], capture_output=True, text=True)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertEqual(before, {f: os.path.getmtime(os.path.join(cached, f)) for f in os.listdir(cached)})
+        # Another normalisation of the state gives other conditions: the cache is refused.
+        other = os.path.join(self.tmp.name, "other_ckpt")
+        shutil.copytree(default, other)
+        with open(os.path.join(other, "dataset_statistics.json")) as f:
+            st = json.load(f)
+        next(iter(st.values()))["state"]["mean"][0] += 0.01
+        with open(os.path.join(other, "dataset_statistics.json"), "w") as f:
+            json.dump(st, f)
         r = subprocess.run(cmd[:3] + [other] + cmd[4:] + ["--resume"], capture_output=True, text=True)
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("conditions of", r.stderr)

@@ -4,7 +4,7 @@ conditions, with EMA weights (lab; training/notebook/memory-stage-runs.md,
 run 18):
 
   /usr/bin/python3 training/lab/fit_expert.py --checkpoint runs/m41_lift/checkpoint \\
-      --data data/r6/plain_all,data/r6/hset700 --out runs/fit18 --steps 3000 [--resume]
+      --data data/r6/plain_all:200,data/r6/hset700 --out runs/fit18 --steps 3000 [--resume]
 
 Why: a memory stage (train.py) trains the DiT on a few hundred windows
 without an EMA and loses control (runs 16, 17); the per-frame stage
@@ -139,7 +139,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", required=True, help="checkpoint directory whose conditions and DiT are used")
-    ap.add_argument("--data", required=True, help="comma-separated demonstration files or directories")
+    ap.add_argument("--data", required=True, help="comma-separated demonstration files or directories, each "
+                    "optionally with :N, the first N episodes of each of its tasks (else --per-task)")
     ap.add_argument("--out", required=True)
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--features", default="", help="directory of cached conditions (default <out>/features)")
@@ -169,25 +170,27 @@ def main():
         tok = PromptTokenizer(os.path.join(args.checkpoint, "tokenizer.model"), cfg.llm.max_instruction_tokens)
         feats = {}
         for src in args.data.split(","):
-            path = feature_path(args.features or os.path.join(args.out, "features"), src, args.per_task)
+            src, _, n_task = src.partition(":")
+            per_task = int(n_task) if n_task else args.per_task
+            path = feature_path(args.features or os.path.join(args.out, "features"), src, per_task)
             if not os.path.exists(path):
-                z, c, n = source_features(model, cfg, stats, tok, src, args.per_task)
+                z, c, n = source_features(model, cfg, stats, tok, src, per_task)
                 torch.save(dict(z=z.half(), chunks=c, episodes=n, checkpoint=args.checkpoint,
                                 fingerprint=fingerprint), path + ".tmp")
                 os.replace(path + ".tmp", path)
-            feats[src] = torch.load(path)
-            if feats[src].get("fingerprint", fingerprint) != fingerprint or (
-                    "fingerprint" not in feats[src] and feats[src]["checkpoint"] != args.checkpoint):
-                raise ValueError(f"{path}: conditions of {feats[src]['checkpoint']}, whose weights outside the "
+            feats[path] = torch.load(path)
+            if feats[path].get("fingerprint", fingerprint) != fingerprint or (
+                    "fingerprint" not in feats[path] and feats[path]["checkpoint"] != args.checkpoint):
+                raise ValueError(f"{path}: conditions of {feats[path]['checkpoint']}, whose weights outside the "
                                  f"action expert differ from {args.checkpoint}'s")
-            print(f"fit_expert.py: {src}: {feats[src]['episodes']} episodes, {len(feats[src]['z'])} steps",
+            print(f"fit_expert.py: {src}: {feats[path]['episodes']} episodes, {len(feats[path]['z'])} steps",
                   file=sys.stderr, flush=True)
         if args.features_only:
             return 0
     except (OSError, ValueError, KeyError, RuntimeError) as e:
         sys.exit(f"fit_expert.py: {type(e).__name__}: {e}")
-    Z = torch.cat([feats[s]["z"] for s in args.data.split(",")]).float()
-    A = torch.cat([feats[s]["chunks"] for s in args.data.split(",")])
+    Z = torch.cat([f["z"] for f in feats.values()]).float()
+    A = torch.cat([f["chunks"] for f in feats.values()])
     dit = model.action_expert
     model.requires_grad_(False)
     dit.requires_grad_(True)

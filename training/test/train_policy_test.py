@@ -190,12 +190,12 @@ class Cli(unittest.TestCase):
         self.assertIn("differ", r.stderr)
 
     def test_fit_expert_replaces_only_the_action_expert(self):
-        """training/lab/fit_expert.py: the checkpoint's own conditions cached per source, the DiT alone trained
+        """training/fit_expert.py: the checkpoint's own conditions cached per source, the DiT alone trained
         with an EMA; the written checkpoint differs from its input in action_expert.* only; cached conditions of
         another checkpoint are refused."""
         default = os.path.join(ROOT, "checkpoints", "tiny-tabletop")
         out = os.path.join(self.tmp.name, "fit")
-        cmd = [sys.executable, os.path.join(TRAINING, "lab", "fit_expert.py"), "--checkpoint", default, "--data",
+        cmd = [sys.executable, os.path.join(TRAINING, "fit_expert.py"), "--checkpoint", default, "--data",
                self.data, "--out", out, "--steps", "2", "--batch", "4", "--repeats", "2", "--warmup", "1",
                "--threads", "1"]
         r = subprocess.run(cmd, capture_output=True, text=True)

@@ -1,13 +1,13 @@
 #!/usr/bin/python3
 """Fits a checkpoint's action expert alone on that checkpoint's own
-conditions, with EMA weights (lab; training/notebook/memory-stage-runs.md,
-run 18):
+conditions, with EMA weights (the last stages of training/recipes/tiny_tabletop.sh):
 
-  /usr/bin/python3 training/lab/fit_expert.py --checkpoint runs/m41_lift/checkpoint \\
-      --data data/r6/plain_all:200,data/r6/hset700 --out runs/fit18 --steps 3000 [--resume]
+  /usr/bin/python3 training/fit_expert.py --checkpoint runs/e0 \\
+      --data data/plain:200,data/settle --out runs/e1 --steps 3000 [--resume]
 
-Why: a memory stage (train.py) trains the DiT on a few hundred windows
-without an EMA and loses control (runs 16, 17); the per-frame stage
+Why: a memory stage (train.py) trains the DiT on a few hundred windows,
+and its control falls when the DiT trains there (training/notebook/
+memory-stage-runs.md, runs 16-17); the per-frame stage
 (train_policy.py --train-only action_expert) trains it on 10^5 frames with
 an EMA but on memory-free conditions. Here Z_action is what the checkpoint
 itself gives at each step of each episode, the vaults filled from step 0 as
@@ -17,16 +17,18 @@ the DiT then trains on those cached conditions as train_policy.py does
 
 Writes <out>/features/*.pt (the cached conditions, one file per data source,
 with a fingerprint of the weights they depend on: a resumed run, or a run of
-a checkpoint this script wrote from the same input, reuses them; --features-only computes them and exits, so
-sources can be computed side by side), <out>/state.pt (resumable), <out>/checkpoint/: the input
-checkpoint with the action_expert.* tensors replaced by the EMA weights.
+a checkpoint this script wrote from the same input, reuses them;
+--features-only computes them and exits, so sources can be computed side by
+side), <out>/state.pt (resumable with the same settings), run.json and
+<out>/checkpoint/: the input checkpoint with the action_expert.* tensors
+replaced by the EMA weights, in the input's dtype.
 Only non-intro steps are trained on (train_policy.py's Frames).
 """
 
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # training/
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # training/
 from lamem_train import runtime_env  # noqa: E402
 
 if __name__ == "__main__":
@@ -201,6 +203,10 @@ def main():
     it, elapsed0, rows = 0, 0.0, []
     if args.resume and os.path.exists(state_path):
         st = torch.load(state_path)
+        for k in ("checkpoint", "data", "per_task", "batch", "repeats", "lr", "warmup", "schedule_steps",
+                  "weight_decay", "ema", "p_uncond", "seed"):
+            if st["args"].get(k) != getattr(args, k):
+                sys.exit(f"fit_expert.py: --resume: {k} was {st['args'].get(k)!r}, now {getattr(args, k)!r}")
         dit.load_state_dict(st["dit"])
         ema = [st["ema"][n] for n in names]
         opt.load_state_dict(st["opt"])

@@ -155,7 +155,7 @@ def parse_args(argv=None):
                          "the memory drill's read-out), its cross-entropy times this (with --open-gate-weight on "
                          "the open pass too); every 50 iterations its accuracy is printed (0 = off)")
     ap.add_argument("--distill-from", default="",
-                    help="a memory-free policy (checkpoint directory or train.py state, e.g. checkpoints/tiny-tabletop) "
+                    help="a memory-free policy (checkpoint directory or train.py state, e.g. checkpoints/tiny-tabletop-no-memory) "
                          "to distil toward (lamem_train/distill.py)")
     ap.add_argument("--distill-weight", type=float, default=0.0,
                     help="with --distill-from and --rehearse: on the rehearsal stream's episodes without a decision "

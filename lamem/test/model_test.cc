@@ -45,7 +45,7 @@ TEST(Model, DefaultCheckpointSteps) {
   EXPECT_EQ(model->id(), "tiny-tabletop");
   EXPECT_FALSE(model->summary().empty());
   EXPECT_EQ(model->summary().find('\n'), std::string::npos);
-  EXPECT_FALSE(model->uses_memory());
+  EXPECT_TRUE(model->uses_memory());  // the default is a memory policy (docs/RESULTS.md)
   ASSERT_TRUE(model->Warmup().ok());
   std::unique_ptr<Episode> e;
   ASSERT_TRUE(model->OpenEpisode(3, &e).ok());

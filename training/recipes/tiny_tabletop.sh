@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The recipe of checkpoints/tiny-tabletop: about 2.5 hours on 2 CPU cores, no GPU.
+# The recipe of checkpoints/tiny-tabletop (and of tiny-tabletop-no-memory): about 3.5 hours on 2 CPU cores, no GPU.
 # Resumable: run it again after an interruption; finished steps are skipped and
 # a stage continues exactly from its state.pt (docs/TRAINING.md).
 #
@@ -21,14 +21,22 @@
 #    expert that knows the cup, a frame-only model's states teach this stage to average between the cups);
 # 8. stage D, the action expert alone (--train-only action_expert: vision, projector, state projector, LLaMA and
 #    weaver stay C's, so a memory stage trained on C's weights can take D's action expert), with C's statistics,
-#    2000 iterations; its EMA weights (F16) are the checkpoint; then the parity fixture (make_checkpoint_parity.py).
-# The committed checkpoint was made by these steps, with stage A's first 600 iterations in float32 on one
-# thread; a rerun gives a checkpoint of the same recipe, not the same bytes.
+#    2000 iterations; its EMA weights (F16) are checkpoints/tiny-tabletop-no-memory, the "w/o dual memory" row;
+# 9. stage E, the memory: the committed memory-stage base training/bases/memory_lift (train.py from C's weights
+#    and D's action expert: curator, seeker, LLaMA and DiT trained on the memory tasks' answers; its README) exported,
+#    then its action expert fitted alone on that model's own conditions (fit_expert.py: the vaults filled as at
+#    inference), with an EMA, on stage D's data: E1;
+# 10. DAgger round 4 from E1 (beta 0.3: 120 hidden, 40 each of stack, cue, pick_place), E2 = E1's action expert
+#    refitted on all of it: the checkpoint, in F16; then the parity fixture (make_checkpoint_parity.py).
+# The committed checkpoints were made by these steps, with stage A's first 600 iterations in float32 on one
+# thread, and stage E from the base's float32 weights (the base holds them in bfloat16); a rerun gives
+# checkpoints of the same recipe, not the same bytes.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 D=${LAMEM_RECIPE_DATA:-data/recipe_tiny}
 R=${LAMEM_RECIPE_RUN:-runs/recipe_tiny}
 OUT=${LAMEM_RECIPE_OUT:-checkpoints/tiny-tabletop}
+FRAME=${LAMEM_RECIPE_FRAME_OUT:-checkpoints/tiny-tabletop-no-memory}
 PY=/usr/bin/python3
 TRAIN=(training/train_policy.py --representation absolute --bf16 --threads 2 --val "$D/val" --val-every 500)
 scripts/deps.sh
@@ -82,8 +90,32 @@ record "$D/dag3" 820000 0.3 "$R/c3000" pick_place:60 stack:60
 mix "$D/mix3" "$D/plain/demos.lmdemo" "$D/settle/demos.lmdemo" "$D"/dag3/*/demos.lmdemo
 stage "$R/d" 2000 "$D/mix3" "$R/c3000" --train-only action_expert --stats "$R/c3000/dataset_statistics.json" \
   --lr 1e-4 --warmup 20 --schedule-steps 2000
-$PY "${TRAIN[@]}" --data "$D/mix3" --out "$R/d" --export "$OUT" --name tiny-tabletop \
+$PY "${TRAIN[@]}" --data "$D/mix3" --out "$R/d" --export "$FRAME" --name tiny-tabletop-no-memory \
   --stats "$R/c3000/dataset_statistics.json" \
-  --note "TRAINED per-frame policy (training/recipes/tiny_tabletop.sh): the robot's state as a token, absolute end-effector targets, three DAgger rounds, the action expert retrained on hidden's lift; memory off"
+  --note "TRAINED per-frame policy (training/recipes/tiny_tabletop.sh, stage D): the robot's state as a token, absolute end-effector targets, three DAgger rounds, the action expert retrained on hidden's lift; memory off (the \"w/o dual memory\" row)"
+
+FIT=($PY training/fit_expert.py --features "$R/features" --steps 3000 --schedule-steps 3000 --lr 1e-4 --warmup 20
+     --ema 0.999 --threads 2)
+fit() {  # run, checkpoint, data
+  local resume=(); [ -f "$1/state.pt" ] && resume=(--resume)
+  [ -f "$1/checkpoint/model.safetensors" ] || "${FIT[@]}" --out "$1" --checkpoint "$2" --data "$3" "${resume[@]}"
+}
+[ -f "$R/e0/model.safetensors" ] || $PY training/lab/export_run.py training/bases/memory_lift --out "$R/e0"
+E="$D/plain/demos.lmdemo:200,$D/settle/demos.lmdemo,$D/dag3/pick_place/demos.lmdemo,$D/dag3/stack/demos.lmdemo"
+fit "$R/e1" "$R/e0" "$E"
+record "$D/dag4" 830000 0.3 "$R/e1/checkpoint" hidden:120 stack:40 cue:40 pick_place:40
+E="$E,$(ls "$D"/dag4/*/demos.lmdemo | paste -sd,)"
+fit "$R/e2" "$R/e1/checkpoint" "$E"
+mkdir -p "$OUT"
+cp "$R/e2/checkpoint"/{model.safetensors,tokenizer.model,dataset_statistics.json} "$OUT/"
+$PY - "$R/e2/checkpoint/config.json" "$OUT/config.json" <<'PY'
+import json, sys
+c = json.load(open(sys.argv[1]))
+c["name"] = "tiny-tabletop"
+c["note"] = ("TRAINED memory policy (training/recipes/tiny_tabletop.sh): the robot's state as a token, absolute "
+             "end-effector targets, gated memory tokens (4 units per vault) in the weaver's sequence, trained on the "
+             "memory tasks' answers; the action expert fitted on the model's own conditions, with a DAgger round")
+json.dump(c, open(sys.argv[2], "w"), indent=2)
+PY
 $PY training/fixtures/make_checkpoint_parity.py --checkpoint "$OUT" --data "$D/val" --task pick_place --frames 24 \
   --out tests/fixtures/checkpoint_parity

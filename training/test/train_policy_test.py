@@ -149,10 +149,11 @@ class Cli(unittest.TestCase):
         self.assertTrue(ep["completed"], ep)
         self.assertEqual(ep["errors"], 0, "the engine ran the exported checkpoint without service errors")
         self.assertGreater(ep["env_steps"], 0)
+
     def test_train_only_keeps_the_rest_and_the_given_statistics(self):
-        """--train-only action_expert from the default with its --stats: only the action expert moves, the
-        statistics are the default's, and training/lab/graft.py puts that part onto another checkpoint."""
-        default = os.path.join(ROOT, "checkpoints", "tiny-tabletop")
+        """--train-only action_expert from the per-frame checkpoint with its --stats: only the action expert
+        moves, the statistics are that checkpoint's, and training/lab/graft.py puts that part onto another."""
+        default = os.path.join(ROOT, "checkpoints", "tiny-tabletop-no-memory")
         stats = os.path.join(default, "dataset_statistics.json")
         out = os.path.join(self.tmp.name, "dit_only")
         base = [sys.executable, os.path.join(TRAINING, "train_policy.py"), "--data", self.data, "--out", out,

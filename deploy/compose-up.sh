@@ -121,7 +121,7 @@ grep -qE ' 0 of [0-9]+ episodes incomplete' "$OUTDIR/sim.log" || { say "incomple
 [ -s "$OUTDIR/results.json" ] || { say "no results.json"; ok=0; }
 [ $clean = 1 ] || { say "a service did not exit cleanly on SIGTERM"; ok=0; }
 say "logs and results.json: $OUTDIR"
-say "NOTE: the image's checkpoint is tiny-tabletop: a per-frame policy with its memory off (control tasks about 90 %, memory tasks at the frame-only bound: docs/RESULTS.md)"
+say "NOTE: the image's checkpoint is tiny-tabletop: a memory policy (control tasks about 86 %, cue 78 % and hidden 54 %, the other memory tasks near 0: docs/RESULTS.md)"
 if [ $ok = 1 ]; then
   say "PASSED in $((SECONDS - START)) s"
   exit 0

@@ -8,8 +8,8 @@
 # loopback-only discovery would see nothing outside each container. See
 # docs/OPERATIONS.md for why this is used rather than network_mode: host.
 #
-# The checkpoint inside the image is the default, tiny-tabletop: a per-frame
-# policy with its memory off (docs/RESULTS.md).
+# The checkpoint inside the image is the default, tiny-tabletop: a memory
+# policy (docs/RESULTS.md).
 x-lamem: &lamem
   image: localhost/lamem:latest
   environment:

@@ -50,6 +50,7 @@ from lamem_ref.model import LaMemVLA  # noqa: E402
 from lamem_ref.safetensors_io import load_file, save_file  # noqa: E402
 from lamem_ref.tokenizer import PromptTokenizer  # noqa: E402
 from lamem_train import action_space, data, demos  # noqa: E402
+from lamem_train.ema import WeightAverage  # noqa: E402
 from lamem_train.grad_vault import GradVault  # noqa: E402
 from lamem_train.policy_step import step  # noqa: E402
 from lamem_train.progress import Progress  # noqa: E402
@@ -149,17 +150,18 @@ def main():
     ap.add_argument("--per-task", type=int, default=0, help="the first N episodes of each task of each source (0: all)")
     ap.add_argument("--features-only", action="store_true",
                     help="compute and cache the conditions of --data, then exit (run several side by side)")
-    ap.add_argument("--steps", type=int, default=3000)
-    ap.add_argument("--minutes", type=float, default=0.0)
-    ap.add_argument("--batch", type=int, default=32)
-    ap.add_argument("--repeats", type=int, default=4)
-    ap.add_argument("--lr", type=float, default=1e-4)
-    ap.add_argument("--warmup", type=int, default=20)
-    ap.add_argument("--schedule-steps", type=int, default=0)
+    ap.add_argument("--steps", type=int, default=3000, help="stop after this many iterations (0: no limit)")
+    ap.add_argument("--minutes", type=float, default=0.0, help="or after this much training time (0: no limit)")
+    ap.add_argument("--batch", type=int, default=32, help="steps (cached conditions) per iteration")
+    ap.add_argument("--repeats", type=int, default=4, help="diffusion draws per step, each its own timestep")
+    ap.add_argument("--lr", type=float, default=1e-4, help="peak learning rate (AdamW)")
+    ap.add_argument("--warmup", type=int, default=20, help="linear warmup iterations")
+    ap.add_argument("--schedule-steps", type=int, default=0,
+                    help="cosine decay to 10%% over this many iterations (0: over the budget)")
     ap.add_argument("--weight-decay", type=float, default=0.01)
-    ap.add_argument("--ema", type=float, default=0.999)
-    ap.add_argument("--p-uncond", type=float, default=0.1)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--ema", type=float, default=0.999, help="EMA decay; the export holds the average (0: live)")
+    ap.add_argument("--p-uncond", type=float, default=0.1, help="probability of the null condition (CFG)")
+    ap.add_argument("--seed", type=int, default=0, help="iteration i draws from (seed, i) only")
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -196,9 +198,8 @@ def main():
     dit = model.action_expert
     model.requires_grad_(False)
     dit.requires_grad_(True)
-    names = [n for n, _ in dit.named_parameters()]
-    params = [p for _, p in dit.named_parameters()]
-    ema = [p.detach().clone() for p in params]
+    params = list(dit.parameters())
+    ema = WeightAverage(dit, args.ema) if args.ema else None
     opt = torch.optim.AdamW(params, lr=args.lr, weight_decay=args.weight_decay)
     it, elapsed0, rows = 0, 0.0, []
     if args.resume and os.path.exists(state_path):
@@ -208,13 +209,14 @@ def main():
             if st["args"].get(k) != getattr(args, k):
                 sys.exit(f"fit_expert.py: --resume: {k} was {st['args'].get(k)!r}, now {getattr(args, k)!r}")
         dit.load_state_dict(st["dit"])
-        ema = [st["ema"][n] for n in names]
+        if ema is not None:
+            ema.load(st["ema"])
         opt.load_state_dict(st["opt"])
         it, elapsed0, rows = st["iteration"], st["elapsed_s"], st["rows"]
     abar = torch.tensor(alphas_cumprod(cfg.action_expert.train_steps), dtype=torch.float32)
 
     def save():
-        torch.save(dict(dit=dit.state_dict(), ema=dict(zip(names, ema)), opt=opt.state_dict(), iteration=it,
+        torch.save(dict(dit=dit.state_dict(), ema=ema.state() if ema else None, opt=opt.state_dict(), iteration=it,
                         elapsed_s=elapsed, rows=rows, args=vars(args)), state_path + ".tmp")
         os.replace(state_path + ".tmp", state_path)
 
@@ -243,10 +245,8 @@ def main():
         torch.nn.utils.clip_grad_norm_(params, 1.0)
         opt.step()
         it += 1
-        d = min(args.ema, (1 + it) / (10 + it)) if args.ema > 0 else 0.0
-        with torch.no_grad():
-            for p, e in zip(params, ema):
-                e.mul_(d).add_(p.detach(), alpha=1 - d)
+        if ema is not None:
+            ema.update(it)  # after the count, as train_policy.py's: the committed checkpoint's schedule
         elapsed = elapsed0 + time.time() - t0
         if not math.isfinite(float(loss)):
             sys.exit(f"fit_expert.py: loss is {float(loss)} at iteration {it}")
@@ -264,7 +264,8 @@ def main():
         shutil.copyfile(os.path.join(args.checkpoint, name), os.path.join(ckpt, name))
     weights = load_file(os.path.join(args.checkpoint, "model.safetensors"))
     dtype = weights_dtype(os.path.join(args.checkpoint, "model.safetensors"))
-    for n, e in zip(names, ema):
+    final = ema.state() if ema is not None else {n: p.detach().clone() for n, p in dit.named_parameters()}
+    for n, e in final.items():
         key = "action_expert." + n
         if key not in weights or weights[key].shape != e.shape:
             sys.exit(f"fit_expert.py: {key}: not in {args.checkpoint} with shape {list(e.shape)}")
